@@ -1,0 +1,151 @@
+"""Fast preparation of every clip into the model's representation, cached on disk.
+
+Preparing a clip = read its BVH, retarget it onto SMPL-22, resample it to the model's frame
+rate (slerp) and compute its features. The results for all clips live in one ``.npz`` in the
+cache folder (``EMS_CACHE_DIR``, else ``$XDG_CACHE_HOME/ems`` or ``~/.cache/ems``), keyed by
+
+* the settings (frame rate, feature and retargeting versions): another setting, another file;
+* each clip's file content (BLAKE2b of its bytes): an edited or replaced clip is prepared
+  again, unchanged clips are reused, removed ones dropped.
+
+The cache is written atomically, so an interrupted run never leaves a broken cache. Cold, the
+clips are prepared by a process pool (all cores); warm, loading is one file read plus hashing.
+"""
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EmsError
+from ..features import FEATURE_SIZE, FeatureTransform, MODEL_FPS
+from ..io import atomic_write_bytes
+from ..motion import Motion
+
+#: bump when retargeting, resampling or features change in a way the settings do not show
+PREPARE_VERSION = 1
+
+
+def resolve_cache_dir(path: str | os.PathLike | None = None) -> Path:
+    if path:
+        return Path(path).expanduser()
+    if os.environ.get("EMS_CACHE_DIR"):
+        return Path(os.environ["EMS_CACHE_DIR"]).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "ems"
+
+
+def file_hash(path: Path) -> str:
+    return hashlib.blake2b(Path(path).read_bytes(), digest_size=16).hexdigest()
+
+
+@dataclass
+class PreparedClips:
+    """All clips at the model's frame rate: concatenated arrays plus a per-clip index."""
+
+    names: list[str]
+    starts: np.ndarray  # (N,) first row of each clip
+    lengths: np.ndarray  # (N,) frames of each clip
+    quaternions: np.ndarray  # (T, 22, 4) float32, local rotations
+    root: np.ndarray  # (T, 3) float32
+    features: np.ndarray  # (T, 136) float32, raw (unnormalised)
+    fps: float
+    transform: FeatureTransform
+
+    def __post_init__(self):
+        self._index = {n: i for i, n in enumerate(self.names)}
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def _rows(self, name: str) -> slice:
+        try:
+            i = self._index[name]
+        except KeyError:
+            raise EmsError(f"clip '{name}' is not among the prepared clips") from None
+        return slice(int(self.starts[i]), int(self.starts[i] + self.lengths[i]))
+
+    def clip_features(self, name: str) -> np.ndarray:
+        return self.features[self._rows(name)]
+
+    def motion(self, name: str) -> Motion:
+        r = self._rows(name)
+        return Motion.from_quaternions(self.quaternions[r], self.root[r], fps=self.fps, name=name)
+
+
+def _prepare_one(args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    path, fps = args
+    from .bvh import read_bvh
+    from .retarget import retarget
+
+    rotations, root, skeleton = retarget(read_bvh(path))
+    m = Motion(rotations, root, fps=30.0, skeleton=skeleton).resample(fps)
+    f = m.features(FeatureTransform(fps=fps))
+    return m.quaternions.astype(np.float32), m.root.astype(np.float32), f.astype(np.float32)
+
+
+def _settings(fps: float) -> dict:
+    t = FeatureTransform(fps=fps)
+    return {"version": PREPARE_VERSION, "fps": fps, "feature_size": FEATURE_SIZE,
+            "heading_smoothing": t.heading_smoothing, "source": "bandai-namco"}
+
+
+def prepare(dataset, fps: float | None = None, workers: int | None = None,
+            cache_dir: str | os.PathLike | None = None, progress: bool = False) -> PreparedClips:
+    """Prepare every clip of a :class:`~ems.data.bandai.BandaiNamco`, reusing the cache."""
+    fps = float(fps or MODEL_FPS)
+    settings = _settings(fps)
+    key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
+    folder = resolve_cache_dir(cache_dir)
+    cache_file = folder / f"bandai-namco-{key}.npz"
+    names = list(dataset.clips)
+    hashes = [file_hash(dataset.clips[n].path) for n in names]
+
+    cached: dict[str, tuple] = {}
+    if cache_file.is_file():
+        try:
+            with np.load(cache_file, allow_pickle=False) as z:
+                c_hashes, c_starts, c_lengths = z["hashes"], z["starts"], z["lengths"]
+                q, r, f = z["quaternions"], z["root"], z["features"]
+            for h, s, n in zip(c_hashes.tolist(), c_starts.tolist(), c_lengths.tolist()):
+                cached[h] = (q[s:s + n], r[s:s + n], f[s:s + n])
+        except (OSError, ValueError, KeyError, EOFError):
+            cached = {}  # unreadable cache: rebuild it
+    todo = [i for i, h in enumerate(hashes) if h not in cached]
+    if todo:
+        jobs = [(str(dataset.clips[names[i]].path), fps) for i in todo]
+        workers = workers or os.cpu_count() or 1
+        iterator = None
+        if workers > 1 and len(jobs) > 8:
+            pool = ProcessPoolExecutor(max_workers=workers)
+            iterator = pool.map(_prepare_one, jobs, chunksize=16)
+        else:
+            pool, iterator = None, map(_prepare_one, jobs)
+        if progress:
+            from tqdm import tqdm
+
+            iterator = tqdm(iterator, total=len(jobs), desc="preparing clips", unit="clip")
+        try:
+            for i, result in zip(todo, iterator):
+                cached[hashes[i]] = result
+        finally:
+            if pool is not None:
+                pool.shutdown()
+    lengths = np.array([len(cached[h][0]) for h in hashes], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    quats = np.concatenate([cached[h][0] for h in hashes])
+    root = np.concatenate([cached[h][1] for h in hashes])
+    feats = np.concatenate([cached[h][2] for h in hashes])
+    if todo or not cache_file.is_file() or len(cached) != len(set(hashes)):
+        folder.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        np.savez(buf, names=np.array(names), hashes=np.array(hashes), starts=starts, lengths=lengths,
+                 quaternions=quats, root=root, features=feats, settings=json.dumps(settings))
+        atomic_write_bytes(cache_file, buf.getvalue())
+    return PreparedClips(names, starts, lengths, quats, root, feats, fps, FeatureTransform(fps=fps))

@@ -1,0 +1,137 @@
+"""Exports: the two public file formats other tools read, and reading them back.
+
+``.npz`` (numpy, loads with ``allow_pickle=False``):
+
+=================  ===============================  ==========================================
+key                shape / dtype                    meaning
+=================  ===============================  ==========================================
+``joints``         (F, 22, 3) float32               joint positions, metres, y up, SMPL order
+``fps``            () float64                       frames per second
+``joint_names``    (22,) str                        SMPL joint names
+``segments``       (K,) [text U512, start, end f8]  atomic actions, seconds
+``rotations``      (F, 22, 4) float32               local rotations vs the T-pose, (w, x, y, z)
+``root``           (F, 3) float32                   pelvis positions, metres
+``offsets``        (22, 3) float32                  the skeleton's rest offsets, metres
+``parents``        (22,) int                        parent of each joint (-1 for the root)
+=================  ===============================  ==========================================
+
+``.bvh``: the SMPL-22 hierarchy in centimetres with a T-pose rest, the root with 6 channels
+and every other joint with 3 (``Zrotation Xrotation Yrotation``), y up, facing +z; it imports
+into Blender (File > Import > Motion Capture) and reads back through :func:`ems.data.bvh.read_bvh`.
+BVH has no place for action texts: keep the ``.npz`` (or the JSON timeline) for those.
+"""
+from __future__ import annotations
+
+import io
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from .data.bvh import Bvh, read_bvh, write_bvh
+from .errors import EmsError
+from .io import atomic_write_bytes
+from .motion import Motion, Segment
+from .skeleton import JOINT_NAMES, PARENTS, Skeleton
+
+NPZ_KEYS = ("joints", "fps", "joint_names", "segments")
+SEGMENT_DTYPE = np.dtype([("text", "U512"), ("start", "f8"), ("end", "f8")])
+_END_SITES_CM = {"head": (0, 10, 0), "left_wrist": (8, 0, 0), "right_wrist": (-8, 0, 0),
+                 "left_foot": (0, 0, 5), "right_foot": (0, 0, 5)}
+
+
+def _check_suffix(path: Path, allowed: tuple[str, ...]) -> None:
+    if path.suffix.lower() not in allowed:
+        raise EmsError(f"cannot write {path}: the file name must end in {' or '.join(allowed)}")
+
+
+def save_npz(path, motion: Motion) -> Path:
+    """Write ``motion`` in the ``.npz`` contract above (atomically)."""
+    path = Path(path)
+    _check_suffix(path, (".npz",))
+    segs = np.array([(s.text, s.start, s.end) for s in motion.segments], dtype=SEGMENT_DTYPE)
+    arrays = dict(joints=motion.joints.astype(np.float32), fps=np.float64(motion.fps),
+                  joint_names=np.array(JOINT_NAMES), segments=segs,
+                  offsets=np.asarray(motion.skeleton.offsets, dtype=np.float32),
+                  parents=np.asarray(motion.skeleton.parents))
+    if motion.has_rotations:
+        arrays.update(rotations=motion.quaternions.astype(np.float32),
+                      root=motion.root.astype(np.float32))
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    atomic_write_bytes(path, buf.getvalue())
+    return path
+
+
+def load_npz(path) -> Motion:
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except FileNotFoundError:
+        raise EmsError(f"{path}: no such file") from None
+    except (zipfile.BadZipFile, ValueError, OSError, EOFError) as e:
+        raise EmsError(f"{path} is not a readable .npz file ({e}); was it written by ems?") from None
+    missing = [k for k in NPZ_KEYS if k not in data]
+    if missing:
+        raise EmsError(f"{path} lacks {missing}: it is not an ems motion file")
+    try:
+        segments = [Segment(str(t), float(a), float(b)) for t, a, b in data["segments"].tolist()]
+        skeleton = Skeleton(data["offsets"].astype(np.float64)) if "offsets" in data else None
+        if "rotations" in data:
+            return Motion.from_quaternions(data["rotations"], data["root"], fps=float(data["fps"]),
+                                           skeleton=skeleton, segments=segments, name=path.stem)
+        return Motion(joints=data["joints"], fps=float(data["fps"]), skeleton=skeleton,
+                      segments=segments, name=path.stem)
+    except (ValueError, TypeError) as e:
+        raise EmsError(f"{path} has malformed motion arrays ({e})") from None
+
+
+def motion_to_bvh(motion: Motion) -> Bvh:
+    """The SMPL-22 BVH (centimetres) of a motion."""
+    F = motion.num_frames
+    offsets = np.asarray(motion.skeleton.offsets) * 100.0
+    offsets[0] = 0.0
+    positions = np.broadcast_to(offsets, (F, len(JOINT_NAMES), 3)).copy()
+    positions[:, 0] = motion.root * 100.0
+    channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")] + \
+               [("Zrotation", "Xrotation", "Yrotation")] * (len(JOINT_NAMES) - 1)
+    ends = {JOINT_NAMES.index(n): np.array(v, dtype=float) for n, v in _END_SITES_CM.items()}
+    return Bvh(list(JOINT_NAMES), PARENTS.copy(), offsets, channels, 1.0 / motion.fps,
+               motion.rotations.copy(), positions, ends)
+
+
+def save_bvh(path, motion: Motion, fps: float | None = None) -> Path:
+    """Write ``motion`` as an SMPL-22 BVH (resampled with slerp to ``fps`` if given)."""
+    path = Path(path)
+    if not (path.suffix.lower() == ".bvh" or path.name.lower().endswith(".bvh.gz")):
+        raise EmsError(f"cannot write {path}: the file name must end in .bvh or .bvh.gz")
+    if fps is not None:
+        motion = motion.resample(fps)
+    return write_bvh(path, motion_to_bvh(motion))
+
+
+def bvh_to_motion(bvh: Bvh, name: str = "") -> Motion:
+    """An SMPL-named BVH (as written by :func:`save_bvh`) or a Bandai-Namco BVH to a Motion."""
+    if set(JOINT_NAMES) <= set(bvh.names):
+        order = [bvh.names.index(n) for n in JOINT_NAMES]
+        parents = [bvh.names[p] if p >= 0 else None for p in bvh.parents[order]]
+        if parents != [JOINT_NAMES[p] if p >= 0 else None for p in PARENTS]:
+            raise EmsError(f"{name or 'this BVH'}: has SMPL joint names but not SMPL's hierarchy")
+        return Motion(bvh.rotations[:, order], bvh.positions[:, order[0]] / 100.0, fps=bvh.fps,
+                      skeleton=Skeleton(bvh.offsets[order] / 100.0), name=name)
+    from .data.retarget import retarget
+
+    rotations, root, skeleton = retarget(bvh)
+    return Motion(rotations, root, fps=bvh.fps, skeleton=skeleton, name=name)
+
+
+def load_motion(path) -> Motion:
+    """Read an ems ``.npz`` or a ``.bvh``/``.bvh.gz`` (SMPL-named or Bandai-Namco skeleton)."""
+    path = Path(path)
+    name = path.name.lower()
+    if name.endswith(".npz"):
+        return load_npz(path)
+    if name.endswith(".bvh") or name.endswith(".bvh.gz"):
+        return bvh_to_motion(read_bvh(path), name=path.name.split(".")[0])
+    raise EmsError(f"{path}: unknown motion file type; expected .npz, .bvh or .bvh.gz")

@@ -1,0 +1,245 @@
+"""A motion: one object, several lazily computed views (features <-> rotations <-> joints).
+
+>>> m = Motion(rotations, root, fps=30)                  # doctest: +SKIP
+>>> m.joints.shape                                      # (F, 22, 3), computed on first use
+>>> m.resample(12.5).features()                         # the model's representation
+>>> Motion.from_features(f, transform).joints           # and back
+>>> m.to_npz("out.npz"); m.to_bvh("out.bvh"); m.render("out.mp4")
+
+A motion is built from local rotations + root positions (the primary form), from features, or
+from joint positions alone (e.g. HumanML3D's ``new_joints``), in which case rotations are
+recovered by inverse kinematics on first use. Every view is computed once and cached; motions
+are treated as immutable (methods return new motions).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Iterable, Sequence
+
+import numpy as np
+
+from .errors import EmsError
+from .rotations import interpolate_linear, interpolate_quats, matrix_to_quat, quat_to_matrix, \
+    continuous_quats, resample_times, rot_y
+from .skeleton import DEFAULT_SKELETON, NUM_JOINTS, Skeleton, forward_kinematics, \
+    inverse_kinematics, skeleton_from_joints
+
+
+@dataclass(frozen=True)
+class Segment:
+    """An atomic action of a motion: its text and its time span in seconds."""
+
+    text: str
+    start: float
+    end: float
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+    def shifted(self, dt: float) -> "Segment":
+        return Segment(self.text, self.start + dt, self.end + dt)
+
+
+def as_segments(items: Iterable) -> tuple[Segment, ...]:
+    """Segments from Segment objects or (text, start, end) tuples."""
+    return tuple(s if isinstance(s, Segment) else Segment(str(s[0]), float(s[1]), float(s[2]))
+                 for s in items)
+
+
+class Motion:
+    """A motion on the SMPL-22 skeleton (y up, metres) at ``fps`` frames per second."""
+
+    def __init__(self, rotations: np.ndarray | None = None, root: np.ndarray | None = None, *,
+                 fps: float, skeleton: Skeleton | None = None, segments: Sequence = (),
+                 joints: np.ndarray | None = None, name: str = ""):
+        if rotations is None and joints is None:
+            raise ValueError("a Motion needs rotations and root positions, or joint positions")
+        if rotations is not None:
+            rotations = np.asarray(rotations, dtype=np.float64)
+            if rotations.ndim != 4 or rotations.shape[1:] != (NUM_JOINTS, 3, 3):
+                raise ValueError(f"rotations must be (F, {NUM_JOINTS}, 3, 3), got {rotations.shape}")
+            root = np.asarray(root, dtype=np.float64)
+            if root.shape != (len(rotations), 3):
+                raise ValueError(f"root must be ({len(rotations)}, 3), got {root.shape}")
+            self.__dict__["rotations"] = rotations
+            self.__dict__["root"] = root
+        if joints is not None:
+            joints = np.asarray(joints, dtype=np.float64)
+            if joints.ndim != 3 or joints.shape[1:] != (NUM_JOINTS, 3):
+                raise ValueError(f"joints must be (F, {NUM_JOINTS}, 3), got {joints.shape}")
+            self.__dict__["joints"] = joints
+        if not fps > 0:
+            raise ValueError(f"fps must be positive, got {fps}")
+        self.fps = float(fps)
+        self._skeleton = skeleton
+        self.segments = as_segments(segments)
+        self.name = name
+        if self.num_frames < 1:
+            raise EmsError("a motion needs at least one frame")
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def from_features(cls, features: np.ndarray, transform, *, skeleton: Skeleton | None = None,
+                      segments: Sequence = (), name: str = "") -> "Motion":
+        """The motion described by raw (unnormalised) features, starting at the origin."""
+        rotations, root = transform.motion_parts(features)
+        m = cls(rotations, root, fps=transform.fps, skeleton=skeleton, segments=segments, name=name)
+        m.__dict__["_features"] = (transform, np.asarray(features, dtype=np.float64))
+        return m
+
+    @classmethod
+    def from_quaternions(cls, quats: np.ndarray, root: np.ndarray, **kw) -> "Motion":
+        return cls(quat_to_matrix(np.asarray(quats, dtype=np.float64)), root, **kw)
+
+    @classmethod
+    def load(cls, path) -> "Motion":
+        """Read a motion written by :meth:`to_npz` (``.npz``) or any SMPL-named ``.bvh``."""
+        from .export import load_motion
+
+        return load_motion(path)
+
+    def _replace(self, *, rotations=None, root=None, joints=None, **kw) -> "Motion":
+        """A new motion with some parts replaced (the others shared with this one)."""
+        args = dict(fps=self.fps, skeleton=self._skeleton, segments=self.segments, name=self.name) | kw
+        if rotations is None and joints is None:
+            if self.has_rotations:
+                rotations, root = self.rotations, self.root
+            else:
+                joints = self.joints
+        return Motion(rotations, root, joints=joints, **args)
+
+    def with_segments(self, segments: Sequence) -> "Motion":
+        return self._replace(segments=as_segments(segments))
+
+    # -- views -----------------------------------------------------------------------------
+    @property
+    def has_rotations(self) -> bool:
+        return "rotations" in self.__dict__
+
+    @property
+    def num_frames(self) -> int:
+        for key in ("rotations", "joints"):
+            if key in self.__dict__:
+                return len(self.__dict__[key])
+        raise AssertionError  # pragma: no cover
+
+    @property
+    def duration(self) -> float:
+        """Seconds covered by the frames: ``num_frames / fps`` (each frame lasts 1/fps)."""
+        return self.num_frames / self.fps
+
+    @property
+    def skeleton(self) -> Skeleton:
+        if self._skeleton is None:
+            self._skeleton = (skeleton_from_joints(self.__dict__["joints"])
+                              if not self.has_rotations else DEFAULT_SKELETON)
+        return self._skeleton
+
+    @cached_property
+    def joints(self) -> np.ndarray:
+        """Joint positions (F, 22, 3), metres, y up, SMPL order."""
+        return forward_kinematics(self.rotations, self.root, self.skeleton)
+
+    @cached_property
+    def rotations(self) -> np.ndarray:
+        """Local joint rotations (F, 22, 3, 3) relative to the T-pose (IK if built from joints)."""
+        return inverse_kinematics(self.__dict__["joints"], self.skeleton)
+
+    @cached_property
+    def root(self) -> np.ndarray:
+        """Root (pelvis) positions (F, 3)."""
+        return self.__dict__["joints"][:, 0].copy()
+
+    @cached_property
+    def quaternions(self) -> np.ndarray:
+        """Local rotations as unit quaternions (F, 22, 4) ``(w, x, y, z)``, continuous in time."""
+        return continuous_quats(matrix_to_quat(self.rotations))
+
+    @cached_property
+    def global_rotations(self) -> np.ndarray:
+        return forward_kinematics(self.rotations, self.root, self.skeleton, return_global=True)[1]
+
+    @cached_property
+    def heading(self) -> np.ndarray:
+        """Where the body faces, per frame: the pelvis's yaw (radians, unwrapped), low-pass
+        filtered as in :mod:`ems.features` so that the stride's sway does not swing it."""
+        from .features import HEADING_SMOOTHING, smoothed_heading
+
+        return smoothed_heading(self.rotations[:, 0], self.fps, HEADING_SMOOTHING)
+
+    def features(self, transform=None) -> np.ndarray:
+        """Raw features (F, 136) (see :mod:`ems.features`); the transform's fps must match."""
+        from .features import FeatureTransform
+
+        transform = transform or FeatureTransform(fps=self.fps)
+        cached = self.__dict__.get("_features")
+        if cached is not None and cached[0] is transform:
+            return cached[1]
+        if abs(transform.fps - self.fps) > 1e-9:
+            raise EmsError(f"this motion is at {self.fps:g} fps but the feature transform expects "
+                           f"{transform.fps:g} fps: call motion.resample({transform.fps:g}) first")
+        f = transform.features(self.rotations, self.root)
+        self.__dict__["_features"] = (transform, f)
+        return f
+
+    # -- editing ---------------------------------------------------------------------------
+    def resample(self, fps: float) -> "Motion":
+        """The same motion at another frame rate: slerp for rotations, linear for positions."""
+        if abs(fps - self.fps) < 1e-9:
+            return self
+        pos = resample_times(self.num_frames, self.fps, fps)
+        if self.has_rotations:
+            q = interpolate_quats(self.quaternions, pos)
+            return self._replace(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps)
+        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps)
+
+    def crop(self, start: int, end: int | None = None) -> "Motion":
+        """Frames ``start:end``, with segments clipped and shifted to the new start."""
+        end = self.num_frames if end is None else end
+        if not 0 <= start < end <= self.num_frames:
+            raise EmsError(f"cannot crop frames {start}:{end} of a {self.num_frames}-frame motion")
+        t0, t1 = start / self.fps, end / self.fps
+        segs = [Segment(s.text, max(s.start, t0) - t0, min(s.end, t1) - t0)
+                for s in self.segments if s.end > t0 and s.start < t1]
+        if self.has_rotations:
+            return self._replace(rotations=self.rotations[start:end], root=self.root[start:end], segments=segs)
+        return self._replace(joints=self.joints[start:end], segments=segs)
+
+    def placed(self, position=(0.0, 0.0), heading: float = 0.0) -> "Motion":
+        """Rigidly moved on the ground so that frame 0's root is at ``position`` (x, z) and its
+        heading is ``heading`` radians (root height unchanged)."""
+        turn = rot_y(heading - self.heading[0])
+        root = (self.root - self.root[0] * np.array([1, 0, 1])) @ turn.T
+        root[:, [0, 2]] += np.asarray(position, dtype=np.float64)
+        if self.has_rotations:
+            rot = self.rotations.copy()
+            rot[:, 0] = turn @ rot[:, 0]
+            return self._replace(rotations=rot, root=root)
+        j = (self.joints - self.root[:1] * np.array([1, 0, 1])) @ turn.T
+        j[..., [0, 2]] += np.asarray(position, dtype=np.float64)
+        return self._replace(joints=j)
+
+    # -- output ----------------------------------------------------------------------------
+    def to_npz(self, path) -> "Path":
+        from .export import save_npz
+
+        return save_npz(path, self)
+
+    def to_bvh(self, path, fps: float | None = None) -> "Path":
+        from .export import save_bvh
+
+        return save_bvh(path, self, fps=fps)
+
+    def render(self, path, *, caption: str = "", others: Sequence["Motion"] = (),
+               captions: Sequence[str] = (), **kw):
+        """Stick-figure video (.mp4 or .gif) of this motion, beside ``others`` if given."""
+        from .views import render_motions
+
+        return render_motions([self, *others], path, captions=[caption, *captions], **kw)
+
+    def __repr__(self) -> str:
+        what = "rotations" if self.has_rotations else "joints"
+        return (f"Motion({self.name + ', ' if self.name else ''}{self.num_frames} frames at {self.fps:g} fps, "
+                f"{self.duration:.2f} s, {what}, {len(self.segments)} segments)")
