@@ -1,0 +1,24 @@
+"""ems: Elaborative Motion Synthesis (Qian, Urbanek, Hauptmann, Won, ICCV 2023).
+
+Text to 3D human motion, where a long description is factorized into atomic actions, each
+with its own duration, generated one by one and then refined and connected into one motion.
+
+Where things are (the layout follows the paper):
+
+* ``ems.motion``      a motion: one object with lazily computed views (features, rotations, joints)
+* ``ems.skeleton``    SMPL's 22 joints, forward / inverse kinematics
+* ``ems.features``    the per-frame representation (section 3.1) and its normalisation
+* ``ems.augment``     synthetic samples: mirroring and speed change (section 3.3)
+* ``ems.text``        descriptions from labels, prompt engineering and temporal segmentation (3.1)
+* ``ems.data``        BVH, the Bandai-Namco datasets, the preparation cache, multi-action sequences,
+                      HumanML3D / KIT-ML and BABEL + AMASS loaders
+* ``ems.views``       stick-figure videos and timelines; ``ems.export``: .npz / .bvh files
+"""
+from .errors import EmsError
+from .features import FEATURE_SIZE, MODEL_FPS, FeatureTransform
+from .motion import Motion, Segment
+from .skeleton import JOINT_NAMES, Skeleton
+
+__version__ = "0.1.0"
+__all__ = ["EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment",
+           "JOINT_NAMES", "Skeleton", "__version__"]

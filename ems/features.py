@@ -96,6 +96,7 @@ class FeatureTransform:
         """Set ``mean``/``std`` from training features (a list of (F, 136) arrays or one array)."""
         x = np.concatenate(list(feature_arrays), 0) if not isinstance(feature_arrays, np.ndarray) \
             else feature_arrays
+        x = x.astype(np.float64)
         self.mean = x.mean(0)
         self.std = np.maximum(x.std(0), STD_FLOOR)
         return self

@@ -169,6 +169,13 @@ class Motion:
 
         return smoothed_heading(self.rotations[:, 0], self.fps, HEADING_SMOOTHING)
 
+    @cached_property
+    def local_joints(self) -> np.ndarray:
+        """Joints in the body frame (F, 22, 3): minus the root's ground position, turned by
+        minus the heading; y stays height above the ground plane."""
+        j = self.joints - self.root[:, None] * np.array([1.0, 0.0, 1.0])
+        return np.einsum("fab,fjb->fja", rot_y(-self.heading), j)
+
     def features(self, transform=None) -> np.ndarray:
         """Raw features (F, 136) (see :mod:`ems.features`); the transform's fps must match."""
         from .features import FeatureTransform

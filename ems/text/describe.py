@@ -45,8 +45,8 @@ __all__ = [
 # Verb phrases in the third person singular, without a subject. The first is the canonical one.
 CONTENTS: dict[str, tuple[str, ...]] = {
     # --- dataset-1 ---
-    "walk": ("walks forward", "walks", "walks straight ahead", "takes a walk forward"),
-    "run": ("runs forward", "runs", "runs straight ahead", "goes for a run forward"),
+    "walk": ("walks forward", "walks", "walks straight ahead", "walks ahead"),
+    "run": ("runs forward", "runs", "runs straight ahead", "runs ahead"),
     "dash": ("dashes forward", "sprints forward", "makes a dash forward", "sprints ahead"),
     "walk-back": ("walks backward", "walks backwards", "steps backward", "walks in reverse",
                   "moves backward while facing forward"),
@@ -104,7 +104,7 @@ STYLES: dict[str, tuple[str, ...]] = {
     "happy": ("happily", "cheerfully", "in a happy way", "joyfully"),
     "sad": ("sadly", "in a sad way", "gloomily", "with a sad air"),
     "angry": ("angrily", "in an angry way", "with anger", "furiously"),
-    "proud": ("proudly", "with pride", "in a proud way", "with chest held high"),
+    "proud": ("proudly", "with pride", "in a proud way", "with the chest held high"),
     "not-confident": ("timidly", "without confidence", "hesitantly", "in an unconfident way"),
     "masculinity": ("in a masculine manner", "in a masculine way", "manfully",
                     "in a strongly masculine style"),
@@ -119,7 +119,7 @@ STYLES: dict[str, tuple[str, ...]] = {
     "musical": ("like in a musical", "theatrically, as in a musical",
                 "like a musical performer", "in a musical-theatre style"),
     "giant": ("like a giant", "like a huge, heavy giant", "in a giant's lumbering way",
-              "as if a giant"),
+              "like a lumbering giant"),
     "chimpira": ("like a thug", "like a street punk", "in a thuggish way",
                  "with the swagger of a punk", "like a delinquent"),
     # dataset-2 styles not in dataset-1

@@ -1,23 +1,26 @@
 """Fast stick-figure videos of motions, with a timeline of their atomic actions.
 
-How it is fast: one :class:`matplotlib.figure.Figure` on the Agg canvas is built once per video
-(no pyplot, no 3D axes). The 3D joints are projected to 2D in numpy by an orthographic oblique
-camera (yaw 35 deg, elevation 20 deg); each frame only updates the data of existing artists
-(bone, shadow and floor-grid ``LineCollection``s, the head marker, the playhead and the
-current-action text) before one ``canvas.draw()``, and the RGBA buffer is piped straight to
-ffmpeg (``imageio_ffmpeg.write_frames``, H.264) or quantized for a GIF (Pillow).
+Why it is fast: one :class:`matplotlib.figure.Figure` on the Agg canvas is built per video (no
+pyplot, no 3D axes). Joints are projected to 2D in numpy, all frames at once, by an orthographic
+oblique camera (yaw 35 deg, elevation 20 deg). The static parts (captions, action blocks and
+their labels, the floor tile) are drawn once and kept as a background; each frame restores it,
+updates the data of the few moving artists (bones and shadow ``LineCollection``s, grid, head,
+playhead, current-action text) and blits them. The RGBA buffer goes straight to ffmpeg
+(``imageio_ffmpeg.write_frames``, H.264 yuv420p) or is quantized to one GIF palette (Pillow).
 
-Each panel: caption above, the figure on a floor grid in the middle (camera follows the body
-when it travels, else frames its whole trajectory; the scale is fixed over time and shared by
-all panels), and below a strip of coloured action blocks with a playhead and the current
-action's text. Shorter panels hold their last frame. A static dummy root (as Bandai-Namco's
-``joint_Root`` at the origin) is detected and not drawn. Files are written atomically.
+Each panel: its caption above; the figure on a floor grid (the camera follows the body when it
+travels, else frames its whole trajectory; the scale is fixed over time and shared by all
+panels); below, its actions as coloured blocks with a playhead and the current action's text.
+Shorter panels hold their last frame. A static dummy root (like Bandai-Namco's ``joint_Root`` at
+the origin) is recognized and not drawn. Every file is written to a temporary file beside the
+target and renamed onto it; user errors raise :class:`~ems.errors.EmsError`.
 """
 from __future__ import annotations
 
 import os
 import tempfile
 from dataclasses import dataclass
+from fractions import Fraction
 from pathlib import Path
 from typing import Sequence
 
@@ -32,17 +35,18 @@ from ..errors import EmsError
 YAW, ELEVATION = np.radians(35.0), np.radians(20.0)
 LEFT, RIGHT, MIDDLE = "#1f5fbf", "#c8302c", "#3a3a3a"
 BLOCKS = ["#8dd3c7", "#fdb462", "#bebada", "#fb8072", "#80b1d3", "#b3de69", "#fccde5", "#d9d9d9"]
-GRID = 0.5  # floor grid spacing, metres
-HEAD = 0.085  # head radius, metres; the circle sits this far beyond the head joint
-_yaw, _el = YAW, ELEVATION
-_CAM = np.array([[np.cos(_yaw), 0.0, -np.sin(_yaw)],  # screen right
-                 [-np.sin(_el) * np.sin(_yaw), np.cos(_el), -np.sin(_el) * np.cos(_yaw)],  # up
-                 [np.cos(_el) * np.sin(_yaw), np.sin(_el), np.cos(_el) * np.cos(_yaw)]])  # to camera
+GRID, FLOOR, HEAD = 0.5, 3.0, 0.085  # grid spacing, floor tile half-size, head radius (metres)
+_sy, _cy, _se, _ce = np.sin(YAW), np.cos(YAW), np.sin(ELEVATION), np.cos(ELEVATION)
+CAMERA = np.array([[_cy, 0.0, -_sy],  # world -> (screen right, screen up, towards the camera)
+                   [-_se * _sy, _ce, -_se * _cy],
+                   [_ce * _sy, _se, _ce * _cy]])
 
 
 @dataclass
 class Panel:
-    """One motion to show: joints (F, J, 3) in metres with y up, and its atomic actions."""
+    """One motion: joints (F, J, 3) in metres, y up; parents (J,) with -1 for the root;
+    segments are its atomic actions (``.text/.start/.end`` in seconds, or tuples); joints in
+    ``left``/``right`` are drawn blue/red."""
 
     joints: np.ndarray
     parents: np.ndarray
@@ -53,213 +57,201 @@ class Panel:
 
 
 def _segments(segments) -> list[tuple[str, float, float]]:
-    out = []
-    for s in segments:
-        text, start, end = (s.text, s.start, s.end) if hasattr(s, "text") else s
-        out.append((str(text), float(start), float(end)))
-    return out
+    return [(str(s.text), float(s.start), float(s.end)) if hasattr(s, "text")
+            else (str(s[0]), float(s[1]), float(s[2])) for s in segments]
 
 
 def current_segment(segments, t: float) -> int:
-    """Index of the action playing at ``t`` seconds (the latest started if they overlap), or -1.
-
-    The action that ends last stays current at its end time, so the final frame shows it."""
+    """Index of the action playing at ``t`` seconds (the latest started if several), or -1.
+    The action that ends last stays current at its end, so a final frame shows it."""
     segs = _segments(segments)
-    hits = [k for k, (_, a, b) in enumerate(segs) if a <= t < b]
-    if not hits:
-        hits = [k for k, (_, a, b) in enumerate(segs) if a <= t <= b + 1e-6 and b >= max(e for *_, e in segs)]
+    last = max((b for *_, b in segs), default=0.0)
+    hits = [k for k, (_, a, b) in enumerate(segs) if a <= t < b or (a <= t <= b + 1e-6 and b == last)]
     return max(hits, key=lambda k: segs[k][1]) if hits else -1
 
 
 def _check(panels) -> list[Panel]:
     panels = [panels] if isinstance(panels, Panel) else list(panels)
-    if not panels:
-        raise EmsError("nothing to render: give at least one Panel.")
+    if not panels or not all(isinstance(p, Panel) for p in panels):
+        raise EmsError("nothing to render: give a Panel or a non-empty list of Panels.")
+    out = []
     for k, p in enumerate(panels):
         name = f"panel {k}" + (f" ({p.caption!r})" if p.caption else "")
         j = np.asarray(p.joints, dtype=float)
-        if j.ndim != 3 or j.shape[2] != 3 or j.shape[0] == 0 or j.shape[1] == 0:
+        if j.ndim != 3 or j.shape[2] != 3 or 0 in j.shape:
             raise EmsError(f"{name}: joints must have shape (frames, joints, 3) with at least one "
-                           f"frame and one joint; got {j.shape}.")
+                           f"frame and one joint; got shape {j.shape}.")
         if not np.isfinite(j).all():
             bad = np.flatnonzero(~np.isfinite(j).all(axis=(1, 2)))
-            raise EmsError(f"{name}: joints contain NaN or infinite values (first at frame {bad[0]}).")
+            raise EmsError(f"{name}: joints contain NaN or infinite values ({len(bad)} frames, "
+                           f"first frame {bad[0]}).")
         par = np.asarray(p.parents).astype(int).ravel()
-        if len(par) != j.shape[1] or (par >= len(par)).any() or (par < -1).any() \
-                or (par == np.arange(len(par))).any():
-            raise EmsError(f"{name}: parents must give, for each of the {j.shape[1]} joints, the "
-                           f"index of its parent or -1; got {len(par)} entries {par.tolist()[:8]}...")
-        panels[k] = Panel(j, par, p.caption, _segments(p.segments), list(p.left), list(p.right))
-    return panels
-
-
-class _PanelView:
-    """One panel: its geometry (bones, floor, camera track) and the artists updated per frame."""
-
-    def __init__(self, p: Panel, fps: float):
-        self.p, self.fps = p, fps
-        j, par = p.joints, p.parents
-        moving = np.ptp(j, axis=0).max(axis=1) > 1e-4
-        dist = np.linalg.norm(j - j[:, np.clip(par, 0, None)], axis=2)  # (F, J) joint to parent
-        dummy = [r for r in np.flatnonzero(par < 0) if not moving[r] and len(par) > 1 and all(
-            dist[:, c].mean() > 0.4 or np.ptp(dist[:, c]) > 0.02 for c in np.flatnonzero(par == r))]
-        self.bones = np.array([(q, c) for c, q in enumerate(par) if q >= 0 and q not in dummy],
-                              int).reshape(-1, 2)
-        self.colors = np.array([LEFT if c in p.left else RIGHT if c in p.right else MIDDLE
-                                for _, c in self.bones], dtype=object)
-        keep = np.setdiff1d(np.arange(len(par)), dummy)
-        leaves = np.setdiff1d(keep, par)
-        self.head = _head(par, leaves, j) if len(leaves) else keep[0]
-        up = j[:, self.head] - j[:, max(par[self.head], 0)]
-        up = up / np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-9)
-        self.skull = j[:, self.head] + HEAD * 0.8 * up  # (F, 3) head circle centre
-        self.floor, self.center = _framing(j[:, keep], fps)
-        self.total = max([j.shape[0] / fps] + [e for _, _, e in p.segments])
-        origin = np.concatenate([self.center[:, :1], np.full_like(self.center[:, :1], self.floor),
-                                 self.center[:, 1:]], 1)[:, None]
-        scr = (j[:, keep] - origin) @ _CAM.T
-        scr = np.concatenate([scr, (self.skull[:, None] - origin) @ _CAM.T], 1)
-        self.extent = (np.abs(scr[..., 0]).max(), scr[..., 1].min(), scr[..., 1].max())
-
-    def build(self, fig, x0, y0, s, W, H, lay, span, ylo, fs):
-        """Create the artists; (x0, y0) is the panel's lower-left corner in pixels."""
-        p, (cap, tl, cur) = self.p, lay
-        ax = fig.add_axes([x0 / W, (y0 + tl + cur) / H, s / W, s / H])
-        ax.set_xlim(-span / 2, span / 2), ax.set_ylim(ylo, ylo + span), ax.set_axis_off()
-        lw = 3.2 * fs
-        self.floor_poly = ax.add_patch(Polygon(np.zeros((4, 2)), closed=True, fc="#eef0f3", ec="none"))
-        self.grid = ax.add_collection(LineCollection([], colors="#c3c8d0", linewidths=0.8 * fs))
-        self.shadow = ax.add_collection(LineCollection([], colors="#d0d4db", linewidths=lw,
-                                                       capstyle="round"))
-        self.lines = ax.add_collection(LineCollection([], linewidths=lw, capstyle="round"))
-        (self.head_dot,) = ax.plot([], [], "o", color=MIDDLE, ms=2 * HEAD / span * s * 0.72)
-        fig.text((x0 + s / 2) / W, (y0 + tl + cur + s + cap / 2) / H, _clip(p.caption, int(s / (6.6 * fs))),
-                 ha="center", va="center", fontsize=10 * fs, weight="bold")
-        tax = fig.add_axes([(x0 + 6 * fs) / W, (y0 + cur) / H, (s - 12 * fs) / W, (tl - 3 * fs) / H])
-        tax.set_xlim(0, self.total), tax.set_ylim(0, 1), tax.set_xticks([]), tax.set_yticks([])
-        for spine in tax.spines.values():
-            spine.set_color("#999999")
-        px_per_s = (s - 12 * fs) / self.total
-        for k, (text, a, b) in enumerate(p.segments):
-            tax.add_patch(Rectangle((a, 0), b - a, 1, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
-            n = int((b - a) * px_per_s / (5.0 * fs))
-            if n >= 3:
-                tax.text((a + b) / 2, 0.5, _clip(text, n), ha="center", va="center",
-                         fontsize=7.5 * fs, clip_on=True)
-        self.hi = tax.add_patch(Rectangle((0, 0.02), 0, 0.96, fill=False, ec="black", lw=2 * fs))
-        self.playhead = tax.axvline(0, color="black", lw=1.5 * fs)
-        self.now = fig.text((x0 + 8 * fs) / W, (y0 + cur / 2) / H, "", ha="left", va="center",
-                            fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", fc="white", ec="none"))
-        self.clock = fig.text((x0 + s - 8 * fs) / W, (y0 + cur / 2) / H, "", ha="right", va="center",
-                              fontsize=8 * fs, color="#555555")
-        self.maxchars = int((s - 75 * fs) / (5.8 * fs))
-        self.dynamic = [self.floor_poly, self.grid, self.shadow, self.lines, self.head_dot,
-                        self.hi, self.playhead, self.now, self.clock]
-
-    def update(self, i: int) -> None:
-        f = min(i, self.p.joints.shape[0] - 1)
-        t = min(i / self.fps, self.total)
-        cx, cz = self.center[f]
-        origin = np.array([cx, self.floor, cz])
-        pts = (self.p.joints[f] - origin) @ _CAM.T  # (J, 3): screen x, screen y, depth
-        seg = pts[self.bones][:, :, :2]
-        order = np.argsort(pts[self.bones][:, :, 2].mean(1))
-        self.lines.set_segments(seg[order])
-        self.lines.set_color(self.colors[order].tolist())
-        flat = self.p.joints[f] - origin
-        flat[:, 1] = 0
-        self.shadow.set_segments((flat @ _CAM.T)[self.bones][:, :, :2])
-        hx, hy, _ = (self.skull[f] - origin) @ _CAM.T
-        self.head_dot.set_data([hx], [hy])
-        # floor: a square around the camera centre, grid lines on world multiples of GRID
-        r = 3.0
-        ks = np.arange(np.ceil((min(cx, cz) - r) / GRID), np.floor((max(cx, cz) + r) / GRID) + 1) * GRID
-        gx, gz = ks[np.abs(ks - cx) <= r] - cx, ks[np.abs(ks - cz) <= r] - cz
-        lines = [[(x, 0, -r), (x, 0, r)] for x in gx] + [[(-r, 0, z), (r, 0, z)] for z in gz]
-        self.grid.set_segments((np.array(lines) @ _CAM.T)[:, :, :2])
-        corners = np.array([(-r, 0, -r), (r, 0, -r), (r, 0, r), (-r, 0, r)]) @ _CAM.T
-        self.floor_poly.set_xy(corners[:, :2])
-        # timeline
-        k = current_segment(self.p.segments, t)
-        self.playhead.set_xdata([t, t])
-        self.hi.set_visible(k >= 0)
-        if k >= 0:
-            text, a, b = self.p.segments[k]
-            self.hi.set_x(a), self.hi.set_width(b - a)
-            self.now.set_text(_clip(text, self.maxchars))
-            self.now.get_bbox_patch().set_facecolor(BLOCKS[k % len(BLOCKS)])
-        self.now.set_visible(k >= 0)
-        self.clock.set_text(f"{t:4.1f} / {self.total:.1f} s")
-
-
-def _framing(j: np.ndarray, fps: float) -> tuple[float, np.ndarray]:
-    """Floor height and per-frame horizontal camera centre (F, 2) for joints (F, J, 3)."""
-    floor = float(j[..., 1].min())
-    track = np.median(j[:, :, [0, 2]], axis=1)  # robust body centre per frame
-    height = max(float(np.ptp(j[..., 1])), 0.5)
-    if np.ptp(track, axis=0).max() < 1.0 * height:  # stays put: frame the whole trajectory
-        return floor, np.broadcast_to((track.min(0) + track.max(0)) / 2, track.shape)
-    w = max(1, int(fps * 0.5))  # travels: follow a smoothed track
-    padded = np.pad(track, ((w, w), (0, 0)), mode="edge")
-    kernel = np.ones(2 * w + 1) / (2 * w + 1)
-    return floor, np.stack([np.convolve(padded[:, d], kernel, "valid") for d in (0, 1)], 1)
+        if len(par) != j.shape[1] or (par >= len(par)).any() or (par < -1).any() or \
+                (par == np.arange(len(par))).any() or not (par < 0).any():
+            raise EmsError(f"{name}: parents must give, for each of the {j.shape[1]} joints, its "
+                           f"parent's index or -1 for a root; got {len(par)}: {par.tolist()[:24]}.")
+        out.append(Panel(j, par, str(p.caption), _segments(p.segments), list(p.left), list(p.right)))
+    return out
 
 
 def _head(par: np.ndarray, leaves: np.ndarray, j: np.ndarray) -> int:
-    """The head: the leaf on the shortest chain from a branching joint (neck-head vs. 4-joint
-    limbs); ties go to the highest leaf in the first frame."""
+    """The head: the leaf on the shortest unbranched chain (neck-head vs. 4-joint limbs);
+    ties go to the highest leaf in the first frame."""
     kids = np.bincount(par[par >= 0], minlength=len(par))
 
-    def chain(c):
-        n = 1
+    def chain(c, n=1):
         while par[c] >= 0 and kids[par[c]] == 1:
             c, n = par[c], n + 1
         return n
     return min(leaves, key=lambda c: (chain(c), -j[0, c, 1]))
 
 
+def _dummy_roots(j: np.ndarray, par: np.ndarray) -> list[int]:
+    """Roots that never move and sit far from (or not rigidly attached to) their children,
+    like Bandai-Namco's ``joint_Root`` at the origin: not a body part, so not drawn."""
+    dist = np.linalg.norm(j - j[:, np.maximum(par, 0)], axis=2)  # (F, J) joint to parent
+    return [r for r in np.flatnonzero(par < 0) if len(par) > 1 and np.ptp(j[:, r], 0).max() < 1e-4
+            and all(dist[:, c].mean() > 0.4 or np.ptp(dist[:, c]) > 0.02
+                    for c in np.flatnonzero(par == r))]
+
+
+def _camera_track(j: np.ndarray, fps: float) -> np.ndarray:
+    """Horizontal camera centre (F, 2) as (x, z): the middle of the trajectory if the body stays
+    within its height of it, else the body's centre smoothed over 1 s (no swaying with the hips)."""
+    track = np.median(j[:, :, [0, 2]], axis=1)  # robust to a limb far out
+    if np.ptp(track, axis=0).max() < max(np.ptp(j[..., 1]), 0.5):
+        return np.broadcast_to((track.min(0) + track.max(0)) / 2, track.shape)
+    w = max(1, int(fps / 2))
+    pad = np.pad(track, ((w, w), (0, 0)), mode="edge")
+    box = np.ones(2 * w + 1) / (2 * w + 1)
+    return np.stack([np.convolve(pad[:, d], box, "valid") for d in (0, 1)], 1)
+
+
 def _clip(text: str, n: int) -> str:
     return text if len(text) <= n else text[: max(n - 1, 0)] + "…"
 
 
+class _PanelView:
+    """One panel: its projected geometry (all frames) and the artists updated per frame."""
+
+    def __init__(self, p: Panel, fps: float):
+        self.p, self.fps, j, par = p, fps, p.joints, p.parents
+        dummy = _dummy_roots(j, par)
+        bones = [(q, c) for c, q in enumerate(par) if q >= 0 and q not in dummy]
+        self.bones = np.array(bones, int).reshape(-1, 2)
+        self.colors = np.array([LEFT if c in p.left else RIGHT if c in p.right else MIDDLE
+                                for _, c in self.bones], dtype=object)
+        keep = np.setdiff1d(np.arange(len(par)), dummy)
+        leaves = np.setdiff1d(keep, par)
+        head = _head(par, leaves, j) if len(leaves) else keep[0]
+        up = j[:, head] - j[:, max(par[head], 0)]
+        up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-9)
+        skull = j[:, head] + 0.8 * HEAD * up  # centre of the head circle
+        self.track = track = _camera_track(j[:, keep], fps)
+        floor = np.full(len(j), j[:, keep, 1].min())
+        origin = np.stack([track[:, 0], floor, track[:, 1]], 1)[:, None]
+        self.pts = (np.concatenate([j, skull[:, None]], 1) - origin) @ CAMERA.T  # (F, J+1, 3)
+        flat = j - origin
+        flat[..., 1] = 0
+        self.shadow_pts = (flat @ CAMERA.T)[..., :2]
+        vis = self.pts[:, list(keep) + [-1]]
+        self.extent = (np.abs(vis[..., 0]).max(), vis[..., 1].min(), vis[..., 1].max())
+        self.total = max([len(j) / fps] + [e for _, _, e in p.segments])
+
+    def build(self, fig, x0, s, W, H, cap, tl, cur, span, ylo, fs):
+        """Create the artists; the panel's lower-left corner is at pixel (x0, 0)."""
+        ax = fig.add_axes([x0 / W, (tl + cur) / H, s / W, s / H])
+        ax.set_xlim(-span / 2, span / 2), ax.set_ylim(ylo, ylo + span), ax.set_axis_off()
+        tile = np.array([(-1, 0, -1), (1, 0, -1), (1, 0, 1), (-1, 0, 1)]) * FLOOR @ CAMERA.T
+        ax.add_patch(Polygon(tile[:, :2], closed=True, fc="#eef0f3", ec="none"))
+        self.grid = ax.add_collection(LineCollection([], colors="#c3c8d0", linewidths=0.8 * fs))
+        self.shadow, self.lines = (ax.add_collection(LineCollection(
+            [], colors=c, linewidths=3.2 * fs, capstyle="round")) for c in ("#d0d4db", None))
+        (self.head,) = ax.plot([], [], "o", color=MIDDLE, ms=2 * HEAD / span * s * 0.72)
+        fig.text((x0 + s / 2) / W, (tl + cur + s + cap / 2) / H,
+                 _clip(self.p.caption, int(s / 6.6 / fs)),
+                 ha="center", va="center", fontsize=10 * fs, weight="bold")
+        tax = fig.add_axes([(x0 + 6 * fs) / W, cur / H, (s - 12 * fs) / W, (tl - 3 * fs) / H])
+        tax.set_xlim(0, self.total), tax.set_ylim(0, 1), tax.set_xticks([]), tax.set_yticks([])
+        [sp.set_color("#999999") for sp in tax.spines.values()]
+        for k, (text, a, b) in enumerate(self.p.segments):
+            tax.add_patch(Rectangle((a, 0), b - a, 1, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
+            n = int((b - a) / self.total * (s - 12 * fs) / 5.0 / fs)  # characters that fit the block
+            if n >= 3:
+                tax.text((a + b) / 2, 0.5, _clip(text, n), ha="center", va="center",
+                         fontsize=7.5 * fs, clip_on=True)
+        self.hi = tax.add_patch(Rectangle((0, 0.02), 0, 0.96, fill=False, ec="black", lw=2 * fs))
+        self.playhead = tax.axvline(0, color="black", lw=1.5 * fs)
+        self.now = fig.text((x0 + 8 * fs) / W, cur / 2 / H, "", ha="left", va="center",
+                            fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", ec="none"))
+        self.clock = fig.text((x0 + s - 8 * fs) / W, cur / 2 / H, "", ha="right", va="center",
+                              fontsize=8 * fs, color="#555555")
+        self.maxchars = int((s - 75 * fs) / 5.8 / fs)
+        return [self.grid, self.shadow, self.lines, self.head, self.hi, self.playhead, self.now,
+                self.clock]
+
+    def update(self, i: int) -> None:
+        f, t = min(i, len(self.pts) - 1), min(i / self.fps, self.total)
+        seg = self.pts[f][self.bones]  # (B, 2, 3)
+        order = np.argsort(seg[:, :, 2].mean(1))  # far bones first
+        self.lines.set_segments(seg[order, :, :2])
+        self.lines.set_color(self.colors[order].tolist())
+        self.shadow.set_segments(self.shadow_pts[f][self.bones])
+        self.head.set_data(self.pts[f, -1:, 0], self.pts[f, -1:, 1])
+        cx, cz = self.track[f]  # grid lines at world multiples of GRID, slide as the camera moves
+        gx = np.arange(np.ceil((cx - FLOOR) / GRID), (cx + FLOOR) / GRID + 1e-9) * GRID - cx
+        gz = np.arange(np.ceil((cz - FLOOR) / GRID), (cz + FLOOR) / GRID + 1e-9) * GRID - cz
+        grid = [[(x, 0, -FLOOR), (x, 0, FLOOR)] for x in gx] + \
+               [[(-FLOOR, 0, z), (FLOOR, 0, z)] for z in gz]
+        self.grid.set_segments((np.array(grid) @ CAMERA.T)[:, :, :2])
+        k = current_segment(self.p.segments, t)
+        self.playhead.set_xdata([t, t])
+        self.hi.set_visible(k >= 0), self.now.set_visible(k >= 0)
+        if k >= 0:
+            text, a, b = self.p.segments[k]
+            self.hi.set_x(a), self.hi.set_width(b - a)
+            self.now.set_text(_clip(text, self.maxchars))
+            self.now.get_bbox_patch().set_facecolor(BLOCKS[k % len(BLOCKS)])
+        self.clock.set_text(f"{t:4.1f} / {self.total:.1f} s")
+
+
 class _Scene:
-    """All panels in one Agg figure; ``frame(i)`` draws frame i and returns the RGBA buffer."""
+    """All panels side by side in one Agg figure; ``frame(i)`` returns frame i as RGBA."""
 
     def __init__(self, panels, fps: float, size: int, title: str = ""):
         if not (np.isfinite(fps) and fps > 0):
             raise EmsError(f"fps must be a positive number; got {fps}.")
-        size = int(size)
-        if size < 64:
+        if int(size) < 64:
             raise EmsError(f"size must be at least 64 pixels; got {size}.")
+        s, fs = int(size), int(size) / 360
         self.views = [_PanelView(p, fps) for p in _check(panels)]
-        self.n_frames = max(v.p.joints.shape[0] for v in self.views)
-        fs = size / 360
-        lay = cap, tl, cur = round(30 * fs), round(40 * fs), round(30 * fs)
+        self.n_frames = max(len(v.pts) for v in self.views)
+        cap, tl, cur = round(30 * fs), round(40 * fs), round(30 * fs)  # caption, timeline, text rows
         top = round(30 * fs) if title else 0
-        W = len(self.views) * size + (len(self.views) * size) % 2
-        H = size + cap + tl + cur + top
-        H += H % 2
-        half = max(max(v.extent[0] for v in self.views) * 2.2, 0.5)
+        W, H = len(self.views) * s, s + cap + tl + cur + top
+        W, H = W + W % 2, H + H % 2  # even, for yuv420p
+        half = max(v.extent[0] for v in self.views)  # one scale for all panels and frames
         lo, hi = min(v.extent[1] for v in self.views), max(v.extent[2] for v in self.views)
-        span = max(half, (hi - lo) * 1.3, 1.0)
+        span = max(2.2 * half, 1.3 * (hi - lo), 1.0)
         ylo = min(-0.15 * span, lo - 0.05 * span)
-        span = max(span, (hi - ylo) * 1.08)
+        span = max(span, 1.08 * (hi - ylo))
         self.fig = Figure(figsize=(W / 100, H / 100), dpi=100, facecolor="white")
         self.canvas = FigureCanvasAgg(self.fig)
-        for k, v in enumerate(self.views):
-            v.build(self.fig, k * size, 0, size, W, H, lay, span, ylo, fs)
+        self.dynamic = [a for k, v in enumerate(self.views)
+                        for a in v.build(self.fig, k * s, s, W, H, cap, tl, cur, span, ylo, fs)]
+        for k in range(1, len(self.views)):  # thin lines between panels
+            self.fig.add_artist(Rectangle((k * s / W, 0), 1 / W, 1 - top / H, color="#c8c8c8",
+                                          transform=self.fig.transFigure))
         if title:
             self.fig.text(0.5, 1 - top / 2 / H, title, ha="center", va="center", fontsize=12 * fs,
                           weight="bold")
         self.size = (W, H)
-        self.dynamic = [a for v in self.views for a in v.dynamic]
-        for a in self.dynamic:  # blitting: draw the static parts (text, blocks) once
+        for a in self.dynamic:  # blitting: the static parts are drawn once
             a.set_animated(True)
         self.canvas.draw()
         self.background = self.canvas.copy_from_bbox(self.fig.bbox)
 
     def frame(self, i: int) -> memoryview:
-        """Draw frame i (panels past their end hold their last frame); returns the RGBA buffer."""
         self.canvas.restore_region(self.background)
         for v in self.views:
             v.update(i)
@@ -267,5 +259,111 @@ class _Scene:
             self.fig.draw_artist(a)
         return self.canvas.buffer_rgba()
 
-    def rgb(self, i: int) -> np.ndarray:
-        return np.asarray(self.frame(i))[:, :, :3].copy()
+
+def _atomic(path, suffixes, write) -> Path:
+    """Check ``path``, ``write(tmp)`` to a temporary file beside it, then rename that onto it."""
+    path = Path(path)
+    if path.is_dir():
+        raise EmsError(f"{path} is a directory; give a file name to write to.")
+    if path.suffix.lower() not in suffixes:
+        raise EmsError(f"cannot write {path}: unknown extension {path.suffix or '(none)'!r}; "
+                       f"use one of {', '.join(suffixes)}.")
+    if not path.parent.is_dir():
+        raise EmsError(f"cannot write {path}: the folder {path.parent} does not exist; "
+                       "create it first.")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
+                                   dir=path.parent)
+    except OSError as e:
+        raise EmsError(f"cannot write {path}: {e.strerror}; choose a folder you can write to.") \
+            from None
+    os.close(fd)
+    mask = os.umask(0)
+    os.umask(mask)
+    try:
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; give it a normal file's mode
+        write(Path(tmp))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write_mp4(scene: _Scene, tmp: Path, fps: float) -> None:
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(  # fps as a short rational: Bandai's 30.00003 -> 30
+        str(tmp), scene.size, pix_fmt_in="rgba", fps=Fraction(fps).limit_denominator(1001),
+        codec="libx264", quality=None, macro_block_size=1, ffmpeg_log_level="error",
+        output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"])
+    try:
+        writer.send(None)
+        for i in range(scene.n_frames):
+            writer.send(scene.frame(i))
+    except OSError as e:
+        raise EmsError(f"ffmpeg could not write {tmp}: {str(e).splitlines()[0]}") from None
+    finally:
+        writer.close()
+    if tmp.stat().st_size == 0:
+        raise EmsError(f"ffmpeg wrote nothing to {tmp}; is the disk full?")
+
+
+def _write_gif(scene: _Scene, tmp: Path, fps: float) -> None:
+    from PIL import Image
+
+    frames, palette = [], None
+    for i in range(scene.n_frames):
+        im = Image.frombuffer("RGBA", scene.size, scene.frame(i), "raw", "RGBA", 0, 1).convert("RGB")
+        palette = palette or im.quantize(256, method=Image.Quantize.MEDIANCUT)  # one: no flicker
+        frames.append(im.quantize(palette=palette, dither=Image.Dither.NONE))
+    ticks = np.round(np.arange(len(frames) + 1) * 100 / fps)  # GIF delays are in 1/100 s
+    frames[0].save(tmp, format="GIF", save_all=True, append_images=frames[1:], loop=0,
+                   duration=(np.diff(ticks) * 10).astype(int).tolist())
+
+
+def render_video(panels: Sequence[Panel] | Panel, path, fps: float, *, size: int = 360,
+                 title: str = "") -> Path:
+    """Write the panels side by side to ``path`` (``.mp4`` H.264 or ``.gif``) at ``fps``.
+    ``size`` is each panel's view in pixels. Returns the path."""
+    scene = _Scene(panels, fps, size, title)
+    write = _write_mp4 if Path(path).suffix.lower() == ".mp4" else _write_gif
+    return _atomic(path, (".mp4", ".gif"), lambda tmp: write(scene, tmp, fps))
+
+
+def render_frames(panels: Sequence[Panel] | Panel, frame_indices, *, size: int = 360,
+                  fps: float = 30.0, title: str = "") -> np.ndarray:
+    """The given frames as an (N, H, W, 3) uint8 array (``fps`` places the timeline playhead)."""
+    scene = _Scene(panels, fps, size, title)
+    idx = np.atleast_1d(np.asarray(frame_indices, dtype=int))
+    if ((idx < 0) | (idx >= scene.n_frames)).any():
+        raise EmsError(f"frame indices must lie in [0, {scene.n_frames}); got {idx.tolist()[:8]}.")
+    return np.stack([np.array(scene.frame(int(i)))[:, :, :3] for i in idx])  # copies: one buffer
+
+
+def save_frame_png(panels: Sequence[Panel] | Panel, frame: int, path, *, size: int = 360,
+                   fps: float = 30.0, title: str = "") -> Path:
+    """Save frame ``frame`` as a PNG still; returns the path."""
+    from PIL import Image
+
+    img = render_frames(panels, [frame], size=size, fps=fps, title=title)[0]
+    return _atomic(path, (".png",), lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
+
+
+def plot_timeline(segments, path=None, *, total: float | None = None, title: str = "") -> Figure:
+    """A static plot of atomic actions, one row each; saved (PNG, SVG or PDF) if ``path`` is given."""
+    segs = _segments(segments)
+    total = max([total or 0.0] + [e for *_, e in segs]) or 1.0
+    fig = Figure(figsize=(8, 0.9 + 0.38 * max(len(segs), 1)), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for k, (text, a, b) in enumerate(segs):
+        ax.barh(k, b - a, left=a, height=0.7, color=BLOCKS[k % len(BLOCKS)], edgecolor="#555555")
+        ax.text(a + 0.01 * total, k, f"{text}  ({a:.1f}-{b:.1f} s)", va="center", fontsize=9)
+    ax.set_yticks([]), ax.set_ylim(max(len(segs), 1) - 0.4, -0.6), ax.set_xlim(0, total)
+    ax.set_xlabel("time (s)"), ax.set_title(title or f"{len(segs)} atomic actions", fontsize=10)
+    fig.tight_layout()
+    if path is not None:
+        fmt = Path(path).suffix.lower()[1:]
+        _atomic(path, (".png", ".svg", ".pdf"), lambda tmp: fig.savefig(tmp, format=fmt))
+    return fig

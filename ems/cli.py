@@ -1,0 +1,147 @@
+"""The ``ems`` command line.
+
+    ems data info     [--data-dir DIR] [--json]
+    ems data prepare  [--data-dir DIR]
+    ems data preview  NAME | --sequence test:0  --out FILE.mp4|.gif [--data-dir DIR]
+    ems data export   NAME | --sequence test:0  --out FILE.bvh|.npz [--data-dir DIR]
+
+The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
+line saying what was wrong and what to do, and exit with status 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from .errors import EmsError
+
+
+def _add_data_dir(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--data-dir", help="folder holding the Bandai-Namco datasets (default: $EMS_DATA_DIR)")
+    p.add_argument("--cache-dir", help="where prepared clips are cached (default: $EMS_CACHE_DIR or ~/.cache/ems)")
+
+
+def _add_target(p: argparse.ArgumentParser, suffixes: str) -> None:
+    p.add_argument("name", nargs="?", help="clip name, e.g. dataset-2_wave-left-hand_normal_001")
+    p.add_argument("--sequence", help="a multi-action sequence instead of a clip: SPLIT:INDEX, e.g. test:0 or long:0")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sequence set (default 0)")
+    p.add_argument("--out", required=True, help=f"output file ({suffixes})")
+    _add_data_dir(p)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ems", description="Elaborative Motion Synthesis (text to 3D human motion).")
+    sub = parser.add_subparsers(dest="command", required=True)
+    data = sub.add_parser("data", help="inspect, preview and export the motion data")
+    dsub = data.add_subparsers(dest="data_command", required=True)
+    info = dsub.add_parser("info", help="counts per content / style / split, and durations")
+    info.add_argument("--json", action="store_true", help="print the summary as JSON")
+    _add_data_dir(info)
+    prep = dsub.add_parser("prepare", help="convert every clip to the model's representation (cached)")
+    _add_data_dir(prep)
+    prev = dsub.add_parser("preview", help="render a clip or a sequence to a stick-figure video")
+    _add_target(prev, ".mp4 or .gif")
+    prev.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    exp = dsub.add_parser("export", help="export a clip or a sequence to .bvh or .npz")
+    _add_target(exp, ".bvh, .bvh.gz or .npz")
+    exp.add_argument("--fps", type=float, default=30.0, help="frame rate of the file (default 30)")
+    return parser
+
+
+def _dataset(args):
+    from .data.bandai import BandaiNamco
+
+    return BandaiNamco(args.data_dir, cache_dir=args.cache_dir)
+
+
+def _target_motion(args):
+    """The clip (at 30 fps, from its BVH) or the sequence (built at the model rate) asked for."""
+    if bool(args.name) == bool(args.sequence):
+        raise EmsError("give either a clip NAME or --sequence SPLIT:INDEX (not both, not neither)")
+    if not (0 < args.fps <= 240):
+        raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
+    ds = _dataset(args)
+    if args.name:
+        from .text import describe
+
+        info = ds.info(args.name)
+        m = ds.motion(args.name)
+        text = describe(info.content, info.style, subject="")
+        return m.with_segments([(text, 0.0, m.duration)]), f"{args.name}: {text}"
+    from .data.sequences import SequenceBuilder, parse_sequence_id
+
+    kind, index = parse_sequence_id(args.sequence)
+    seq = SequenceBuilder(ds, ds.prepared(progress=True), kind, seed=args.seed).build(index)
+    return seq.motion, f"{seq.spec.name} ({len(seq.texts)} actions, {seq.motion.duration:.1f} s)"
+
+
+def cmd_info(args) -> int:
+    s = _dataset(args).summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    print(f"{s['clips']} clips, {s['hours']:.2f} h, in {s['data_dir']}")
+    print(f"clip length: min {s['clip_seconds']['min']} s, mean {s['clip_seconds']['mean']} s, "
+          f"max {s['clip_seconds']['max']} s")
+    print("splits:  " + ", ".join(f"{k} {v} ({s['split_seconds'][k] / 60:.0f} min)" for k, v in s["splits"].items()))
+    for title, key in (("contents", "contents"), ("styles", "styles")):
+        print(f"{title}:")
+        for k, v in s[key].items():
+            print(f"  {k:40s} {v:5d}")
+    print(s["license"])
+    return 0
+
+
+def cmd_prepare(args) -> int:
+    ds = _dataset(args)
+    t = time.perf_counter()
+    p = ds.prepared(progress=True)
+    print(f"{len(p)} clips, {len(p.features)} frames at {p.fps:g} fps ready in {time.perf_counter() - t:.1f} s")
+    return 0
+
+
+def cmd_preview(args) -> int:
+    out = Path(args.out)
+    motion, caption = _target_motion(args)
+    t = time.perf_counter()
+    motion.resample(args.fps).render(out, caption=caption)
+    print(f"wrote {out} ({motion.duration:.1f} s of motion, {time.perf_counter() - t:.1f} s to render)")
+    return 0
+
+
+def cmd_export(args) -> int:
+    out = Path(args.out)
+    motion, _ = _target_motion(args)
+    motion = motion.resample(args.fps)
+    if out.name.lower().endswith(".npz"):
+        motion.to_npz(out)
+    elif out.name.lower().endswith((".bvh", ".bvh.gz")):
+        motion.to_bvh(out)
+    else:
+        raise EmsError(f"cannot export to {out}: the file name must end in .bvh, .bvh.gz or .npz")
+    print(f"wrote {out} ({motion.num_frames} frames at {motion.fps:g} fps)")
+    return 0
+
+
+COMMANDS = {("data", "info"): cmd_info, ("data", "prepare"): cmd_prepare,
+            ("data", "preview"): cmd_preview, ("data", "export"): cmd_export}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    command = COMMANDS[(args.command, getattr(args, f"{args.command}_command"))]
+    try:
+        return command(args)
+    except EmsError as e:
+        print(f"ems: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("ems: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,4 @@
+"""Viewing motions: fast stick-figure videos and stills with an atomic-action timeline."""
+from .render import Panel, current_segment, plot_timeline, render_frames, render_video, save_frame_png
+
+__all__ = ["Panel", "current_segment", "plot_timeline", "render_frames", "render_video", "save_frame_png"]

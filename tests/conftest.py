@@ -1,0 +1,50 @@
+"""Shared fixtures. The real data lives beside the checkout at ../shared/data (as in CI)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = Path(os.environ.get("EMS_TEST_SHARED_DATA", REPO.parent / "shared" / "data"))
+BANDAI = SHARED_DATA / "bandai-namco"
+HUMANML3D_FIXTURE = SHARED_DATA / "fixtures" / "humanml3d"
+D2 = BANDAI / "Bandai-Namco-Research-Motiondataset-2" / "data"
+D1 = BANDAI / "Bandai-Namco-Research-Motiondataset-1" / "data"
+
+
+def clip_path(name: str) -> Path:
+    folder = D1 if name.startswith("dataset-1") else D2
+    return folder / f"{name}.bvh.gz"
+
+
+@pytest.fixture(scope="session")
+def bandai_dir() -> Path:
+    if not BANDAI.is_dir():
+        pytest.skip(f"the Bandai-Namco data is not at {BANDAI} (set EMS_TEST_SHARED_DATA to the shared/data folder)")
+    return BANDAI
+
+
+@pytest.fixture(scope="session")
+def cache_dir(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("ems-cache")
+
+
+@pytest.fixture(scope="session")
+def dataset(bandai_dir, cache_dir):
+    from ems.data.bandai import BandaiNamco
+
+    return BandaiNamco(bandai_dir, cache_dir=cache_dir)
+
+
+@pytest.fixture(scope="session")
+def prepared(dataset):
+    """Every clip at the model rate (the cold preparation runs once per test session)."""
+    return dataset.prepared()
+
+
+@pytest.fixture(autouse=True)
+def _isolated_cache(monkeypatch, tmp_path_factory):
+    # never touch the user's ~/.cache/ems from tests
+    monkeypatch.setenv("EMS_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "ems-cache-default"))

@@ -1,0 +1,110 @@
+"""The Motion object and the two public file formats (.npz and .bvh)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ems.data.bvh import read_bvh
+from ems.errors import EmsError
+from ems.export import load_motion
+from ems.motion import Motion, Segment
+from ems.skeleton import JOINT_NAMES
+
+NAME = "dataset-2_walk-turn-left_normal_001"
+
+
+@pytest.fixture(scope="module")
+def walk(dataset) -> Motion:
+    m = dataset.motion(NAME)
+    return m.with_segments([("walks", 0.0, 1.5), ("turns left while walking", 1.5, m.duration)])
+
+
+def test_npz_follows_the_public_contract(walk, tmp_path):
+    path = walk.to_npz(tmp_path / "walk.npz")
+    with np.load(path, allow_pickle=False) as z:
+        assert z["joints"].shape == (walk.num_frames, 22, 3) and z["joints"].dtype == np.float32
+        assert float(z["fps"]) == 30.0
+        assert tuple(z["joint_names"]) == JOINT_NAMES
+        seg = z["segments"]
+        assert seg["text"][1] == "turns left while walking" and seg["start"][1] == 1.5
+        assert seg["end"][1] == pytest.approx(walk.duration)
+        np.testing.assert_allclose(z["joints"], walk.joints, atol=1e-5)
+
+
+def test_npz_reads_back_with_rotations_and_segments(walk, tmp_path):
+    back = load_motion(walk.to_npz(tmp_path / "walk.npz"))
+    assert back.segments == walk.segments and back.fps == walk.fps
+    np.testing.assert_allclose(back.joints, walk.joints, atol=1e-5)
+
+
+def test_bvh_export_round_trips_through_the_reader(walk, tmp_path):
+    path = walk.to_bvh(tmp_path / "walk.bvh")
+    bvh = read_bvh(path)
+    assert bvh.names[0] == "pelvis" and set(bvh.names) == set(JOINT_NAMES)
+    assert bvh.fps == pytest.approx(30.0)
+    back = load_motion(path)
+    np.testing.assert_allclose(back.joints, walk.joints, atol=1e-6)
+    np.testing.assert_allclose(back.rotations, walk.rotations, atol=1e-6)
+
+
+def test_bvh_export_can_resample(walk, tmp_path):
+    low = walk.resample(12.5)
+    path = low.to_bvh(tmp_path / "walk.bvh", fps=30)
+    back = load_motion(path)
+    assert back.fps == pytest.approx(30) and abs(back.duration - low.duration) < 0.1
+
+
+def test_export_refuses_a_wrong_suffix(walk, tmp_path):
+    with pytest.raises(EmsError, match=r"must end in \.npz"):
+        walk.to_npz(tmp_path / "walk.txt")
+
+
+def test_export_to_a_missing_folder_says_so(walk, tmp_path):
+    with pytest.raises(EmsError, match="does not exist"):
+        walk.to_npz(tmp_path / "no" / "walk.npz")
+
+
+def test_failed_write_keeps_the_old_file(walk, tmp_path, monkeypatch):
+    path = walk.to_npz(tmp_path / "walk.npz")
+    before = path.read_bytes()
+    import ems.io
+
+    def broken(fd, mode):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(ems.io.os, "fdopen", broken)
+    with pytest.raises(OSError):
+        walk.crop(0, 10).to_npz(path)
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["walk.npz"]  # no temporary file left
+
+
+def test_corrupt_npz_gives_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(EmsError, match="not a readable .npz"):
+        load_motion(bad)
+
+
+def test_resample_keeps_duration_and_path(walk):
+    low = walk.resample(12.5)
+    assert abs(low.duration - walk.duration) < 2 / 12.5
+    path = lambda m: np.linalg.norm(np.diff(m.root[:, [0, 2]], axis=0), axis=1).sum()
+    assert path(low) == pytest.approx(path(walk), rel=0.02)
+
+
+def test_crop_clips_and_shifts_segments(walk):
+    part = walk.crop(30, 90)  # 1.0 s .. 3.0 s
+    assert part.num_frames == 60
+    assert part.segments == (Segment("walks", 0.0, 0.5), Segment("turns left while walking", 0.5, 2.0))
+
+
+def test_views_are_computed_once(walk):
+    assert walk.joints is walk.joints
+    assert walk.local_joints.shape == walk.joints.shape
+
+
+def test_local_joints_face_forward(walk):
+    # in the body frame the left hip is on +x whichever way the body faces
+    lj = walk.local_joints
+    assert (lj[:, 1, 0] > 0).mean() > 0.95

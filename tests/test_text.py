@@ -1,0 +1,388 @@
+"""Tests for ems.text: clip descriptions (3.1), synthetic text (3.3), prompts and Fig. 3 segments."""
+from __future__ import annotations
+
+import doctest
+import importlib
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ems.errors import EmsError
+from ems.text import (CONTENTS, STYLES, Label, add_speed, all_descriptions, atomic_text, compose,
+                      describe, full_description, names_side, prompt_heads, segment_labels,
+                      simultaneous, swap_sides, vocabulary)
+from ems.text.describe import _SPEED_RE
+
+BANDAI = Path(os.environ.get("EMS_BANDAI_NAMCO",
+                             Path(__file__).resolve().parents[2] / "shared/data/bandai-namco"))
+DATASETS = sorted(BANDAI.glob("Bandai-Namco-Research-Motiondataset-*")) if BANDAI.is_dir() else []
+needs_data = pytest.mark.skipif(not DATASETS, reason=f"Bandai-Namco data not found at {BANDAI}")
+
+
+def cfg_labels(kind: str) -> list[str]:
+    """Every label in the datasets' cfg files (dataset-2's files lack a final newline)."""
+    labels = []
+    for dataset in DATASETS:
+        text = (dataset / "cfg" / f"{kind}_label.txt").read_text()
+        labels += [line.strip() for line in text.splitlines() if line.strip()]
+    return labels
+
+
+def segments(labels, **kw):
+    return [(s.text, s.start, s.end) for s in segment_labels(labels, **kw)]
+
+
+# ----------------------------------------------------------------------------- paper 3.1
+
+def test_fig1_sentence_follows_section_3_1_wording():
+    actions = ["walks forward", "lifts things up", "turns around", "walks back"]
+    assert full_description(actions) == (
+        "The person firstly walks forward, then lifts things up, then turns around, "
+        "finally, walks back.")
+
+
+def test_prompt_heads_strip_subjects_and_capitals():
+    heads = prompt_heads(["A person walks forward.", "Someone turns around", "The man sits"])
+    assert heads == ["The person firstly walks forward", "then turns around", "finally, sits"]
+
+
+def test_prompt_head_of_a_single_action():
+    assert prompt_heads(["a woman jumps"]) == ["The person jumps"]
+
+
+def test_full_description_of_nothing_is_an_error():
+    with pytest.raises(EmsError):
+        full_description([])
+
+
+def test_atomic_text_keeps_acronyms():
+    assert atomic_text("T-pose") == "t-pose" and atomic_text("TPOSE held") == "TPOSE held"
+
+
+@pytest.mark.parametrize("texts, expected", [
+    (["kicks"], "kicks"),
+    (["kicks", "throws"], "kicks while throws"),
+    (["A", "B", "C"], "a and b while c"),
+    (["waves", "talks", "nods", "walks"], "waves, talks, and nods while walks"),
+    (["a1", "a2", "a3", "a4", "a5"], "a1, a2, a3, and a4 while a5"),
+])
+def test_simultaneous_follows_the_papers_pattern(texts, expected):
+    assert simultaneous(texts) == expected
+
+
+# ----------------------------------------------------------------------------- Fig. 3 segmentation
+
+def test_nested_label_splits_the_outer_one():
+    assert segments([Label("walk", 0, 10), Label("wave", 3, 5)]) == [
+        ("walk", 0.0, 3.0), ("wave while walk", 3.0, 5.0), ("walk", 5.0, 10.0)]
+
+
+def test_three_overlapping_labels_put_the_longest_running_last():
+    got = segments([Label("walk", 0, 10), Label("wave", 3, 5), Label("talk", 2, 8)])
+    assert got == [("walk", 0.0, 2.0), ("talk while walk", 2.0, 3.0),
+                   ("wave and talk while walk", 3.0, 5.0), ("talk while walk", 5.0, 8.0),
+                   ("walk", 8.0, 10.0)]
+
+
+def test_staggered_overlap():
+    assert segments([Label("walk", 0, 4), Label("run", 3, 6)]) == [
+        ("walk", 0.0, 3.0), ("run while walk", 3.0, 4.0), ("run", 4.0, 6.0)]
+
+
+def test_equal_start_the_later_ending_label_is_the_background():
+    assert segments([Label("wave", 0, 2), Label("walk", 0, 5)]) == [
+        ("wave while walk", 0.0, 2.0), ("walk", 2.0, 5.0)]
+
+
+def test_touching_labels_stay_separate():
+    assert segments([Label("walk", 0, 5), Label("run", 5, 9)]) == [
+        ("walk", 0.0, 5.0), ("run", 5.0, 9.0)]
+
+
+def test_touching_labels_with_the_same_text_merge():
+    assert segments([Label("walk", 0, 5), Label("Walk", 5, 9)]) == [("walk", 0.0, 9.0)]
+
+
+def test_overlapping_duplicates_are_written_once():
+    assert segments([Label("walk", 0, 5), Label("walk", 3, 8)]) == [("walk", 0.0, 8.0)]
+
+
+def test_gaps_are_dropped():
+    assert segments([Label("walk", 0, 3), Label("run", 5, 8)]) == [
+        ("walk", 0.0, 3.0), ("run", 5.0, 8.0)]
+
+
+def test_gaps_get_gap_text_when_given():
+    assert segments([Label("walk", 0, 3), Label("run", 5, 8)], gap_text="stands still") == [
+        ("walk", 0.0, 3.0), ("stands still", 3.0, 5.0), ("run", 5.0, 8.0)]
+
+
+def test_a_boundary_sliver_joins_the_longer_neighbour():
+    got = segments([Label("walk", 0, 5), Label("run", 4.98, 10)], min_duration=0.1)
+    assert got == [("walk", 0.0, 4.98), ("run", 4.98, 10.0)]
+
+
+def test_a_short_segment_between_equal_neighbours_merges_them():
+    got = segments([Label("walk", 0, 10), Label("wave", 4, 4.05)], min_duration=0.1)
+    assert got == [("walk", 0.0, 10.0)]
+
+
+def test_an_isolated_short_label_is_kept():
+    got = segments([Label("walk", 0, 3), Label("clap", 5, 5.05)], min_duration=0.1)
+    assert got == [("walk", 0.0, 3.0), ("clap", 5.0, 5.05)]
+
+
+def test_segments_tile_the_labelled_time_without_overlap():
+    rng = np.random.default_rng(0)
+    labels = []
+    for i in range(12):
+        start = float(rng.uniform(0, 20))
+        labels.append(Label(f"action {i}", start, start + float(rng.uniform(0.5, 6))))
+    out = segment_labels(labels)
+    covered = sum(s.duration for s in out)
+    union = segment_labels([Label("x", l.start, l.end) for l in labels])
+    assert all(a.end <= b.start for a, b in zip(out, out[1:])) and covered == pytest.approx(
+        sum(s.duration for s in union))
+
+
+def test_segment_labels_accepts_triples():
+    assert segments([("walk", 0, 1)]) == [("walk", 0.0, 1.0)]
+
+
+@pytest.mark.parametrize("start, end", [(5, 3), (2, 2), (0, float("inf")), (float("nan"), 1)])
+def test_invalid_label_times_are_errors(start, end):
+    with pytest.raises(EmsError):
+        segment_labels([("walk", start, end)])
+
+
+def test_negative_min_duration_is_an_error():
+    with pytest.raises(EmsError):
+        segment_labels([Label("walk", 0, 1)], min_duration=-1)
+
+
+# ----------------------------------------------------------------------------- describe
+
+@needs_data
+def test_every_bandai_content_label_has_descriptions():
+    labels = cfg_labels("content")
+    assert len(labels) == 27 and all(len(all_descriptions(label)) >= 3 for label in labels)
+
+
+@needs_data
+def test_every_bandai_style_label_is_known():
+    labels = cfg_labels("style")
+    assert len(labels) == 22 and all(describe("walk", label) for label in labels)
+
+
+@needs_data
+def test_every_clip_file_name_can_be_described():
+    names = [p.name for d in DATASETS for p in (d / "data").glob("*.bvh.gz")]
+    pairs = {tuple(n.split("_")[1:3]) for n in names}
+    assert names and all(describe(content, style) for content, style in pairs)
+
+
+def test_each_content_has_three_to_six_paraphrases():
+    assert all(3 <= len(v) <= 6 for v in CONTENTS.values())
+
+
+def test_each_style_but_normal_has_several_phrases():
+    assert STYLES["normal"] == () and all(
+        len(v) >= 3 for k, v in STYLES.items() if k != "normal")
+
+
+def test_normal_style_adds_nothing():
+    assert describe("wave-left-hand", "normal", subject="") == "waves with the left hand"
+
+
+def test_canonical_description():
+    assert describe("dataset-2_wave-left-hand", "dataset-2_active") == (
+        "a person waves with the left hand energetically")
+
+
+def test_prefix_is_optional():
+    assert describe("dataset-1_bow", "dataset-1_sad", 3) == describe("bow", "sad", 3)
+
+
+def test_seeded_descriptions_are_reproducible():
+    assert [describe("run", "tired", s) for s in range(10)] == [
+        describe("run", "tired", np.random.default_rng(s)) for s in range(10)]
+
+
+def test_seeds_give_several_paraphrases():
+    texts = {describe("raise-up-left-hand", "elderly", s, subject="") for s in range(40)}
+    assert len(texts) >= 6
+
+
+def test_subject_is_varied_or_given():
+    assert describe("bow", subject="a dancer") == "a dancer bows"
+
+
+def test_unknown_content_names_it_and_lists_known_ones():
+    with pytest.raises(EmsError, match=r"'moonwalk'.*wave-left-hand"):
+        describe("moonwalk")
+
+
+def test_unknown_style_is_an_error():
+    with pytest.raises(EmsError, match="zombie"):
+        describe("walk", "zombie")
+
+
+def test_all_descriptions_are_unique_and_stable():
+    texts = all_descriptions("wave-right-hand", "happy", subject="")
+    assert len(texts) == len(set(texts)) == 16 and texts == all_descriptions(
+        "wave-right-hand", "happy", subject="")
+
+
+def test_texts_name_a_side_exactly_when_the_label_does():
+    wrong = [t for label in CONTENTS for t in all_descriptions(label, subject="")
+             if names_side(t) != ("left" in label or "right" in label)]
+    assert wrong == []
+
+
+def test_both_hands_labels_say_both():
+    assert all("both" in t for t in CONTENTS["wave-both-hands"] + CONTENTS["raise-up-both-hands"])
+
+
+def test_style_phrases_name_no_side():
+    assert not any(names_side(p) for v in STYLES.values() for p in v)
+
+
+def test_no_template_says_a_speed():
+    phrases = [p for v in list(CONTENTS.values()) + list(STYLES.values()) for p in v]
+    assert [p for p in phrases if _SPEED_RE.search(p)] == []
+
+
+@pytest.mark.parametrize("left, right", [("walk-left", "walk-right"),
+                                         ("walk-turn-left", "walk-turn-right"),
+                                         ("wave-left-hand", "wave-right-hand"),
+                                         ("raise-up-left-hand", "raise-up-right-hand")])
+def test_mirrored_templates_are_the_twin_labels_templates(left, right):
+    assert [swap_sides(t) for t in CONTENTS[left]] == list(CONTENTS[right])
+
+
+def test_vocabulary_lists_every_control():
+    v = vocabulary()
+    assert (v["sides"], v["speeds"], len(v["contents"]), len(v["styles"])) == (
+        ["left", "right", "both"], ["slowly", "quickly", "fast"], 25, 19)
+
+
+# ----------------------------------------------------------------------------- mirroring (3.3)
+
+def test_swap_sides_of_the_papers_example():
+    assert swap_sides("kicks the ball with left foot") == "kicks the ball with right foot"
+
+
+def test_swap_sides_keeps_case_and_hyphens():
+    assert swap_sides("Left hand, RIGHT-hand, right-hand, leftwards") == (
+        "Right hand, LEFT-hand, left-hand, rightwards")
+
+
+def test_swap_sides_round_trip():
+    text = "raises the Left hand, then kicks with the right foot and steps leftward"
+    assert swap_sides(swap_sides(text)) == text
+
+
+def test_swap_sides_leaves_other_words_alone():
+    text = "the leftover bright light, all right, right away, copyright"
+    assert swap_sides(text) == text
+
+
+def test_swap_sides_reverses_turning_direction():
+    assert swap_sides("turns clockwise, then counter-clockwise") == (
+        "turns counterclockwise, then clockwise")
+
+
+def test_names_side():
+    assert [names_side(t) for t in ("waves the left hand", "turns Right", "waves", "bright")] == [
+        True, True, False, False]
+
+
+# ----------------------------------------------------------------------------- speed (3.3)
+
+def test_faster_motion_gets_a_fast_word():
+    assert all(add_speed("walks forward", 2.0, s).split()[-1] in ("quickly", "fast")
+               for s in range(10))
+
+
+def test_both_fast_words_occur():
+    assert {add_speed("walks", 2.0, s) for s in range(20)} == {"walks quickly", "walks fast"}
+
+
+def test_slower_motion_gets_slowly():
+    assert add_speed("walks forward", 0.5) == "walks forward slowly"
+
+
+def test_unchanged_speed_adds_nothing():
+    assert add_speed("walks forward", 1.0) == "walks forward"
+
+
+def test_conflicting_speed_word_is_replaced():
+    assert add_speed("runs quickly", 0.4) == "runs slowly"
+
+
+def test_all_conflicting_speed_words_go():
+    assert add_speed("runs quickly and fast", 0.5) == "runs slowly"
+
+
+def test_speed_goes_before_a_trailing_style():
+    assert add_speed("A person waves with the left hand happily.", 3) == (
+        "A person waves with the left hand quickly and happily.")
+
+
+def test_speed_before_a_phrase_style():
+    assert add_speed("walks like an elderly person", 0.3) == "walks slowly like an elderly person"
+
+
+@pytest.mark.parametrize("ratio", [0, -1, float("nan"), "fast"])
+def test_absurd_speed_ratio_is_an_error(ratio):
+    with pytest.raises(EmsError):
+        add_speed("walks", ratio)
+
+
+# ----------------------------------------------------------------------------- compose (demo rows)
+
+@pytest.mark.parametrize("text, controls, expected", [
+    ("waves", dict(side="left", speed="quickly"), "waves with the left hand quickly"),
+    ("waves", dict(side="both"), "waves with both hands"),
+    ("kicks", dict(side="left"), "kicks with the left foot"),
+    ("kicks the ball", dict(side="right", speed="slowly"), "kicks the ball with the right foot slowly"),
+    ("hops", dict(side="right"), "hops on the right foot"),
+    ("raises", dict(side="both"), "raises both hands"),
+    ("raises up", dict(side="left"), "raises the left hand up"),
+    ("walks forward", dict(side="left"), "walks forward to the left"),
+    ("turns left", dict(side="right"), "turns right"),
+    ("waves with the left hand", dict(side="right"), "waves with the right hand"),
+    ("waves with the left hand", dict(side="both"), "waves with both hands"),
+    ("raises both hands", dict(side="left"), "raises the left hand"),
+    ("kicks with left foot", dict(side="right"), "kicks with right foot"),
+    ("runs quickly", dict(speed="slowly"), "runs slowly"),
+    ("walks", dict(speed="fast", style="tired"), "walks fast and wearily"),
+    ("walks sadly", dict(style="old"), "walks like an old person"),
+    ("walks sadly", dict(style="normal"), "walks"),
+    ("a person waves happily", dict(side="left", speed="slowly"),
+     "a person waves with the left hand slowly and happily"),
+])
+def test_compose(text, controls, expected):
+    assert compose(text, **controls) == expected
+
+
+def test_compose_refuses_both_for_a_direction():
+    with pytest.raises(EmsError, match="both"):
+        compose("turns left", side="both")
+
+
+@pytest.mark.parametrize("controls", [dict(side="middle"), dict(speed="very"), dict(style="zombie")])
+def test_compose_rejects_unknown_controls(controls):
+    with pytest.raises(EmsError):
+        compose("waves", **controls)
+
+
+# ----------------------------------------------------------------------------- docstrings
+
+@pytest.mark.parametrize("module", ["ems.text.describe", "ems.text.prompts"])
+def test_docstring_examples_hold(module):
+    # importlib: the package attribute ems.text.describe is the function, not the module
+    result = doctest.testmod(importlib.import_module(module))
+    assert result.attempted > 0 and result.failed == 0
