@@ -3,33 +3,46 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 from .errors import EmsError
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write to a temporary file beside ``path`` and rename it over ``path``.
+@contextmanager
+def atomic_output(path, suffixes: tuple[str, ...] | None = None) -> Iterator[Path]:
+    """Yield a temporary file beside ``path``; on success rename it onto ``path``.
 
-    A reader never sees a half-written file, and an interrupted write leaves the old file.
+    A reader never sees a half-written file, and a failed write leaves the old file as it was
+    and no temporary file behind. ``suffixes`` (lower case, with the dot) restricts the name.
     """
     path = Path(path)
-    if path.exists() and path.is_dir():
+    if path.is_dir():
         raise EmsError(f"{path} is a directory; give a file name to write to.")
-    parent = path.parent if str(path.parent) else Path(".")
+    if suffixes and not any(path.name.lower().endswith(s) for s in suffixes):
+        raise EmsError(f"cannot write {path}: the file name must end in {' or '.join(suffixes)}.")
+    parent = path.parent
     if not parent.is_dir():
         raise EmsError(f"cannot write {path}: the folder {parent} does not exist; create it first.")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=parent)
     except OSError as e:
         raise EmsError(f"cannot write {path}: {e.strerror}; choose a folder you can write to.") from None
+    os.close(fd)
+    tmp = Path(tmp)
+    mask = os.umask(0)
+    os.umask(mask)
     try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
+        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; give it a normal file's mode
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
+        tmp.unlink(missing_ok=True)
         raise
+
+
+def atomic_write_bytes(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_output`)."""
+    with atomic_output(path) as tmp:
+        tmp.write_bytes(data)

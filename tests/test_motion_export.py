@@ -69,10 +69,10 @@ def test_failed_write_keeps_the_old_file(walk, tmp_path, monkeypatch):
     before = path.read_bytes()
     import ems.io
 
-    def broken(fd, mode):
+    def broken(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(ems.io.os, "fdopen", broken)
+    monkeypatch.setattr(ems.io.os, "replace", broken)
     with pytest.raises(OSError):
         walk.crop(0, 10).to_npz(path)
     assert path.read_bytes() == before

@@ -135,7 +135,7 @@ def test_png_still_and_timeline_plot(tmp_path, walk, wave):
 
 
 @pytest.mark.parametrize("name, message", [
-    ("clip.avi", "unknown extension"), ("clip", "unknown extension"),
+    ("clip.avi", "must end in"), ("clip", "must end in"),
     ("no/such/folder/clip.mp4", "does not exist"),
 ])
 def test_bad_paths(tmp_path, wave, name, message):
@@ -143,14 +143,16 @@ def test_bad_paths(tmp_path, wave, name, message):
         render_video(_cut(wave, 5), tmp_path / name, FPS, size=SIZE)
     with pytest.raises(EmsError, match="is a directory"):
         render_video(_cut(wave, 5), tmp_path, FPS, size=SIZE)
-    with pytest.raises(EmsError, match="unknown extension"):
+    with pytest.raises(EmsError, match="must end in"):
         plot_timeline(WALK_SEGMENTS, tmp_path / "plot.txt")
 
 
 def test_unwritable_folder(tmp_path, wave, monkeypatch):
     def denied(*args, **kwargs):
         raise PermissionError(13, "Permission denied")
-    monkeypatch.setattr(R.tempfile, "mkstemp", denied)
+    import ems.io
+
+    monkeypatch.setattr(ems.io.tempfile, "mkstemp", denied)
     with pytest.raises(EmsError, match="Permission denied; choose a folder you can write to"):
         render_video(_cut(wave, 5), tmp_path / "clip.mp4", FPS, size=SIZE)
 

@@ -1,4 +1,6 @@
 """Viewing motions: fast stick-figure videos and stills with an atomic-action timeline."""
+from .motions import motion_panel, render_motions, still_of_motions
 from .render import Panel, current_segment, plot_timeline, render_frames, render_video, save_frame_png
 
-__all__ = ["Panel", "current_segment", "plot_timeline", "render_frames", "render_video", "save_frame_png"]
+__all__ = ["Panel", "current_segment", "plot_timeline", "render_frames", "render_video", "save_frame_png",
+           "motion_panel", "render_motions", "still_of_motions"]

@@ -17,8 +17,6 @@ target and renamed onto it; user errors raise :class:`~ems.errors.EmsError`.
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -31,6 +29,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
 
 from ..errors import EmsError
+from ..io import atomic_output
 
 YAW, ELEVATION = np.radians(35.0), np.radians(20.0)
 LEFT, RIGHT, MIDDLE = "#1f5fbf", "#c8302c", "#3a3a3a"
@@ -261,33 +260,10 @@ class _Scene:
 
 
 def _atomic(path, suffixes, write) -> Path:
-    """Check ``path``, ``write(tmp)`` to a temporary file beside it, then rename that onto it."""
-    path = Path(path)
-    if path.is_dir():
-        raise EmsError(f"{path} is a directory; give a file name to write to.")
-    if path.suffix.lower() not in suffixes:
-        raise EmsError(f"cannot write {path}: unknown extension {path.suffix or '(none)'!r}; "
-                       f"use one of {', '.join(suffixes)}.")
-    if not path.parent.is_dir():
-        raise EmsError(f"cannot write {path}: the folder {path.parent} does not exist; "
-                       "create it first.")
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}",
-                                   dir=path.parent)
-    except OSError as e:
-        raise EmsError(f"cannot write {path}: {e.strerror}; choose a folder you can write to.") \
-            from None
-    os.close(fd)
-    mask = os.umask(0)
-    os.umask(mask)
-    try:
-        os.chmod(tmp, 0o666 & ~mask)  # mkstemp makes it private; give it a normal file's mode
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """``write(tmp)`` to a temporary file beside ``path``, then rename it onto ``path``."""
+    with atomic_output(path, tuple(suffixes)) as tmp:
+        write(tmp)
+    return Path(path)
 
 
 def _write_mp4(scene: _Scene, tmp: Path, fps: float) -> None:
