@@ -42,8 +42,8 @@ def mmm_to_smpl(joints: np.ndarray) -> np.ndarray:
 
     Direct correspondences are :data:`MMM_FOR_SMPL`. MMM has no spine2 and no collars:
     spine2 is the midpoint of BP and BT; each collar is the centroid of BT (spine3), BLN (neck)
-    and that side's shoulder (on HumanML3D's SMPL joints that centroid lies within about 3 cm of
-    the real collar). Sources disagree on which side is which (HumanML3D's code calls joint 11
+    and that side's shoulder (the best such weights on HumanML3D's SMPL joints; it stays within
+    about 5 cm of the real collar, which shrugs on its own). Sources disagree on which side is which (HumanML3D's code calls joint 11
     ``r_hip``, the MMM names call it ``LH``), so the sides are checked on the body itself: the
     left side is where ``up x forward`` points, with up = neck - root and forward = ankle -> toes.
     """
