@@ -23,6 +23,7 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
+from ems.data.bandai import resolve_data_dir
 from ems.data.bvh import read_bvh
 from ems.views import Panel, render_frames, render_video
 
@@ -51,12 +52,13 @@ def timed(fn, repeats: int) -> list[float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--data-dir", default="/work/shared/data/bandai-namco")
+    ap.add_argument("--data-dir", help="the Bandai-Namco folder (default: $EMS_DATA_DIR)")
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--size", type=int, default=360)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "render_speed.json"))
     args = ap.parse_args()
+    args.data_dir = resolve_data_dir(args.data_dir)
     walk, fps = load(Path(args.data_dir), "walk", args.frames)
     wave, _ = load(Path(args.data_dir), "wave", args.frames)
     runs = []

@@ -96,10 +96,12 @@ def load_amass(path, fps: float | None = None, *, body_model=None) -> Motion:
     if not (np.isfinite(poses[:, :BODY_POSE]).all() and np.isfinite(trans).all()):
         raise EmsError(f"{path}: 'poses' or 'trans' holds NaN or infinite values.")
     T = len(poses)
-    rotations = Rotation.from_rotvec(poses[:, :BODY_POSE].reshape(-1, 3)).as_matrix().reshape(T, NUM_JOINTS, 3, 3)
+    rotations = Rotation.from_rotvec(poses[:, :BODY_POSE].reshape(-1, 3)).as_matrix()
+    rotations = rotations.reshape(T, NUM_JOINTS, 3, 3)
     rotations[:, 0] = Z_UP_TO_Y_UP @ rotations[:, 0]
     root = trans
     if body_model is not None:
-        root = trans + pelvis_offset(body_model, d.get("betas", np.zeros(0)), _gender(d.get("gender", "neutral")))
+        gender = _gender(d.get("gender", "neutral"))
+        root = trans + pelvis_offset(body_model, d.get("betas", np.zeros(0)), gender)
     m = Motion(rotations, root @ Z_UP_TO_Y_UP.T, fps=rate, name=path.stem)
     return m if fps is None else m.resample(fps)

@@ -55,7 +55,8 @@ class Babel:
                 data = json.loads(p.read_text(encoding="utf-8"))
             except (ValueError, UnicodeDecodeError) as e:
                 raise EmsError(f"{p}: not a BABEL JSON file ({e}).") from None
-            if not isinstance(data, dict) or not all(isinstance(v, dict) and "feat_p" in v for v in data.values()):
+            if not isinstance(data, dict) or not all(isinstance(v, dict) and "feat_p" in v
+                                                     for v in data.values()):
                 raise EmsError(f"{p}: expected a dict keyed by babel_sid whose values have a 'feat_p'.")
             for sid, entry in data.items():
                 self.entries.setdefault(str(sid), entry)
@@ -68,7 +69,8 @@ class Babel:
         try:
             return self.entries[str(sid)]
         except KeyError:
-            raise DataNotFound(f"no BABEL sequence {sid!r} in the files given ({len(self.entries)} sequences).") from None
+            raise DataNotFound(f"no BABEL sequence {sid!r} in the files given "
+                               f"({len(self.entries)} sequences).") from None
 
     def labels(self, sid) -> list[Label]:
         """The frame labels (``frame_ann``), else the sequence labels over the whole ``dur``.

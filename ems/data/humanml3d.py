@@ -54,9 +54,9 @@ def mmm_to_smpl(joints: np.ndarray) -> np.ndarray:
     up = j[:, i["BLN"]] - j[:, i["root"]]
     fwd = j[:, i["LF"]] - j[:, i["LA"]] + j[:, i["RF"]] - j[:, i["RA"]]
     across = j[:, i["LH"]] - j[:, i["RH"]] + j[:, i["LS"]] - j[:, i["RS"]]
-    if (np.cross(up, fwd) * across).sum() < 0:  # "L" joints on the body's right: swap sides
-        i = {n: i[{"L": "R", "R": "L"}.get(n[0], n[0]) + n[1:]] if n[0] in "LR" else k
-             for n, k in i.items()}
+    if (np.cross(up, fwd) * across).sum() < 0:  # the "L" joints are on the body's right
+        other = {"L": "R", "R": "L"}
+        i = {n: i[other[n[0]] + n[1:]] if n[0] in other else k for n, k in i.items()}
     out = np.empty((len(j), 22, 3))
     for name, mmm in MMM_FOR_SMPL.items():
         out[:, JOINT_NAMES.index(name)] = j[:, i[mmm]]
@@ -150,6 +150,8 @@ class HumanML3D:
             raise EmsError(f"unknown dataset kind {kind!r}: choose one of {', '.join(KINDS)}")
         self.root, self.kind = Path(root).expanduser(), kind
         self.fps = KINDS[kind]["fps"]
+        if not self.root.is_dir():
+            raise DataNotFound(f"the {kind} folder {self.root} does not exist.")
         if not (self.root / "new_joints").is_dir():
             raise DataNotFound(f"{self.root} is not a HumanML3D-layout folder: it has no new_joints/ "
                                "folder (expected new_joints/{id}.npy, texts/{id}.txt, train.txt, ...).")
@@ -164,7 +166,8 @@ class HumanML3D:
         f = self.root / f"{split}.txt"
         if not f.is_file():
             raise DataNotFound(f"{self.root} has no {split}.txt, so its {split} split is unknown; "
-                               "copy the split files from the dataset release, or call names() for every clip.")
+                               "copy the split files from the dataset release, or call names() for "
+                               "every clip.")
         present = set(have)
         return [i for i in dict.fromkeys(line.strip() for line in f.read_text().splitlines())
                 if i and i in present]
@@ -177,7 +180,7 @@ class HumanML3D:
         j = _load(path, "joints file").astype(np.float64)
         want = KINDS[self.kind]["joints"]
         if j.ndim != 3 or j.shape[1:] != (want, 3) or len(j) < 1:
-            raise EmsError(f"{path}: expected ({'T'}, {want}, 3) joints for {self.kind}, got {j.shape}.")
+            raise EmsError(f"{path}: expected (T, {want}, 3) joints for {self.kind}, got {j.shape}.")
         return j
 
     def texts(self, id: str) -> list[Segment]:
