@@ -73,6 +73,7 @@ class Motion:
         if not fps > 0:
             raise ValueError(f"fps must be positive, got {fps}")
         self.fps = float(fps)
+        self._has_rotations = rotations is not None  # the primary form; views computed later don't change it
         self._skeleton = skeleton
         self.segments = as_segments(segments)
         self.name = name
@@ -116,14 +117,12 @@ class Motion:
     # -- views -----------------------------------------------------------------------------
     @property
     def has_rotations(self) -> bool:
-        return "rotations" in self.__dict__
+        """Was the motion made from rotations (True) or from joint positions alone (False)?"""
+        return self._has_rotations
 
     @property
     def num_frames(self) -> int:
-        for key in ("rotations", "joints"):
-            if key in self.__dict__:
-                return len(self.__dict__[key])
-        raise AssertionError  # pragma: no cover
+        return len(self.__dict__["rotations" if self._has_rotations else "joints"])
 
     @property
     def duration(self) -> float:
@@ -197,10 +196,13 @@ class Motion:
         if abs(fps - self.fps) < 1e-9:
             return self
         pos = resample_times(self.num_frames, self.fps, fps)
+        end = len(pos) / fps
+        segs = [Segment(s.text, s.start, min(s.end, end)) for s in self.segments if s.start < end]
         if self.has_rotations:
             q = interpolate_quats(self.quaternions, pos)
-            return self._replace(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps)
-        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps)
+            return self._replace(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps,
+                                 segments=segs)
+        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps, segments=segs)
 
     def crop(self, start: int, end: int | None = None) -> "Motion":
         """Frames ``start:end``, with segments clipped and shifted to the new start."""

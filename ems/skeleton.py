@@ -84,14 +84,39 @@ class Skeleton:
 DEFAULT_SKELETON = Skeleton(np.array(BANDAI_OFFSETS))
 
 
-def skeleton_from_joints(joints: np.ndarray, template: Skeleton = None) -> Skeleton:
-    """A rest skeleton for joint positions (F, 22, 3): the template's T-pose bone directions
-    with the median bone lengths measured in ``joints`` (for data that has no rotations)."""
+def skeleton_from_joints(joints: np.ndarray, template: Skeleton | None = None,
+                         iterations: int = 30) -> Skeleton:
+    """A rigid rest skeleton for joint positions (F, 22, 3), T-pose oriented like ``template``.
+
+    Bone lengths are the medians measured in ``joints``. Single bones keep the template's
+    T-pose directions (IK reproduces them whatever they are). Sibling bones (the pelvis's hips and
+    spine1, spine3's neck and collars) also need the right angles between them, which differ
+    from dataset to dataset: they are fitted by generalized Procrustes over the frames, then
+    turned as one rigid set to best match the template's directions, so "rest" still means the
+    template's T-pose.
+    """
     template = template or DEFAULT_SKELETON
     p = template.parents
     lengths = np.median(np.linalg.norm(joints[:, 1:] - joints[:, p[1:]], axis=-1), axis=0)
     dirs = template.offsets[1:] / np.linalg.norm(template.offsets[1:], axis=-1, keepdims=True)
-    return Skeleton(np.concatenate([np.zeros((1, 3)), dirs * lengths[:, None]]), p, template.names)
+    offsets = np.concatenate([np.zeros((1, 3)), dirs * lengths[:, None]])
+    for j in range(len(p)):
+        kids = np.flatnonzero(p == j)
+        if len(kids) < 2:
+            continue
+        seen = joints[:, kids] - joints[:, j:j + 1]  # (F, K, 3)
+        rest = offsets[kids].copy()
+        for _ in range(iterations):
+            r = _align(np.broadcast_to(rest, seen.shape), seen)  # rest -> seen, per frame
+            new = np.einsum("fba,fkb->fka", r, seen).mean(0)  # seen brought back to rest
+            new *= lengths[kids - 1, None] / np.maximum(np.linalg.norm(new, axis=-1, keepdims=True), 1e-12)
+            done = np.abs(new - rest).max() < 1e-9
+            rest = new
+            if done:
+                break
+        turn = _align(rest[None], offsets[kids][None])[0]  # the fitted set, T-pose oriented
+        offsets[kids] = rest @ turn.T
+    return Skeleton(offsets, p.copy(), template.names)
 
 
 def forward_kinematics(rotations, root, skeleton: Skeleton, return_global: bool = False):

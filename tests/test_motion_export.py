@@ -108,3 +108,15 @@ def test_local_joints_face_forward(walk):
     # in the body frame the left hip is on +x whichever way the body faces
     lj = walk.local_joints
     assert (lj[:, 1, 0] > 0).mean() > 0.95
+
+
+def test_a_joints_only_motion_stays_one(walk):
+    a, b = Motion(joints=walk.joints, fps=30), Motion(joints=walk.joints, fps=30)
+    b.rotations  # computing a view must not change what the motion is
+    assert not b.has_rotations
+    np.testing.assert_array_equal(a.resample(12.5).joints, b.resample(12.5).joints)
+
+
+def test_resampling_clips_segments_to_the_motion(walk):
+    low = walk.resample(12.5)
+    assert low.segments[-1].end <= low.duration + 1e-9

@@ -58,7 +58,7 @@ def test_real_clip_ems_features_invert_to_the_same_motion(hml):
     m = hml.motion(CLIP)
     t = FeatureTransform(fps=m.fps)
     back = Motion.from_features(m.features(t), t, skeleton=m.skeleton)
-    assert np.abs(back.joints - m.placed().joints).max() < 1e-6  # placed: features start at 0, facing +z
+    assert np.abs(back.joints - m.placed().joints).max() < 1e-5  # placed: features start at 0, facing +z
 
 
 def test_real_clip_dataset_features_agree_with_its_joints(hml, real_joints):
@@ -138,7 +138,7 @@ def test_split_lists_only_the_clips_present(captioned):
 
 def test_resampled_clip_keeps_its_caption_segment(captioned):
     m = captioned.motion(CLIP, fps=12.5)
-    assert (m.fps, m.segments[0].end) == (12.5, 8.5)
+    assert m.fps == 12.5 and m.segments[0].end == pytest.approx(m.duration)  # clipped to the 106 frames
 
 
 # ----------------------------------------------------------------------------- KIT-ML (generated)

@@ -130,8 +130,8 @@ def test_inverse_kinematics_reproduces_real_joints(clip):
 
 def test_joints_only_motion_gets_rotations_by_ik(clip):
     _, motion = clip
-    m = Motion(joints=motion.joints, fps=motion.fps)
-    assert np.abs(m.joints - forward_kinematics(m.rotations, m.root, m.skeleton)).max() < 0.02
+    m = Motion(joints=motion.joints, fps=motion.fps)  # skeleton fitted to the joints
+    assert np.abs(m.joints - forward_kinematics(m.rotations, m.root, m.skeleton)).max() < 1e-4
 
 
 def test_mirror_map_is_an_involution():

@@ -7,8 +7,9 @@ caption a line, ``caption#tokens#start#end`` (seconds; 0.0/0.0 = the whole clip)
 files ``train.txt`` / ``val.txt`` / ``test.txt``, one id a line.
 
 Motions come back as joints-only :class:`~ems.motion.Motion` objects on a skeleton fitted to the
-clip (:func:`fit_skeleton`), so rotations recovered by IK reproduce the joints. KIT's MMM joints
-are mapped onto SMPL-22 first (:data:`MMM_JOINTS`, :func:`mmm_to_smpl`).
+clip (:func:`ems.skeleton.skeleton_from_joints`), so rotations recovered by IK reproduce the joints. KIT's MMM joints
+are mapped onto SMPL-22 first (:data:`MMM_JOINTS`, :func:`mmm_to_smpl`); KIT-ML's release
+stores millimetres (its viewers put the camera ~2000 units away), turned into metres here.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ import numpy as np
 
 from ..errors import DataNotFound, EmsError
 from ..motion import Motion, Segment
-from ..skeleton import DEFAULT_SKELETON, JOINT_NAMES, Skeleton, _align
+from ..skeleton import JOINT_NAMES, skeleton_from_joints
 
 KINDS = {"humanml3d": dict(fps=20.0, joints=22, features=263),
          "kit": dict(fps=12.5, joints=21, features=251)}
@@ -42,10 +43,11 @@ def mmm_to_smpl(joints: np.ndarray) -> np.ndarray:
 
     Direct correspondences are :data:`MMM_FOR_SMPL`. MMM has no spine2 and no collars:
     spine2 is the midpoint of BP and BT; each collar is the centroid of BT (spine3), BLN (neck)
-    and that side's shoulder (the best such weights on HumanML3D's SMPL joints; it stays within
-    about 5 cm of the real collar, which shrugs on its own). Sources disagree on which side is which (HumanML3D's code calls joint 11
-    ``r_hip``, the MMM names call it ``LH``), so the sides are checked on the body itself: the
-    left side is where ``up x forward`` points, with up = neck - root and forward = ankle -> toes.
+    and that side's shoulder (the best such weights on HumanML3D's SMPL joints: within about
+    5 cm of the real collar, which also shrugs on its own). Sources disagree on which side is
+    which (HumanML3D's code calls joint 11 ``r_hip``, the MMM names call it ``LH``), so the
+    sides are checked on the body itself: the left is where ``up x forward`` points, with
+    up = neck - root and forward = ankle -> toes.
     """
     j = np.asarray(joints, dtype=np.float64)
     if j.ndim != 3 or j.shape[1:] != (21, 3):
@@ -64,39 +66,6 @@ def mmm_to_smpl(joints: np.ndarray) -> np.ndarray:
     for side, s in (("left", "LS"), ("right", "RS")):
         out[:, JOINT_NAMES.index(f"{side}_collar")] = (j[:, i["BT"]] + j[:, i["BLN"]] + j[:, i[s]]) / 3
     return out
-
-
-def fit_skeleton(joints: np.ndarray, template: Skeleton = DEFAULT_SKELETON, iterations: int = 30) -> Skeleton:
-    """A rigid rest skeleton for joint positions (F, 22, 3), T-pose oriented like ``template``.
-
-    Bone lengths are the medians measured in ``joints``. Single bones keep the template's
-    T-pose directions (IK reproduces them whatever they are). Sibling bones (the pelvis's hips and
-    spine1, spine3's neck and collars) also need the right angles between them, which differ
-    from dataset to dataset: they are fitted by generalized Procrustes over the frames, then
-    turned as one rigid set to best match the template's directions, so "rest" still means the
-    template's T-pose.
-    """
-    p = template.parents
-    lengths = np.median(np.linalg.norm(joints[:, 1:] - joints[:, p[1:]], axis=-1), axis=0)
-    dirs = template.offsets[1:] / np.linalg.norm(template.offsets[1:], axis=-1, keepdims=True)
-    offsets = np.concatenate([np.zeros((1, 3)), dirs * lengths[:, None]])
-    for j in range(len(p)):
-        kids = np.flatnonzero(p == j)
-        if len(kids) < 2:
-            continue
-        seen = joints[:, kids] - joints[:, j:j + 1]  # (F, K, 3)
-        rest = offsets[kids].copy()
-        for _ in range(iterations):
-            r = _align(np.broadcast_to(rest, seen.shape), seen)  # rest -> seen, per frame
-            new = np.einsum("fba,fkb->fka", r, seen).mean(0)  # seen brought back to rest
-            new *= lengths[kids - 1, None] / np.maximum(np.linalg.norm(new, axis=-1, keepdims=True), 1e-12)
-            done = np.abs(new - rest).max() < 1e-9
-            rest = new
-            if done:
-                break
-        turn = _align(rest[None], offsets[kids][None])[0]  # the fitted set, T-pose oriented
-        offsets[kids] = rest @ turn.T
-    return Skeleton(offsets, p.copy(), template.names)
 
 
 def _load(path: Path, what: str) -> np.ndarray:
@@ -206,7 +175,7 @@ class HumanML3D:
             segments = self.texts(id)[:1]
         except DataNotFound:
             segments = []
-        m = Motion(joints=j, fps=self.fps, skeleton=fit_skeleton(j), segments=segments, name=id)
+        m = Motion(joints=j, fps=self.fps, skeleton=skeleton_from_joints(j), segments=segments, name=id)
         return m if fps is None else m.resample(fps)
 
     def clip_features(self, id: str) -> np.ndarray:
