@@ -2,7 +2,7 @@
 
     ems data info     [--data-dir DIR] [--json]
     ems data prepare  [--data-dir DIR]
-    ems data preview  NAME | --sequence test:0  --out FILE.mp4|.gif [--data-dir DIR]
+    ems data preview  NAME | --sequence test:0  --out FILE.mp4|.gif [--timeline FILE.png] [--data-dir DIR]
     ems data export   NAME | --sequence test:0  --out FILE.bvh|.npz [--data-dir DIR]
 
 The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
@@ -45,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     prev = dsub.add_parser("preview", help="render a clip or a sequence to a stick-figure video")
     _add_target(prev, ".mp4 or .gif")
     prev.add_argument("--fps", type=float, default=30.0, help="video frame rate (default 30)")
+    prev.add_argument("--timeline", help="also write a timeline plot of the atomic actions (.png, .svg or .pdf)")
     exp = dsub.add_parser("export", help="export a clip or a sequence to .bvh or .npz")
     _add_target(exp, ".bvh, .bvh.gz or .npz")
     exp.add_argument("--fps", type=float, default=30.0, help="frame rate of the file (default 30)")
@@ -109,6 +110,11 @@ def cmd_preview(args) -> int:
     t = time.perf_counter()
     motion.resample(args.fps).render(out, caption=caption)
     print(f"wrote {out} ({motion.duration:.1f} s of motion, {time.perf_counter() - t:.1f} s to render)")
+    if args.timeline:
+        from .views import plot_timeline
+
+        plot_timeline(motion.segments, args.timeline, total=motion.duration, title=caption)
+        print(f"wrote {args.timeline}")
     return 0
 
 

@@ -185,7 +185,7 @@ class _PanelView:
                             fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", ec="none"))
         self.clock = fig.text((x0 + s - 8 * fs) / W, cur / 2 / H, "", ha="right", va="center",
                               fontsize=8 * fs, color="#555555")
-        self.maxchars = int((s - 75 * fs) / 5.8 / fs)
+        self.maxchars = int((s - 100 * fs) / 6.6 / fs)  # leave room for the clock on the right
         return [self.grid, self.shadow, self.lines, self.head, self.hi, self.playhead, self.now,
                 self.clock]
 
