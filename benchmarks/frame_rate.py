@@ -49,13 +49,13 @@ def main() -> None:
         errs, wrist_errs, kept = [], [], []
         for n, m in originals.items():
             back = m.resample(fps).resample(30.0)
-            k = back.num_frames
-            e = np.linalg.norm(back.joints - m.joints[:k], axis=-1)
+            k = min(back.num_frames, m.num_frames)
+            e = np.linalg.norm(back.joints[:k] - m.joints[:k], axis=-1)
             errs.append(e.ravel())
             if n in wrist:
                 w = wrist[n]
                 wrist_errs.append(e[:, w])
-                kept.append(oscillation(back.joints[:, w, 1], 30) / max(oscillation(m.joints[:k, w, 1], 30), 1e-9))
+                kept.append(oscillation(back.joints[:k, w, 1], 30) / max(oscillation(m.joints[:k, w, 1], 30), 1e-9))
         errs = np.concatenate(errs)
         results.append({
             "fps": fps, "joint_error_mean_m": float(errs.mean()), "joint_error_p99_m": float(np.percentile(errs, 99)),

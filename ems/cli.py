@@ -64,6 +64,8 @@ def _target_motion(args):
         raise EmsError("give either a clip NAME or --sequence SPLIT:INDEX (not both, not neither)")
     if not (0 < args.fps <= 240):
         raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
+    if args.seed < 0:
+        raise EmsError(f"--seed must be 0 or more, got {args.seed}")
     ds = _dataset(args)
     if args.name:
         from .text import describe
@@ -88,10 +90,12 @@ def cmd_info(args) -> int:
     print(f"clip length: min {s['clip_seconds']['min']} s, mean {s['clip_seconds']['mean']} s, "
           f"max {s['clip_seconds']['max']} s")
     print("splits:  " + ", ".join(f"{k} {v} ({s['split_seconds'][k] / 60:.0f} min)" for k, v in s["splits"].items()))
-    for title, key in (("contents", "contents"), ("styles", "styles")):
-        print(f"{title}:")
+    for key in ("contents", "styles"):
+        print(f"{key}:{'clips':>43s}  minutes")
         for k, v in s[key].items():
-            print(f"  {k:40s} {v:5d}")
+            print(f"  {k:40s} {v:5d}  {s[key[:-1] + '_seconds'][k] / 60:7.1f}")
+    for problem in s["unreadable"]:
+        print(f"skipped an unreadable clip: {problem}")
     print(s["license"])
     return 0
 
@@ -105,7 +109,11 @@ def cmd_prepare(args) -> int:
 
 
 def cmd_preview(args) -> int:
-    out = Path(args.out)
+    from .io import check_output_path
+
+    out = check_output_path(args.out, (".mp4", ".gif"))  # before any work: a typo costs nothing
+    if args.timeline:
+        check_output_path(args.timeline, (".png", ".svg", ".pdf"))
     motion, caption = _target_motion(args)
     t = time.perf_counter()
     motion.resample(args.fps).render(out, caption=caption)
@@ -119,15 +127,13 @@ def cmd_preview(args) -> int:
 
 
 def cmd_export(args) -> int:
-    out = Path(args.out)
+    from .export import MOTION_SUFFIXES
+    from .io import check_output_path
+
+    out = check_output_path(args.out, MOTION_SUFFIXES)
     motion, _ = _target_motion(args)
     motion = motion.resample(args.fps)
-    if out.name.lower().endswith(".npz"):
-        motion.to_npz(out)
-    elif out.name.lower().endswith((".bvh", ".bvh.gz")):
-        motion.to_bvh(out)
-    else:
-        raise EmsError(f"cannot export to {out}: the file name must end in .bvh, .bvh.gz or .npz")
+    motion.to_npz(out) if out.name.lower().endswith(".npz") else motion.to_bvh(out)
     print(f"wrote {out} ({motion.num_frames} frames at {motion.fps:g} fps)")
     return 0
 

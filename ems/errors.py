@@ -18,7 +18,11 @@ class BvhError(EmsError):
         self.path = str(path)
         self.line = line
         where = f"{self.path}, line {line}" if line is not None else self.path
+        self.message = message
         super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):  # picklable, so that worker processes can report it
+        return (type(self), (self.path, self.message, self.line))
 
 
 class DataNotFound(EmsError):

@@ -16,8 +16,10 @@ key                shape / dtype                    meaning
 =================  ===============================  ==========================================
 
 ``.bvh``: the SMPL-22 hierarchy in centimetres with a T-pose rest, the root with 6 channels
-and every other joint with 3 (``Zrotation Xrotation Yrotation``), y up, facing +z; it imports
+and every other joint with 3 rotation channels, y up, facing +z; it imports
 into Blender (File > Import > Motion Capture) and reads back through :func:`ems.data.bvh.read_bvh`.
+Each joint's Euler order puts its bone axis in the middle (the root: heading first), and every
+channel is unwrapped over time, so no channel jumps by 360 degrees or through gimbal lock.
 BVH has no place for action texts: keep the ``.npz`` (or the JSON timeline) for those.
 """
 from __future__ import annotations
@@ -30,25 +32,21 @@ import numpy as np
 
 from .data.bvh import Bvh, read_bvh, write_bvh
 from .errors import EmsError
-from .io import atomic_write_bytes
+from .io import atomic_write_bytes, check_output_path
 from .motion import Motion, Segment
 from .skeleton import JOINT_NAMES, PARENTS, Skeleton
 
 NPZ_KEYS = ("joints", "fps", "joint_names", "segments")
+NPZ_SUFFIXES, BVH_SUFFIXES = (".npz",), (".bvh", ".bvh.gz")
+MOTION_SUFFIXES = NPZ_SUFFIXES + BVH_SUFFIXES
 SEGMENT_DTYPE = np.dtype([("text", "U512"), ("start", "f8"), ("end", "f8")])
 _END_SITES_CM = {"head": (0, 10, 0), "left_wrist": (8, 0, 0), "right_wrist": (-8, 0, 0),
                  "left_foot": (0, 0, 5), "right_foot": (0, 0, 5)}
 
 
-def _check_suffix(path: Path, allowed: tuple[str, ...]) -> None:
-    if path.suffix.lower() not in allowed:
-        raise EmsError(f"cannot write {path}: the file name must end in {' or '.join(allowed)}")
-
-
 def save_npz(path, motion: Motion) -> Path:
     """Write ``motion`` in the ``.npz`` contract above (atomically)."""
-    path = Path(path)
-    _check_suffix(path, (".npz",))
+    path = check_output_path(path, NPZ_SUFFIXES)
     segs = np.array([(s.text, s.start, s.end) for s in motion.segments], dtype=SEGMENT_DTYPE)
     arrays = dict(joints=motion.joints.astype(np.float32), fps=np.float64(motion.fps),
                   joint_names=np.array(JOINT_NAMES), segments=segs,
@@ -87,6 +85,20 @@ def load_npz(path) -> Motion:
         raise EmsError(f"{path} has malformed motion arrays ({e})") from None
 
 
+def _rotation_channels(order: str) -> tuple[str, ...]:
+    return tuple(f"{axis}rotation" for axis in order)
+
+
+def euler_order_for_bone(skeleton: Skeleton, j: int) -> str:
+    """An Euler order whose middle axis is joint j's bone axis (its child's rest offset, or its
+    own for a leaf). Twist about a bone is small, so the middle angle stays far from +-90
+    degrees and a bending knee or a raised arm never meets gimbal lock."""
+    kids = np.flatnonzero(skeleton.parents == j)
+    bone = skeleton.offsets[kids[0]] if len(kids) else skeleton.offsets[j]
+    axis = "XYZ"[int(np.argmax(np.abs(bone)))]
+    return {"X": "ZXY", "Y": "XYZ", "Z": "XZY"}[axis]
+
+
 def motion_to_bvh(motion: Motion) -> Bvh:
     """The SMPL-22 BVH (centimetres) of a motion."""
     F = motion.num_frames
@@ -94,8 +106,8 @@ def motion_to_bvh(motion: Motion) -> Bvh:
     offsets[0] = 0.0
     positions = np.broadcast_to(offsets, (F, len(JOINT_NAMES), 3)).copy()
     positions[:, 0] = motion.root * 100.0
-    channels = [("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation")] + \
-               [("Zrotation", "Xrotation", "Yrotation")] * (len(JOINT_NAMES) - 1)
+    channels = [("Xposition", "Yposition", "Zposition") + _rotation_channels("YXZ")] + \
+               [_rotation_channels(euler_order_for_bone(motion.skeleton, j)) for j in range(1, len(JOINT_NAMES))]
     ends = {JOINT_NAMES.index(n): np.array(v, dtype=float) for n, v in _END_SITES_CM.items()}
     return Bvh(list(JOINT_NAMES), PARENTS.copy(), offsets, channels, 1.0 / motion.fps,
                motion.rotations.copy(), positions, ends)
@@ -103,9 +115,7 @@ def motion_to_bvh(motion: Motion) -> Bvh:
 
 def save_bvh(path, motion: Motion, fps: float | None = None) -> Path:
     """Write ``motion`` as an SMPL-22 BVH (resampled with slerp to ``fps`` if given)."""
-    path = Path(path)
-    if not (path.suffix.lower() == ".bvh" or path.name.lower().endswith(".bvh.gz")):
-        raise EmsError(f"cannot write {path}: the file name must end in .bvh or .bvh.gz")
+    path = check_output_path(path, BVH_SUFFIXES)
     if fps is not None:
         motion = motion.resample(fps)
     return write_bvh(path, motion_to_bvh(motion))

@@ -10,21 +10,31 @@ from typing import Iterator
 from .errors import EmsError
 
 
+def check_output_path(path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """Raise a clear :class:`EmsError` unless ``path`` names a file that can be written here:
+    not a folder, ending in one of ``suffixes`` (lower case, with the dot), in an existing folder.
+    Callers check before expensive work, so that a typo costs nothing."""
+    path = Path(path)
+    if str(path) in ("", "."):
+        raise EmsError("no output file given")
+    if path.is_dir():
+        raise EmsError(f"{path} is a directory; give a file name to write to.")
+    if suffixes and not any(path.name.lower().endswith(s) for s in suffixes):
+        raise EmsError(f"cannot write {path}: the file name must end in {' or '.join(suffixes)}.")
+    if not path.parent.is_dir():
+        raise EmsError(f"cannot write {path}: the folder {path.parent} does not exist; create it first.")
+    return path
+
+
 @contextmanager
 def atomic_output(path, suffixes: tuple[str, ...] | None = None) -> Iterator[Path]:
     """Yield a temporary file beside ``path``; on success rename it onto ``path``.
 
     A reader never sees a half-written file, and a failed write leaves the old file as it was
-    and no temporary file behind. ``suffixes`` (lower case, with the dot) restricts the name.
+    and no temporary file behind.
     """
-    path = Path(path)
-    if path.is_dir():
-        raise EmsError(f"{path} is a directory; give a file name to write to.")
-    if suffixes and not any(path.name.lower().endswith(s) for s in suffixes):
-        raise EmsError(f"cannot write {path}: the file name must end in {' or '.join(suffixes)}.")
+    path = check_output_path(path, suffixes)
     parent = path.parent
-    if not parent.is_dir():
-        raise EmsError(f"cannot write {path}: the folder {parent} does not exist; create it first.")
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + path.suffix, dir=parent)
     except OSError as e:

@@ -26,6 +26,11 @@ from .skeleton import DEFAULT_SKELETON, NUM_JOINTS, Skeleton, forward_kinematics
     inverse_kinematics, skeleton_from_joints
 
 
+def same_rate(a: float, b: float) -> bool:
+    """Frame rates equal up to the rounding of a file's frame time."""
+    return abs(a - b) <= 1e-5 * max(a, b)
+
+
 @dataclass(frozen=True)
 class Segment:
     """An atomic action of a motion: its text and its time span in seconds."""
@@ -43,9 +48,10 @@ class Segment:
 
 
 def as_segments(items: Iterable) -> tuple[Segment, ...]:
-    """Segments from Segment objects or (text, start, end) tuples."""
-    return tuple(s if isinstance(s, Segment) else Segment(str(s[0]), float(s[1]), float(s[2]))
-                 for s in items)
+    """Segments from Segment-like objects (``.text``, ``.start``, ``.end``) or (text, start, end) tuples."""
+    return tuple(s if isinstance(s, Segment) else
+                 Segment(str(s.text), float(s.start), float(s.end)) if hasattr(s, "text") else
+                 Segment(str(s[0]), float(s[1]), float(s[2])) for s in items)
 
 
 class Motion:
@@ -157,10 +163,6 @@ class Motion:
         return continuous_quats(matrix_to_quat(self.rotations))
 
     @cached_property
-    def global_rotations(self) -> np.ndarray:
-        return forward_kinematics(self.rotations, self.root, self.skeleton, return_global=True)[1]
-
-    @cached_property
     def heading(self) -> np.ndarray:
         """Where the body faces, per frame: the pelvis's yaw (radians, unwrapped), low-pass
         filtered as in :mod:`ems.features` so that the stride's sway does not swing it."""
@@ -183,7 +185,7 @@ class Motion:
         cached = self.__dict__.get("_features")
         if cached is not None and cached[0] is transform:
             return cached[1]
-        if abs(transform.fps - self.fps) > 1e-9:
+        if not same_rate(transform.fps, self.fps):
             raise EmsError(f"this motion is at {self.fps:g} fps but the feature transform expects "
                            f"{transform.fps:g} fps: call motion.resample({transform.fps:g}) first")
         f = transform.features(self.rotations, self.root)
@@ -193,7 +195,7 @@ class Motion:
     # -- editing ---------------------------------------------------------------------------
     def resample(self, fps: float) -> "Motion":
         """The same motion at another frame rate: slerp for rotations, linear for positions."""
-        if abs(fps - self.fps) < 1e-9:
+        if same_rate(fps, self.fps):
             return self
         pos = resample_times(self.num_frames, self.fps, fps)
         end = len(pos) / fps

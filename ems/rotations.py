@@ -20,9 +20,9 @@ def sixd_to_matrix(d6):
     """Gram-Schmidt of the two 3-vectors in (..., 6) to a rotation matrix (..., 3, 3)."""
     if isinstance(d6, np.ndarray):
         a1, a2 = d6[..., :3], d6[..., 3:]
-        b1 = a1 / np.linalg.norm(a1, axis=-1, keepdims=True)
+        b1 = a1 / np.maximum(np.linalg.norm(a1, axis=-1, keepdims=True), 1e-12)
         a2 = a2 - (b1 * a2).sum(-1, keepdims=True) * b1
-        b2 = a2 / np.linalg.norm(a2, axis=-1, keepdims=True)
+        b2 = a2 / np.maximum(np.linalg.norm(a2, axis=-1, keepdims=True), 1e-12)
         return np.stack([b1, b2, np.cross(b1, b2)], axis=-1)
     import torch
 
@@ -41,9 +41,13 @@ def rot_y(angle) -> np.ndarray:
 
 
 def heading_of(rot: np.ndarray) -> np.ndarray:
-    """Heading angle (radians) of rotations (..., 3, 3): where they send +z, in the ground plane."""
-    fwd = rot[..., :, 2]
-    return np.arctan2(fwd[..., 0], fwd[..., 2])
+    """Heading angle (radians) of rotations (..., 3, 3): where they send +z (forward), in the
+    ground plane. Forward is estimated twice, from the rotated +z and from the rotated +x (left)
+    turned a quarter right, and the two are summed: each weighs by how horizontal it is, so the
+    heading stays defined when the body pitches or rolls by 90 degrees (lying, crawling)."""
+    fwd_x = rot[..., 0, 2] - rot[..., 2, 0]
+    fwd_z = rot[..., 2, 2] + rot[..., 0, 0]
+    return np.arctan2(fwd_x, fwd_z)
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -94,13 +98,13 @@ def slerp(q0: np.ndarray, q1: np.ndarray, t) -> np.ndarray:
 def resample_times(num_frames: int, src_fps: float, dst_fps: float) -> np.ndarray:
     """Source-frame positions (fractional) of the frames of a resampling to ``dst_fps``.
 
-    The first frame is kept, frames are spaced 1/dst_fps seconds apart, and none goes past the
-    last source frame: a clip of duration d = (F-1)/src_fps gets floor(d * dst_fps) + 1 frames.
+    Each frame lasts 1/fps, so a motion of F frames lasts F/src_fps seconds and keeps that
+    duration: it gets round(F * dst_fps / src_fps) frames, spaced 1/dst_fps apart from the first,
+    holding the last source frame where the new frames run past it.
     """
     if num_frames < 1:
         raise ValueError("cannot resample an empty motion")
-    duration = (num_frames - 1) / src_fps
-    count = int(np.floor(duration * dst_fps + 1e-6)) + 1
+    count = max(1, int(round(num_frames * dst_fps / src_fps)))
     return np.minimum(np.arange(count) * (src_fps / dst_fps), num_frames - 1)
 
 

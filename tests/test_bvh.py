@@ -158,3 +158,18 @@ def test_not_a_bvh(tmp_path):
 def test_missing_file(tmp_path):
     with pytest.raises(BvhError, match="no such file"):
         read_bvh(tmp_path / "nothing.bvh")
+
+
+def test_rounded_frame_time_means_a_round_rate(walk, tmp_path):
+    assert walk.frame_time == pytest.approx(0.0333333) and walk.fps == 30.0
+    assert read_bvh(write_bvh(tmp_path / "w.bvh", walk)).fps == 30.0
+
+
+def test_joint_without_channels_is_written_with_channels_0(tmp_path):
+    path = tmp_path / "hand.bvh"
+    path.write_text(HAND_MADE)
+    b = read_bvh(path)
+    b.channels[1] = ()
+    text = (write_bvh(tmp_path / "none.bvh", b)).read_text()
+    assert "CHANNELS 0" in text
+    assert read_bvh(tmp_path / "none.bvh").channels[1] == ()

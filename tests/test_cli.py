@@ -78,7 +78,7 @@ def test_unwritable_output_is_one_clear_error(bandai_dir, tmp_path):
 
 def test_wrong_output_type(bandai_dir, tmp_path):
     r = run("data", "export", "dataset-1_bow_happy_001", "--out", tmp_path / "bow.txt", "--data-dir", bandai_dir)
-    assert r.returncode == 2 and ".bvh, .bvh.gz or .npz" in r.stderr
+    assert r.returncode == 2 and "must end in .npz or .bvh or .bvh.gz" in r.stderr
 
 
 def test_corrupt_clip_names_the_file_and_line(bandai_dir, tmp_path):
@@ -114,3 +114,31 @@ def test_preview_of_a_sequence(bandai_dir, tmp_path, cache_dir):
             "--cache-dir", cache_dir, "--fps", 10)
     assert r.returncode == 0, r.stderr
     assert out.read_bytes()[:3] == b"GIF"
+
+
+def test_bad_seed_and_odd_digits(bandai_dir, tmp_path):
+    for args in (["--sequence", "test:0", "--seed", "-1"], ["--sequence", "test:²"], ["--sequence", "test:٣"]):
+        r = run("data", "export", *args, "--out", tmp_path / "x.npz", "--data-dir", bandai_dir)
+        assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+
+
+def test_output_is_checked_before_any_work(bandai_dir, tmp_path):
+    cache = tmp_path / "cache"
+    r = run("data", "preview", "--sequence", "test:0", "--out", tmp_path / "missing" / "x.mp4",
+            "--data-dir", bandai_dir, "--cache-dir", cache)
+    assert r.returncode == 2 and "does not exist" in r.stderr
+    assert not cache.exists()  # failed before preparing anything
+    r = run("data", "preview", "dataset-2_walk_normal_001", "--out", tmp_path / "x.mp4",
+            "--timeline", tmp_path / "x.jpg", "--data-dir", bandai_dir)
+    assert r.returncode == 2 and not (tmp_path / "x.mp4").exists()
+
+
+def test_prepare_reports_a_broken_clip(bandai_dir, tmp_path):
+    root = tmp_path / "data" / "Bandai-Namco-Research-Motiondataset-2" / "data"
+    root.mkdir(parents=True)
+    for p in sorted(D2.glob("dataset-2_run_*.bvh.gz"))[:12]:
+        shutil.copy(p, root)
+    victim = sorted(root.iterdir())[3]
+    victim.write_bytes(victim.read_bytes()[:2000])
+    r = run("data", "prepare", "--data-dir", tmp_path / "data", "--cache-dir", tmp_path / "cache")
+    assert r.returncode == 2 and victim.name in r.stderr and "Traceback" not in r.stderr

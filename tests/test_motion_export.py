@@ -89,8 +89,8 @@ def test_corrupt_npz_gives_a_clear_error(tmp_path):
 def test_resample_keeps_duration_and_path(walk):
     low = walk.resample(12.5)
     assert abs(low.duration - walk.duration) < 2 / 12.5
-    path = lambda m: np.linalg.norm(np.diff(m.root[:, [0, 2]], axis=0), axis=1).sum()
-    assert path(low) == pytest.approx(path(walk), rel=0.02)
+    np.testing.assert_allclose(low.root[-1], walk.root[-1], atol=0.1)  # within one 12.5 fps frame of the end
+    np.testing.assert_allclose(low.root[0], walk.root[0])
 
 
 def test_crop_clips_and_shifts_segments(walk):
@@ -120,3 +120,27 @@ def test_a_joints_only_motion_stays_one(walk):
 def test_resampling_clips_segments_to_the_motion(walk):
     low = walk.resample(12.5)
     assert low.segments[-1].end <= low.duration + 1e-9
+
+
+def test_bvh_channels_never_jump(dataset, prepared, tmp_path):
+    # a sequence with runs and turns: knees bend past 90 degrees and the heading goes round
+    from ems.data.sequences import SequenceBuilder
+
+    m = SequenceBuilder(dataset, prepared, "test").build(1).motion.resample(30)
+    bvh = read_bvh(m.to_bvh(tmp_path / "seq.bvh"))
+    from ems.data.bvh import bvh_text
+
+    values = np.loadtxt(bvh_text(bvh).split("Frame Time:")[1].splitlines()[1:])
+    rot_cols = [i for i, c in enumerate(c for chans in _hierarchy_channels(bvh) for c in chans) if "rotation" in c]
+    assert np.abs(np.diff(values[:, rot_cols], axis=0)).max() < 45  # degrees per frame at 30 fps
+    np.testing.assert_allclose(load_motion(tmp_path / "seq.bvh").joints, m.joints, atol=1e-5)
+
+
+def _hierarchy_channels(bvh):
+    """Channels in the order the file lists joints (depth first)."""
+    order, stack = [], [int(np.flatnonzero(bvh.parents < 0)[0])]
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(np.flatnonzero(bvh.parents == j).tolist()))
+    return [bvh.channels[j] for j in order]

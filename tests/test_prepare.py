@@ -98,3 +98,40 @@ def test_data_folder_is_never_written(small_copy, tmp_path):
     before = sorted(p.name for p in small_copy.rglob("*"))
     BandaiNamco(small_copy, cache_dir=tmp_path / "cache").prepared(workers=1)
     assert sorted(p.name for p in small_copy.rglob("*")) == before
+
+
+def test_a_broken_clip_stops_a_parallel_run_with_its_name(bandai_dir, tmp_path):
+    root = tmp_path / "data" / "Bandai-Namco-Research-Motiondataset-2"
+    (root / "data").mkdir(parents=True)
+    names = sorted(p.name[:-7] for p in D2.glob("dataset-2_walk_*.bvh.gz"))[:11]
+    for n in names:  # enough clips for the process pool
+        shutil.copy(D2 / f"{n}.bvh.gz", root / "data")
+    broken = root / "data" / f"{names[5]}.bvh.gz"
+    broken.write_bytes(broken.read_bytes()[:3000])
+    from ems.errors import BvhError
+
+    with pytest.raises(BvhError, match=f"{names[5]}.bvh.gz: the gzip stream is broken or truncated"):
+        BandaiNamco(tmp_path / "data", cache_dir=tmp_path / "cache").prepared(workers=2)
+
+
+def test_truncated_cache_is_rebuilt(small_copy, tmp_path, count_preparations):
+    ds = BandaiNamco(small_copy, cache_dir=tmp_path / "cache")
+    ds.prepared(workers=1)
+    (cache_file,) = (tmp_path / "cache").glob("*.npz")
+    cache_file.write_bytes(cache_file.read_bytes()[:5000])
+    assert len(ds.prepared(workers=1)) == 4 and len(count_preparations) == 8
+
+
+def test_unusable_cache_folder_is_one_clear_error(small_copy, tmp_path):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    from ems.errors import EmsError
+
+    with pytest.raises(EmsError, match="cannot create the cache folder"):
+        BandaiNamco(small_copy, cache_dir=blocker / "cache").prepared(workers=1)
+
+
+def test_a_subset_folder_keeps_its_own_cache(small_copy, tmp_path, dataset, prepared):
+    BandaiNamco(small_copy, cache_dir=dataset.cache_dir).prepared(workers=1)
+    again = dataset.prepared()  # the full set's cache file is untouched
+    assert len(again) == len(prepared)

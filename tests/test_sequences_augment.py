@@ -117,3 +117,31 @@ def test_speed_ratio_must_be_positive(dataset):
     m = dataset.motion("dataset-2_walk_normal_001", fps=12.5)
     with pytest.raises(EmsError, match="positive"):
         change_speed(m, 0.0)
+
+
+def test_tiny_split_still_builds(dataset, prepared):
+    class Few:  # a data folder with only a handful of clips in the split
+        clips = dataset.clips
+
+        def names(self, split=None):
+            return dataset.names(split="val")[:3]
+
+    builder = SequenceBuilder(Few(), prepared, "val")
+    assert all(len(builder.spec(i).clips) <= 3 for i in range(10))
+
+
+def test_no_content_twice_in_a_row(test_builder, dataset):
+    for i in range(30):
+        contents = [dataset.clips[c].content for c in test_builder.spec(i).clips]
+        assert all(a != b for a, b in zip(contents, contents[1:]))
+
+
+def test_a_run_slows_down_into_a_standing_action(dataset, prepared):
+    from ems.data.sequences import join_features
+
+    run = prepared.clip_features("dataset-2_run_active_010")
+    stand = prepared.clip_features("dataset-2_raise-up-left-hand_normal_001")
+    f, _ = join_features([run, stand], ["runs", "raises the left hand"], prepared.fps, 0.3)
+    decel = lambda x: -np.diff(np.linalg.norm(x[:, 1:3], axis=1)).min() * prepared.fps  # m/s^2
+    # no harder than the strides inside the run itself (a fixed 0.3 s fade measured 14.9 m/s^2 here)
+    assert decel(f) < 1.25 * decel(run)

@@ -137,3 +137,11 @@ def test_joints_only_motion_gets_rotations_by_ik(clip):
 def test_mirror_map_is_an_involution():
     assert (MIRROR[MIRROR] == np.arange(22)).all()
     assert MIRROR[joint("left_wrist")] == joint("right_wrist") and MIRROR[joint("head")] == joint("head")
+
+
+def test_heading_survives_lying_down():
+    from ems.rotations import heading_of
+
+    lying = rot_y(0.7) @ np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # pitched 90 deg: +z points up
+    assert heading_of(lying) == pytest.approx(0.7)
+    assert heading_of(rot_y(np.array([2.5, -1.0]))) == pytest.approx([2.5, -1.0])

@@ -30,7 +30,6 @@ LICENSE_NOTE = ("Bandai-Namco Research Motion datasets: CC BY-NC 4.0 (non-commer
                 "Kobayashi et al., arXiv:2306.08861). Models trained on them inherit these terms.")
 SPLITS = ("train", "val", "test")
 TEST_FRACTION, VAL_FRACTION = 0.1, 0.1
-SOURCE_FPS = 30.0
 
 
 def split_of(name: str) -> str:
@@ -50,6 +49,8 @@ def resolve_data_dir(data_dir: str | os.PathLike | None = None) -> Path:
     if data_dir is None:
         raise DataNotFound(f"No motion data folder given. {hint}")
     path = Path(data_dir).expanduser()
+    if path.exists() and not path.is_dir():
+        raise DataNotFound(f"The data folder {path} (from {how}) is a file, not a folder. {hint}")
     if not path.is_dir():
         raise DataNotFound(f"The data folder {path} (from {how}) does not exist. {hint}")
     return path
@@ -160,8 +161,9 @@ class BandaiNamco:
         """The clip retargeted onto the SMPL-22 skeleton, at 30 fps or resampled to ``fps``."""
         from .retarget import retarget
 
-        rotations, root, skeleton = retarget(self.bvh(name))
-        m = Motion(rotations, root, fps=SOURCE_FPS, skeleton=skeleton, name=name)
+        bvh = self.bvh(name)
+        rotations, root, skeleton = retarget(bvh)
+        m = Motion(rotations, root, fps=bvh.fps, skeleton=skeleton, name=name)
         return m if fps is None else m.resample(fps)
 
     def prepared(self, fps: float | None = None, workers: int | None = None, progress: bool = False):
@@ -174,21 +176,31 @@ class BandaiNamco:
     # -- summary ---------------------------------------------------------------------------
     def summary(self) -> dict:
         """Counts per dataset / content / style / split and durations (from the BVH headers)."""
-        durations = {}
+        durations, unreadable = {}, []
         for name, c in self.clips.items():
-            frames, frame_time = read_bvh_header(c.path)
+            try:
+                frames, frame_time = read_bvh_header(c.path)
+            except EmsError as e:
+                unreadable.append(str(e))
+                continue
             durations[name] = frames * frame_time
+        if not durations:
+            raise DataNotFound(f"none of the {len(self.clips)} clips under {self.root} can be read: {unreadable[0]}")
         d = np.array(list(durations.values()))
-        by = lambda key: dict(sorted(Counter(key(c) for c in self.clips.values()).items()))
-        seconds = lambda key: {k: round(sum(durations[n] for n, c in self.clips.items() if key(c) == k), 1)
+        readable = [c for n, c in self.clips.items() if n in durations]
+        by = lambda key: dict(sorted(Counter(key(c) for c in readable).items()))
+        seconds = lambda key: {k: round(sum(durations[c.name] for c in readable if key(c) == k), 1)
                                for k in by(key)}
         return {
-            "data_dir": str(self.root), "clips": len(self.clips),
+            "data_dir": str(self.root), "clips": len(readable),
             "hours": round(d.sum() / 3600, 3),
             "clip_seconds": {"min": round(d.min(), 2), "mean": round(d.mean(), 2), "max": round(d.max(), 2)},
             "datasets": by(lambda c: c.dataset), "splits": by(lambda c: c.split),
             "split_seconds": seconds(lambda c: c.split),
             "contents": by(lambda c: f"{c.dataset}/{c.content}"),
+            "content_seconds": seconds(lambda c: f"{c.dataset}/{c.content}"),
             "styles": by(lambda c: f"{c.dataset}/{c.style}"),
+            "style_seconds": seconds(lambda c: f"{c.dataset}/{c.style}"),
+            "unreadable": unreadable,
             "license": LICENSE_NOTE,
         }

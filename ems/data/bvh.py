@@ -57,7 +57,9 @@ class Bvh:
 
     @property
     def fps(self) -> float:
-        return 1.0 / self.frame_time
+        """Frames per second, snapped to a simple fraction when the file rounded it
+        (``Frame Time: 0.0333333`` is 30 fps, not 30.00003)."""
+        return snap_fps(1.0 / self.frame_time)
 
     def euler_order(self, joint: int) -> str:
         """Intrinsic Euler order of a joint's rotation channels, e.g. ``"ZXY"`` (or ``""``)."""
@@ -78,6 +80,14 @@ class Bvh:
                 rot[:, j] = rot[:, p] @ self.rotations[:, j]
                 pos[:, j] = pos[:, p] + np.einsum("fab,fb->fa", rot[:, p], self.positions[:, j])
         return rot, pos
+
+
+def snap_fps(fps: float) -> float:
+    """``fps`` as the nearest fraction with a denominator <= 1001 if within 1e-4 of it."""
+    from fractions import Fraction
+
+    simple = float(Fraction(fps).limit_denominator(1001))
+    return simple if abs(simple - fps) <= 1e-4 * fps else fps
 
 
 # ----------------------------------------------------------------------------- reading
@@ -241,6 +251,8 @@ def read_bvh(path: str | os.PathLike) -> Bvh:
         fail("'Frames:' must be a whole number", i - 2)
     if not frame_time > 0:
         fail("'Frame Time:' must be positive", i - 1)
+    if num_frames == 0:
+        fail("the file has no frames", i - 2)
     first = i
     num_channels = sum(len(c) for c in channels)
     body = lines[first:first + num_frames]
@@ -309,8 +321,7 @@ def bvh_text(bvh: Bvh) -> str:
         out.append(f"{tab}{'ROOT' if bvh.parents[j] < 0 else 'JOINT'} {bvh.names[j]}")
         out.append(f"{tab}{{")
         out.append(f"{tab}\tOFFSET {fmt(bvh.offsets[j])}")
-        if bvh.channels[j]:
-            out.append(f"{tab}\tCHANNELS {len(bvh.channels[j])} {' '.join(bvh.channels[j])}")
+        out.append(f"{tab}\tCHANNELS {len(bvh.channels[j])} {' '.join(bvh.channels[j])}".rstrip())
         kids = _children(bvh.parents, j)
         for c in kids:
             joint(c, depth + 1)
@@ -328,7 +339,8 @@ def bvh_text(bvh: Bvh) -> str:
         euler = None
         if rot_chans:
             order = "".join(c[0] for c in rot_chans)
-            euler = Rotation.from_matrix(bvh.rotations[:, j]).as_euler(order, degrees=True)
+            euler = Rotation.from_matrix(bvh.rotations[:, j]).as_euler(order)
+            euler = np.degrees(np.unwrap(euler, axis=0))  # no 360-degree jumps between frames
         for c in chans:
             if c in _POSITION:
                 columns.append(bvh.positions[:, j, _POSITION.index(c)])
@@ -337,7 +349,7 @@ def bvh_text(bvh: Bvh) -> str:
     values = np.stack(columns, axis=1) if columns else np.zeros((bvh.num_frames, 0))
     buf = io.StringIO()
     np.savetxt(buf, values, fmt="%.6f", delimiter=" ")
-    out += ["MOTION", f"Frames: {bvh.num_frames}", f"Frame Time: {bvh.frame_time:.8f}"]
+    out += ["MOTION", f"Frames: {bvh.num_frames}", f"Frame Time: {bvh.frame_time:.10f}"]
     return "\n".join(out) + "\n" + buf.getvalue()
 
 
@@ -345,7 +357,7 @@ def write_bvh(path: str | os.PathLike, bvh: Bvh) -> Path:
     """Write ``bvh`` to ``path`` atomically (gzip-compressed if the name ends in ``.gz``)."""
     path = Path(path)
     data = bvh_text(bvh).encode("utf-8")
-    if path.suffix == ".gz":
+    if path.name.lower().endswith(".gz"):
         data = gzip.compress(data, mtime=0)
     atomic_write_bytes(path, data)
     return path

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import io
+import zipfile
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
@@ -29,7 +30,7 @@ from ..io import atomic_write_bytes
 from ..motion import Motion
 
 #: bump when retargeting, resampling or features change in a way the settings do not show
-PREPARE_VERSION = 1
+PREPARE_VERSION = 2
 
 
 def resolve_cache_dir(path: str | os.PathLike | None = None) -> Path:
@@ -84,8 +85,9 @@ def _prepare_one(args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     from .bvh import read_bvh
     from .retarget import retarget
 
-    rotations, root, skeleton = retarget(read_bvh(path))
-    m = Motion(rotations, root, fps=30.0, skeleton=skeleton).resample(fps)
+    bvh = read_bvh(path)
+    rotations, root, skeleton = retarget(bvh)
+    m = Motion(rotations, root, fps=bvh.fps, skeleton=skeleton).resample(fps)
     f = m.features(FeatureTransform(fps=fps))
     return m.quaternions.astype(np.float32), m.root.astype(np.float32), f.astype(np.float32)
 
@@ -101,6 +103,8 @@ def prepare(dataset, fps: float | None = None, workers: int | None = None,
     """Prepare every clip of a :class:`~ems.data.bandai.BandaiNamco`, reusing the cache."""
     fps = float(fps or MODEL_FPS)
     settings = _settings(fps)
+    # one cache file per data folder and settings: preparing a subset never wipes the full set
+    settings["data_dir"] = str(Path(dataset.root).resolve())
     key = hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
     folder = resolve_cache_dir(cache_dir)
     cache_file = folder / f"bandai-namco-{key}.npz"
@@ -115,7 +119,7 @@ def prepare(dataset, fps: float | None = None, workers: int | None = None,
                 q, r, f = z["quaternions"], z["root"], z["features"]
             for h, s, n in zip(c_hashes.tolist(), c_starts.tolist(), c_lengths.tolist()):
                 cached[h] = (q[s:s + n], r[s:s + n], f[s:s + n])
-        except (OSError, ValueError, KeyError, EOFError):
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
             cached = {}  # unreadable cache: rebuild it
     todo = [i for i, h in enumerate(hashes) if h not in cached]
     if todo:
@@ -130,20 +134,25 @@ def prepare(dataset, fps: float | None = None, workers: int | None = None,
         if progress:
             from tqdm import tqdm
 
-            iterator = tqdm(iterator, total=len(jobs), desc="preparing clips", unit="clip")
+            iterator = tqdm(iterator, total=len(jobs), desc="preparing clips", unit="clip",
+                            disable=None, mininterval=1.0)  # no bar when not on a terminal
         try:
             for i, result in zip(todo, iterator):
                 cached[hashes[i]] = result
         finally:
             if pool is not None:
-                pool.shutdown()
+                pool.shutdown(cancel_futures=True)  # an error stops the remaining clips
     lengths = np.array([len(cached[h][0]) for h in hashes], dtype=np.int64)
     starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
     quats = np.concatenate([cached[h][0] for h in hashes])
     root = np.concatenate([cached[h][1] for h in hashes])
     feats = np.concatenate([cached[h][2] for h in hashes])
     if todo or not cache_file.is_file() or len(cached) != len(set(hashes)):
-        folder.mkdir(parents=True, exist_ok=True)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise EmsError(f"cannot create the cache folder {folder} ({e.strerror}); set EMS_CACHE_DIR "
+                           "or --cache-dir to a folder you can write to") from None
         buf = io.BytesIO()
         np.savez(buf, names=np.array(names), hashes=np.array(hashes), starts=starts, lengths=lengths,
                  quaternions=quats, root=root, features=feats, settings=json.dumps(settings))

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..skeleton import JOINT_NAMES, Skeleton
+from ..skeleton import JOINT_NAMES, PARENTS, Skeleton
 from .bvh import Bvh
 
 CM = 0.01
@@ -101,9 +101,8 @@ def retarget(bvh: Bvh) -> tuple[np.ndarray, np.ndarray, Skeleton]:
         src = JOINT_MAP[name] or "Chest"  # spine3 turns with the chest
         smpl_glob[:, j] = glob[:, idx[src]] @ _tpose_frame(src).T
     local = np.empty_like(smpl_glob)
-    parents = Skeleton(np.zeros((22, 3))).parents
     local[:, 0] = smpl_glob[:, 0]
-    local[:, 1:] = np.swapaxes(smpl_glob[:, parents[1:]], -1, -2) @ smpl_glob[:, 1:]
+    local[:, 1:] = np.swapaxes(smpl_glob[:, PARENTS[1:]], -1, -2) @ smpl_glob[:, 1:]
     return local, pos[:, idx["Hips"]] * CM, smpl_skeleton(bvh)
 
 

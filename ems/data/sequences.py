@@ -2,9 +2,11 @@
 
 BABEL gives long motions with frame-level action labels; Bandai-Namco gives one action per
 clip. A sequence here is 2-8 clips of one split played one after another: each clip starts
-where the previous one ended (position and heading), with a short cross-fade of
-``blend_seconds`` so that the joins are motion a person could make rather than a jump cut
-(the connection net learns its transitions from these). Every atomic action gets a seeded
+where the previous one ended (position and heading), with a cross-fade of ``blend_seconds``
+plus the time needed to change speed at a plausible rate (a run slows down rather than
+stopping dead), so that the joins are motion a person could make rather than a jump cut (the
+connection net learns its transitions from these). The long set draws clips until it passes
+20 s. Every atomic action gets a seeded
 description of its clip's labels, and the sequence's segments carry texts and durations.
 
 Concatenation happens in feature space (:mod:`ems.features`): root velocities and heading
@@ -17,6 +19,7 @@ Sequence ``i`` of a split depends only on (split, i, seed) and the split's clip 
 """
 from __future__ import annotations
 
+import re
 import zlib
 from dataclasses import dataclass
 
@@ -28,6 +31,7 @@ from .bandai import SPLITS
 
 MIN_CLIP_SECONDS, MAX_CLIP_SECONDS = 1.0, 10.0
 LONG_SECONDS = 20.0
+MAX_TRANSITION_ACCEL = 3.0  # m/s^2: how fast a cross-fade may change the body's speed
 
 
 @dataclass(frozen=True)
@@ -62,7 +66,7 @@ class Sequence:
 def parse_sequence_id(text: str) -> tuple[str, int]:
     """``"test:0"`` -> ("test", 0); the kinds are the splits and "long"."""
     kind, _, index = str(text).partition(":")
-    if kind not in (*SPLITS, "long") or not index.isdigit():
+    if kind not in (*SPLITS, "long") or not re.fullmatch(r"[0-9]+", index):
         raise EmsError(f"a sequence is named SPLIT:INDEX with SPLIT one of {', '.join((*SPLITS, 'long'))}, "
                        f"e.g. test:0; got '{text}'")
     return kind, int(index)
@@ -86,27 +90,35 @@ class SequenceBuilder:
                      if n in lengths and MIN_CLIP_SECONDS <= lengths[n] / fps <= MAX_CLIP_SECONDS]
         if len(self.pool) < 2:
             raise EmsError(f"the {split} split has too few clips ({len(self.pool)}) to build sequences")
-        self._seconds = {n: lengths[n] / fps for n in self.pool}
 
     def spec(self, index: int) -> SequenceSpec:
+        """The recipe of sequence ``index``: clips drawn without repeats, never the same content
+        twice in a row (where the pool allows); the long set draws until it passes 20 s."""
         from ..text import describe
 
         if index < 0:
             raise EmsError(f"sequence index must be >= 0, got {index}")
         rng = np.random.default_rng([self.seed, zlib.crc32(self.kind.encode()), index])
-        if self.kind == "long":
-            for _ in range(1000):
-                count = int(rng.integers(max(self.min_actions, 4), self.max_actions + 1))
-                clips = [self.pool[i] for i in rng.choice(len(self.pool), count, replace=False)]
-                total = sum(self._seconds[c] for c in clips) - self.blend_seconds * (count - 1)
-                if total > LONG_SECONDS:
-                    break
-        else:
-            count = int(rng.integers(self.min_actions, self.max_actions + 1))
-            clips = [self.pool[i] for i in rng.choice(len(self.pool), count, replace=False)]
+        low = max(self.min_actions, 4) if self.kind == "long" else self.min_actions
+        count = min(int(rng.integers(low, max(low, self.max_actions) + 1)), len(self.pool))
+        clips: list[str] = []
+        while len(clips) < len(self.pool):
+            if len(clips) >= count and (self.kind != "long" or self.seconds(clips) > LONG_SECONDS):
+                break
+            last = self.dataset.clips[clips[-1]].content if clips else None
+            fresh = [n for n in self.pool if n not in clips]
+            varied = [n for n in fresh if self.dataset.clips[n].content != last] or fresh
+            clips.append(varied[int(rng.integers(len(varied)))])
         texts = [describe(self.dataset.clips[c].content, self.dataset.clips[c].style, rng, subject="")
                  for c in clips]
         return SequenceSpec(f"{self.kind}:{index}", tuple(clips), tuple(texts))
+
+    def seconds(self, clips) -> float:
+        """The duration of the sequence these clips make (cross-fades included)."""
+        f = [self.prepared.clip_features(c) for c in clips]
+        frames = sum(map(len, f)) - sum(blend_frames(a, b, self.prepared.fps, self.blend_seconds)
+                                        for a, b in zip(f[:-1], f[1:]))
+        return frames / self.prepared.fps
 
     def build(self, index_or_spec) -> Sequence:
         spec = index_or_spec if isinstance(index_or_spec, SequenceSpec) else self.spec(index_or_spec)
@@ -122,28 +134,38 @@ class SequenceBuilder:
         return [self.spec(i) for i in range(count)]
 
 
+def blend_frames(a: np.ndarray, b: np.ndarray, fps: float, blend_seconds: float) -> int:
+    """Frames of cross-fade between clip features ``a`` then ``b``: ``blend_seconds``, plus the
+    time to change speed at no more than ``MAX_TRANSITION_ACCEL`` (a run does not stop dead)."""
+    speed = lambda f: float(np.linalg.norm(f[:, 1:3], axis=1).mean())
+    n = max(1, int(round(0.2 * fps)))
+    dv = abs(speed(a[-n:]) - speed(b[1:n + 1]))
+    k = int(round(fps * (blend_seconds + dv / MAX_TRANSITION_ACCEL)))
+    return max(0, min(k, len(a) // 2, len(b) // 2))
+
+
 def join_features(features: list[np.ndarray], texts, fps: float, blend_seconds: float):
     """Concatenate per-clip features with smooth cross-fades; returns (features, segments).
 
-    Consecutive clips overlap by ``k = round(blend_seconds * fps)`` frames, where their weights
-    ramp (raised cosine) from one to the other; the segment boundary sits mid-overlap.
+    Consecutive clips overlap by :func:`blend_frames` frames, where their weights ramp (raised
+    cosine) from one to the other; the segment boundary sits mid-overlap.
     """
-    lengths = [len(f) for f in features]
-    k = max(0, min([int(round(blend_seconds * fps))] + [n // 2 for n in lengths]))
-    starts = np.concatenate([[0], np.cumsum([n - k for n in lengths[:-1]])]).astype(int)
-    total = int(starts[-1] + lengths[-1])
-    ramp = 0.5 - 0.5 * np.cos(np.pi * (np.arange(k) + 1) / (k + 1))  # 0 -> 1, excluding both ends
-    out = np.zeros((total, features[0].shape[1]))
-    for i, (f, s) in enumerate(zip(features, starts)):
-        f = f.copy()
+    features = [f.copy() for f in features]
+    for f in features:
         if len(f) > 1:
             f[0, 1:4] = f[1, 1:4]  # frame 0's velocities are 0 by definition: no stop mid-sequence
+    ks = [blend_frames(a, b, fps, blend_seconds) for a, b in zip(features[:-1], features[1:])]
+    starts = np.concatenate([[0], np.cumsum([len(f) - k for f, k in zip(features[:-1], ks)])]).astype(int)
+    total = int(starts[-1] + len(features[-1]))
+    ramp = lambda k: 0.5 - 0.5 * np.cos(np.pi * (np.arange(k) + 1) / (k + 1))  # 0 -> 1, both ends excluded
+    out = np.zeros((total, features[0].shape[1]))
+    for i, (f, s) in enumerate(zip(features, starts)):
         w = np.ones(len(f))
-        if i > 0 and k:
-            w[:k] = ramp
-        if i < len(features) - 1 and k:
-            w[-k:] = 1 - ramp
+        if i > 0 and ks[i - 1]:
+            w[:ks[i - 1]] = ramp(ks[i - 1])
+        if i < len(ks) and ks[i]:
+            w[len(f) - ks[i]:] = 1 - ramp(ks[i])
         out[s:s + len(f)] += w[:, None] * f
     out[0, 1:4] = 0.0
-    bounds = [0.0] + [(s + k / 2) / fps for s in starts[1:]] + [total / fps]
+    bounds = [0.0] + [(s + k / 2) / fps for s, k in zip(starts[1:], ks)] + [total / fps]
     return out, [Segment(t, float(bounds[i]), float(bounds[i + 1])) for i, t in enumerate(texts)]

@@ -56,8 +56,9 @@ class Panel:
 
 
 def _segments(segments) -> list[tuple[str, float, float]]:
-    return [(str(s.text), float(s.start), float(s.end)) if hasattr(s, "text")
-            else (str(s[0]), float(s[1]), float(s[2])) for s in segments]
+    from ..motion import as_segments
+
+    return [(s.text, s.start, s.end) for s in as_segments(segments)]
 
 
 def current_segment(segments, t: float) -> int:
@@ -130,6 +131,28 @@ def _clip(text: str, n: int) -> str:
     return text if len(text) <= n else text[: max(n - 1, 0)] + "…"
 
 
+def _fit(artist, text: str, width_px: float) -> str:
+    """The longest prefix of ``text`` (with an ellipsis) that ``artist`` draws within ``width_px``."""
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    renderer = artist.figure.canvas.get_renderer() if artist.figure.canvas else None
+    if not isinstance(renderer, RendererAgg):
+        FigureCanvasAgg(artist.figure)
+        renderer = artist.figure.canvas.get_renderer()
+
+    def fits(t: str) -> bool:
+        artist.set_text(t)
+        return artist.get_window_extent(renderer).width <= width_px
+
+    if fits(text):
+        return text
+    lo, hi = 0, len(text)
+    while lo < hi:  # binary search on the prefix length
+        mid = (lo + hi + 1) // 2
+        lo, hi = (mid, hi) if fits(_clip(text, mid)) else (lo, mid - 1)
+    return _clip(text, lo)
+
+
 class _PanelView:
     """One panel: its projected geometry (all frames) and the artists updated per frame."""
 
@@ -167,9 +190,9 @@ class _PanelView:
         self.shadow, self.lines = (ax.add_collection(LineCollection(
             [], colors=c, linewidths=3.2 * fs, capstyle="round")) for c in ("#d0d4db", None))
         (self.head,) = ax.plot([], [], "o", color=MIDDLE, ms=2 * HEAD / span * s * 0.72)
-        fig.text((x0 + s / 2) / W, (tl + cur + s + cap / 2) / H,
-                 _clip(self.p.caption, int(s / 6.6 / fs)),
-                 ha="center", va="center", fontsize=10 * fs, weight="bold")
+        caption = fig.text((x0 + s / 2) / W, (tl + cur + s + cap / 2) / H, "",
+                           ha="center", va="center", fontsize=10 * fs, weight="bold")
+        caption.set_text(_fit(caption, self.p.caption, s - 10 * fs))
         tax = fig.add_axes([(x0 + 6 * fs) / W, cur / H, (s - 12 * fs) / W, (tl - 3 * fs) / H])
         tax.set_xlim(0, self.total), tax.set_ylim(0, 1), tax.set_xticks([]), tax.set_yticks([])
         [sp.set_color("#999999") for sp in tax.spines.values()]
@@ -185,7 +208,9 @@ class _PanelView:
                             fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", ec="none"))
         self.clock = fig.text((x0 + s - 8 * fs) / W, cur / 2 / H, "", ha="right", va="center",
                               fontsize=8 * fs, color="#555555")
-        self.maxchars = int((s - 100 * fs) / 6.6 / fs)  # leave room for the clock on the right
+        # each action's label, shortened once to leave room for the clock on the right
+        self.labels = [_fit(self.now, text, s - 100 * fs) for text, *_ in self.p.segments]
+        self.now.set_text("")
         return [self.grid, self.shadow, self.lines, self.head, self.hi, self.playhead, self.now,
                 self.clock]
 
@@ -209,7 +234,7 @@ class _PanelView:
         if k >= 0:
             text, a, b = self.p.segments[k]
             self.hi.set_x(a), self.hi.set_width(b - a)
-            self.now.set_text(_clip(text, self.maxchars))
+            self.now.set_text(self.labels[k])
             self.now.get_bbox_patch().set_facecolor(BLOCKS[k % len(BLOCKS)])
         self.clock.set_text(f"{t:4.1f} / {self.total:.1f} s")
 
@@ -285,11 +310,16 @@ def _write_mp4(scene: _Scene, tmp: Path, fps: float) -> None:
         raise EmsError(f"ffmpeg wrote nothing to {tmp}; is the disk full?")
 
 
+GIF_MAX_FPS = 50.0  # browsers play GIF delays under 20 ms as 100 ms
+
+
 def _write_gif(scene: _Scene, tmp: Path, fps: float) -> None:
     from PIL import Image
 
+    step = max(1, int(np.ceil(fps / GIF_MAX_FPS)))  # drop frames rather than play too slowly
+    fps = fps / step
     frames, palette = [], None
-    for i in range(scene.n_frames):
+    for i in range(0, scene.n_frames, step):
         im = Image.frombuffer("RGBA", scene.size, scene.frame(i), "raw", "RGBA", 0, 1).convert("RGB")
         palette = palette or im.quantize(256, method=Image.Quantize.MEDIANCUT)  # one: no flicker
         frames.append(im.quantize(palette=palette, dither=Image.Dither.NONE))
@@ -335,7 +365,11 @@ def plot_timeline(segments, path=None, *, total: float | None = None, title: str
     ax = fig.add_subplot()
     for k, (text, a, b) in enumerate(segs):
         ax.barh(k, b - a, left=a, height=0.7, color=BLOCKS[k % len(BLOCKS)], edgecolor="#555555")
-        ax.text(a + 0.01 * total, k, f"{text}  ({a:.1f}-{b:.1f} s)", va="center", fontsize=9)
+        label = f"{text}  ({a:.1f}-{b:.1f} s)"
+        if a < total / 2:  # labels start at their block, or end at it in the right half
+            ax.text(a + 0.01 * total, k, label, va="center", fontsize=9)
+        else:
+            ax.text(b - 0.01 * total, k, label, va="center", ha="right", fontsize=9)
     ax.set_yticks([]), ax.set_ylim(max(len(segs), 1) - 0.4, -0.6), ax.set_xlim(0, total)
     ax.set_xlabel("time (s)"), ax.set_title(title or f"{len(segs)} atomic actions", fontsize=10)
     fig.tight_layout()
