@@ -4,6 +4,12 @@
     ems data prepare  [--data-dir DIR]
     ems data preview  NAME | --sequence test:0  --out FILE.mp4|.gif [--timeline FILE.png] [--data-dir DIR]
     ems data export   NAME | --sequence test:0  --out FILE.bvh|.npz [--data-dir DIR]
+    ems generate      --action "walks forward:3" --action "waves with the left hand:2" ... --out FILE
+    ems generate      --full "a person walks forward, then ..." --seconds 11 --out FILE
+    ems generate      --json timeline.json --seed 3 --out FILE.mp4
+    ems generate      --edit prev.npz --index 2 --action "turns left:2" --out FILE
+    ems train         --config small --data-dir DIR --out runs/small   |   ems train --resume runs/small
+    ems train-prior   --config small --data-dir DIR --out runs/prior
 
 The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
 line saying what was wrong and what to do, and exit with status 2.
@@ -49,7 +55,141 @@ def build_parser() -> argparse.ArgumentParser:
     exp = dsub.add_parser("export", help="export a clip or a sequence to .bvh or .npz")
     _add_target(exp, ".bvh, .bvh.gz or .npz")
     exp.add_argument("--fps", type=float, default=30.0, help="frame rate of the file (default 30)")
+    gen = sub.add_parser("generate", help="text to motion with a trained checkpoint")
+    what = gen.add_mutually_exclusive_group(required=True)
+    what.add_argument("--action", action="append", metavar="TEXT:SECONDS",
+                      help="an atomic action and its duration; repeat in order (factorized EMS)")
+    what.add_argument("--full", metavar="TEXT", help="a whole description decoded at once (needs --seconds)")
+    what.add_argument("--json", metavar="FILE", help='a timeline {"texts": [...], "durations": [...]}')
+    gen.add_argument("--seconds", type=float, help="duration of --full")
+    gen.add_argument("--edit", metavar="PREV.npz", help="regenerate one action of this motion (with --index and one --action)")
+    gen.add_argument("--index", type=int, help="which action --edit replaces (0-based)")
+    gen.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    gen.add_argument("--deterministic", action="store_true", help="decode z = mu instead of sampling")
+    gen.add_argument("--fps", type=float, default=30.0, help="frame rate of .bvh/.mp4/.gif output (default 30)")
+    gen.add_argument("--out", required=True, help="output: .npz, .bvh, .bvh.gz, .mp4 or .gif")
+    from .train import add_arguments
+
+    tr = sub.add_parser("train", help="train EMS (see ems.train)")
+    add_arguments(tr)
+    pr = sub.add_parser("train-prior", help="pretrain the transition prior of the natural loss")
+    pr.add_argument("--config", default="small")
+    pr.add_argument("--data-dir")
+    pr.add_argument("--cache-dir")
+    pr.add_argument("--out", required=True, help="folder for prior.safetensors + prior.json")
     return parser
+
+
+def default_checkpoint() -> Path:
+    import os
+
+    if os.environ.get("EMS_CHECKPOINT"):
+        return Path(os.environ["EMS_CHECKPOINT"])
+    return Path(__file__).resolve().parents[1] / "checkpoints_stub" / "ems-small"
+
+
+def load_model(path=None):
+    from .model.ems import EMS
+
+    path = Path(path) if path else default_checkpoint()
+    if not path.is_dir():
+        raise EmsError(f"no checkpoint at {path}: pass --checkpoint FOLDER (a folder with config.json and "
+                       "model.safetensors) or set EMS_CHECKPOINT")
+    return EMS.from_pretrained(path)
+
+
+def parse_action(item: str) -> tuple[str, float]:
+    text, sep, seconds = str(item).rpartition(":")
+    if not sep or not text.strip():
+        raise EmsError(f"--action needs TEXT:SECONDS, e.g. 'walks forward:3', got '{item}'")
+    try:
+        return text.strip(), float(seconds)
+    except ValueError:
+        raise EmsError(f"--action '{item}': '{seconds}' is not a number of seconds") from None
+
+
+def read_timeline(path) -> list[tuple[str, float]]:
+    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves)."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise EmsError(f"{path}: no such file") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise EmsError(f"{path} is not valid JSON ({e})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("texts"), list) or not isinstance(data.get("durations"), list):
+        raise EmsError(f'{path} must hold {{"texts": [...], "durations": [...]}}')
+    if len(data["texts"]) != len(data["durations"]):
+        raise EmsError(f"{path}: {len(data['texts'])} texts but {len(data['durations'])} durations")
+    return list(zip(data["texts"], data["durations"]))
+
+
+def write_motion(motion, out: Path, fps: float, caption: str = "") -> None:
+    name = out.name.lower()
+    if name.endswith(".npz"):
+        motion.to_npz(out)
+    elif name.endswith((".bvh", ".bvh.gz")):
+        motion.to_bvh(out, fps=fps)
+    else:
+        motion.resample(fps).render(out, caption=caption)
+
+
+def cmd_generate(args) -> int:
+    from .export import MOTION_SUFFIXES, load_motion
+    from .io import check_output_path
+
+    out = check_output_path(args.out, MOTION_SUFFIXES + (".mp4", ".gif"))
+    if not (0 < args.fps <= 240):
+        raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
+    if args.full is not None and args.seconds is None:
+        raise EmsError("--full needs --seconds, the duration of the whole motion")
+    if args.edit and (args.index is None or not args.action or len(args.action) != 1):
+        raise EmsError("--edit needs --index I and exactly one --action TEXT:SECONDS")
+    actions = [parse_action(a) for a in args.action] if args.action else None
+    if args.json:
+        actions = read_timeline(args.json)
+    previous = load_motion(args.edit) if args.edit else None
+    model = load_model(args.checkpoint)
+    t = time.perf_counter()
+    if previous is not None:
+        (text, seconds), = actions
+        motion = model.regenerate(previous, args.index, text=text, seconds=seconds, seed=args.seed,
+                                  deterministic=args.deterministic)
+        caption = f"edited action {args.index}: {text}"
+    elif args.full is not None:
+        motion = model.generate_full(args.full, args.seconds, seed=args.seed, deterministic=args.deterministic)
+        caption = "full description"
+    else:
+        motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic)
+        caption = f"EMS, {len(actions)} actions"
+    seconds = time.perf_counter() - t
+    write_motion(motion, out, args.fps, caption)
+    print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions, generated in {seconds:.2f} s)")
+    return 0
+
+
+def cmd_train(args) -> int:
+    from .train import run
+
+    run(args)
+    return 0
+
+
+def cmd_train_prior(args) -> int:
+    from .config import preset
+    from .data.bandai import BandaiNamco
+    from .features import FeatureTransform
+    from .train import train_prior
+
+    cfg = preset(args.config)
+    ds = BandaiNamco(args.data_dir, cache_dir=args.cache_dir)
+    prepared = ds.prepared(fps=cfg.fps, progress=True)
+    names = ds.names(split="train")
+    transform = FeatureTransform(fps=cfg.fps).fit([prepared.clip_features(n) for n in names])
+    train_prior(cfg, prepared, transform, names, Path(args.out))
+    print(f"wrote {args.out}/prior.safetensors")
+    return 0
 
 
 def _dataset(args):
@@ -139,12 +279,13 @@ def cmd_export(args) -> int:
 
 
 COMMANDS = {("data", "info"): cmd_info, ("data", "prepare"): cmd_prepare,
-            ("data", "preview"): cmd_preview, ("data", "export"): cmd_export}
+            ("data", "preview"): cmd_preview, ("data", "export"): cmd_export,
+            ("generate", None): cmd_generate, ("train", None): cmd_train, ("train-prior", None): cmd_train_prior}
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    command = COMMANDS[(args.command, getattr(args, f"{args.command}_command"))]
+    command = COMMANDS[(args.command, getattr(args, f"{args.command}_command", None))]
     try:
         return command(args)
     except EmsError as e:

@@ -1,0 +1,124 @@
+"""Configuration: one plain dataclass, named presets (paper section 4.3 and CPU-sized ones).
+
+>>> cfg = preset("small")                      # doctest: +SKIP
+>>> cfg = preset("small", steps=200)           # any field can be overridden
+
+``paper``: section 4.3 sizes (width 256, 6 layers, FFN 1024, dropout 0.1, AdamW 1e-4, batch 64).
+The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
+``small``: what trains on 2 CPU cores in about 45 minutes (see the model card).
+``tiny``: seconds; for tests and notebooks.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass, field
+
+from .errors import EmsError
+
+
+@dataclass
+class LossWeights:
+    """lambda of eq. 3 (section 4.3) and the reconstruction terms' weights (eq. 4)."""
+
+    rec: float = 1.0
+    emb: float = 1e-5
+    nat: float = 1.0
+    con: float = 1e-3
+    rec_text: float = 2.0  # published code: text -> motion reconstruction counts double
+    rec_motion: float = 1.0
+    rec_synthetic: float = 1.0
+    rec_connection: float = 1.0
+
+
+@dataclass
+class EMSConfig:
+    # -- model (section 3.2, 4.3)
+    width: int = 256
+    layers: int = 6
+    heads: int = 8
+    ffn: int = 1024
+    dropout: float = 0.1
+    latent: int = 256
+    text_encoder: str = "all-MiniLM-L6-v2"  # or any Hugging Face encoder, e.g. distilbert-base-uncased
+    max_text_tokens: int = 128  # per text: atomic texts use ~15, full descriptions need the room
+    text_context: str = "segments"  # "segments": W_{i-1}, W_i, W_{i+1} tagged; "join": one string; "none"
+    window: int = 3  # P: frames of each neighbour in the connection window (at 12.5 fps)
+    separate_connection_encoder: bool = True  # paper: M_con of its own; published code: reuse M_enc
+    text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
+    # -- data
+    fps: float = 12.5
+    max_action_seconds: float = 10.0
+    min_action_seconds: float = 0.4
+    full_fraction: float = 0.1  # share of a batch that is a whole sequence with its full description
+    max_full_seconds: float = 30.0
+    train_sequences: int = 4000  # train sequences built (seeded) to draw atomic actions from
+    mirror_or_speed: float = 0.5  # probability that a synthetic sample is a mirror (if a side is named)
+    align_gait: bool = True  # start locomotion atoms at a left heel strike (LESSONS.md)
+    # -- motion cache (section 3.2)
+    cache_threshold: float = 0.8  # Theta: cosine similarity to ground truth needed to enter the cache
+    # -- optimisation (section 4.3)
+    batch_size: int = 64
+    lr: float = 1e-4
+    weight_decay: float = 0.01
+    steps: int = 200_000
+    warmup_steps: int = 500
+    grad_clip: float = 1.0
+    eval_every: int = 1000
+    checkpoint_every: int = 1000
+    seed: int = 0
+    num_threads: int = 0  # torch threads on CPU; 0 = all cores
+    loss: LossWeights = field(default_factory=LossWeights)
+    # -- the natural-loss prior (eq. 6-8)
+    prior_latent: int = 32
+    prior_width: int = 256
+    prior_steps: int = 3000
+    name: str = "custom"
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=2)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "EMSConfig":
+        d = dict(d)
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise EmsError(f"unknown config fields {sorted(unknown)}; known: {sorted(known)}")
+        loss = LossWeights(**d.pop("loss", {}))
+        return cls(loss=loss, **d)
+
+    def validate(self) -> "EMSConfig":
+        if self.width % self.heads:
+            raise EmsError(f"width {self.width} must be divisible by heads {self.heads}")
+        if self.text_context not in ("segments", "join", "none"):
+            raise EmsError(f"text_context must be segments, join or none, got {self.text_context!r}")
+        if self.window < 0:
+            raise EmsError("window (P) must be >= 0")
+        return self
+
+
+PRESETS = {
+    "paper": dict(name="paper"),
+    "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32,
+                  lr=4e-4, steps=1200, warmup_steps=50, eval_every=100, checkpoint_every=50,
+                  train_sequences=1500, prior_steps=1500, prior_width=128, max_full_seconds=20.0),
+    "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
+                 steps=6, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
+                 prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),
+}
+
+
+def preset(name: str, **overrides) -> EMSConfig:
+    """A named configuration with some fields overridden."""
+    if name not in PRESETS:
+        raise EmsError(f"unknown config '{name}': choose one of {', '.join(PRESETS)}")
+    d = {**PRESETS[name], **overrides}
+    loss = d.pop("loss", None)
+    cfg = EMSConfig(**d)
+    if loss:
+        cfg.loss = loss if isinstance(loss, LossWeights) else LossWeights(**loss)
+    return cfg.validate()

@@ -1,0 +1,148 @@
+"""Training samples for EMS (section 3.4): atomic actions with their context and synthetic twins.
+
+Training draws atomic actions from multi-action sequences of the train split
+(:mod:`ems.data.sequences`). Each sample carries
+
+* its prompt-engineered text W_i and its neighbours' W_{i-1}, W_{i+1} (section 3.1);
+* its ground-truth features H^i, and the ground-truth connection window
+  ``[last P frames of i-1 | i | first P frames of i+1]`` with the neighbours' P frames;
+* a synthetic twin (section 3.3), drawn fresh each time: the mirror image with "left" <->
+  "right" swapped when the text names a side (with probability ``mirror_or_speed``), else a
+  speed change by a ratio from [0.3, 3] with "quickly" / "fast" / "slowly" added;
+
+and a share ``full_fraction`` of each batch are whole sequences with their full description,
+so that the same model can also decode a paragraph at once ("Ours (full)").
+
+Locomotion atoms may start at their first left heel strike (``align_gait``): a model that
+regresses motion from text averages over gait phase, and the feet then glide (LESSONS.md).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..augment import SPEED_RANGE, change_speed, mirror
+from ..motion import Motion
+from ..skeleton import joint
+from ..text import add_speed, full_description, names_side, prompt_heads, swap_sides
+from .sequences import SequenceBuilder
+
+LOCOMOTION = ("walk", "run", "dash")
+
+
+@dataclass
+class TrainSequence:
+    features: np.ndarray  # (F, 136) raw
+    bounds: list[tuple[int, int]]  # frame range of each atomic action
+    prompts: list[str]  # W_i after prompt engineering
+    contents: list[str]
+    gait_start: list[int]  # frame offset of each action's first left heel strike (0 if none)
+    texts: list[str]  # the atomic texts, before prompt engineering
+
+
+def first_left_heel_strike(joints: np.ndarray, fps: float, within: float = 1.5) -> int:
+    """The first frame where the left ankle, having swung up at least 4 cm, comes down to a
+    local height minimum; 0 if there is none in the first ``within`` seconds."""
+    y = joints[:, joint("left_ankle"), 1]
+    limit = min(len(y) - 1, int(within * fps))
+    low = y[0]
+    raised = False
+    for t in range(1, limit):
+        raised = raised or y[t] > low + 0.04
+        low = min(low, y[t]) if not raised else low
+        if raised and y[t] <= y[t - 1] and y[t] <= y[t + 1] and y[t] < low + 0.03:
+            return t
+    return 0
+
+
+class AtomicSamples:
+    """The training set of atomic actions: built once, drawn from with a seeded generator."""
+
+    def __init__(self, dataset, prepared, cfg, split: str = "train", count: int | None = None):
+        self.cfg, self.transform = cfg, prepared.transform
+        # single actions too, so that a lone action's prompt ("The person ...") is seen in training
+        builder = SequenceBuilder(dataset, prepared, split, seed=cfg.seed, min_actions=1)
+        self.sequences: list[TrainSequence] = []
+        for s in range(count or cfg.train_sequences):
+            seq = builder.build(s)
+            m = seq.motion
+            f = m.features(self.transform)
+            joints = m.joints
+            bounds = [(int(round(x.start * m.fps)), int(round(x.end * m.fps))) for x in m.segments]
+            contents = [dataset.clips[c].content for c in seq.spec.clips]
+            gait = [first_left_heel_strike(joints[a:b], m.fps)
+                    if cfg.align_gait and any(c.startswith(l) for l in LOCOMOTION) else 0
+                    for (a, b), c in zip(bounds, contents)]
+            self.sequences.append(TrainSequence(f, bounds, prompt_heads(seq.texts), contents, gait,
+                                                list(seq.texts)))
+        self.atoms = [(s, i) for s, seq in enumerate(self.sequences) for i in range(len(seq.bounds))]
+        self.max_frames = int(round(cfg.max_action_seconds * cfg.fps))
+
+    def __len__(self) -> int:
+        return len(self.atoms)
+
+    # -- one batch ----------------------------------------------------------------------------------
+    def _norm(self, f: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(self.transform.normalize(f), dtype=torch.float32)
+
+    def _synthetic(self, raw: np.ndarray, text: str, rng: np.random.Generator):
+        """A synthetic twin (features, text) of an atom (paper 3.3)."""
+        motion = Motion.from_features(raw, self.transform)
+        if names_side(text) and rng.random() < self.cfg.mirror_or_speed:
+            return mirror(motion).features(self.transform), swap_sides(text)
+        low = max(SPEED_RANGE[0], len(raw) / self.max_frames)  # a slowed atom must still fit
+        ratio = float(np.exp(rng.uniform(np.log(low), np.log(SPEED_RANGE[1]))))
+        if abs(np.log(ratio)) < np.log(1.25):  # too close to 1 to be a contrast
+            ratio = 1.25 ** (1 if ratio >= 1 else -1) if low < 0.8 else 1.25
+        out = change_speed(motion, ratio, relabel=False)
+        return out.features(self.transform), add_speed(text, ratio, rng)
+
+    def batch(self, size: int, rng: np.random.Generator, cache=None) -> dict:
+        """``size`` atoms (plus ``full_fraction`` whole sequences) as padded tensors."""
+        P = self.cfg.window
+        n_full = int(round(size * self.cfg.full_fraction))
+        picks = [self.atoms[k] for k in rng.integers(len(self.atoms), size=size - n_full)]
+        atoms, windows, syn, syn_texts, contexts, keys, pads, head_ok = [], [], [], [], [], [], [], []
+        for s, i in picks:
+            seq = self.sequences[s]
+            a, b = seq.bounds[i]
+            a0 = a + seq.gait_start[i]
+            raw = seq.features[a0:b][: self.max_frames].copy()
+            raw[0, 1:4] = raw[min(1, len(raw) - 1), 1:4]  # an atom starts moving, not from rest
+            atoms.append(self._norm(raw))
+            prev = seq.prompts[i - 1] if i > 0 else ""
+            nxt = seq.prompts[i + 1] if i + 1 < len(seq.prompts) else ""
+            contexts.append((prev, seq.prompts[i], nxt))
+            lo, hi = (max(0, a - P) if i > 0 else a), (min(len(seq.features), b + P) if nxt else b)
+            windows.append(self._norm(seq.features[lo:hi]))
+            pads.append((a - lo, hi - b))
+            keys.append((s, i))
+            head_ok.append(seq.gait_start[i] == 0 and b - a0 <= self.max_frames)
+            f, t = self._synthetic(raw, seq.prompts[i], rng)
+            syn.append(self._norm(f))
+            syn_texts.append(("", t, ""))
+        full, full_texts = [], []
+        for s in rng.integers(len(self.sequences), size=n_full):
+            seq = self.sequences[int(s)]
+            cut = int(self.cfg.max_full_seconds * self.cfg.fps)
+            end = max(b for a, b in seq.bounds if a < cut)  # whole actions only
+            full.append(self._norm(seq.features[:min(end, cut)]))
+            covered = [t for (a, b), t in zip(seq.bounds, seq.texts) if a < cut and b <= end]
+            full_texts.append(("", full_description(covered), ""))
+        return {"atoms": _pad(atoms), "contexts": contexts, "n_atoms": len(atoms), "global_rows": size,
+                "rows": list(range(len(atoms))), "full_rows": list(range(len(full))), "global_rows": size,
+                "rows": list(range(len(atoms))), "full_rows": list(range(len(full))),
+                "full": _pad(full) if full else None, "full_contexts": full_texts,
+                "windows": _pad(windows), "window_pads": torch.tensor(pads), "keys": keys,
+                "head_ok": head_ok, "synthetic": _pad(syn), "synthetic_contexts": syn_texts}
+
+
+def _pad(arrays: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    """(B, T, D) zero-padded and its (B,) lengths."""
+    lengths = torch.tensor([len(a) for a in arrays])
+    out = torch.zeros(len(arrays), int(lengths.max()), arrays[0].shape[1])
+    for k, a in enumerate(arrays):
+        out[k, :len(a)] = a
+    return out, lengths

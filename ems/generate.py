@@ -1,0 +1,232 @@
+"""Generation (section 3.4, inference): factorized, full-description, and local editing.
+
+Factorized EMS, given atomic actions ``[(W_1, D_1), ..., (W_m, D_m)]``:
+
+1. prompt engineering (section 3.1) turns the texts into W_i ("The person firstly ...");
+2. N_avae decodes each action from its text and its neighbours' texts:
+   ``T^i = M_dec(z^t_i, D_i)`` (all actions in one batch);
+3. N_cvae refines and connects each action with its neighbours' generated frames:
+   ``C^i = M_dec(M_con([last P of T^{i-1} | T^i | first P of T^{i+1}]), P + D_i + P)``;
+4. consecutive C^i overlap by 2P frames around each boundary, where they are cross-faded;
+   the features are integrated once, so the motion is continuous and every segment boundary
+   sits exactly at the sum of the durations before it.
+
+The full-description mode ("Ours (full)", table 1) decodes the whole paragraph from one
+latent. :func:`regenerate` replaces one action: only that action and the P frames on each
+side of it change (the later actions keep their poses and are carried along rigidly by the
+new path). ``deterministic=True`` decodes z = mu; otherwise z is sampled with ``seed``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from .errors import EmsError
+from .motion import Motion, Segment
+from .text import atomic_text, full_description, prompt_heads
+
+#: input limits (documented in the README; every entry point enforces them)
+MAX_ACTIONS = 256
+MIN_ACTION_SECONDS, MAX_ACTION_SECONDS = 0.5, 10.0
+MAX_TOTAL_SECONDS = 30 * 60.0
+MAX_FULL_SECONDS = 60.0
+MAX_TEXT_CHARS = 300  # an atomic action
+MAX_DESCRIPTION_CHARS = 2000  # a whole description (full-description mode)
+
+
+def check_text(text, what: str = "an action", limit: int = MAX_TEXT_CHARS) -> str:
+    if not isinstance(text, str):
+        raise EmsError(f"{what} must be text, got {type(text).__name__}")
+    text = " ".join(text.split())
+    if not text:
+        raise EmsError(f"{what} has an empty text: describe the motion, e.g. 'walks forward'")
+    if len(text) > limit:
+        raise EmsError(f"{what} is {len(text)} characters long; the limit is {limit}")
+    return text
+
+
+def check_seconds(seconds, what: str, low: float = MIN_ACTION_SECONDS, high: float = MAX_ACTION_SECONDS) -> float:
+    try:
+        s = float(seconds)
+    except (TypeError, ValueError):
+        raise EmsError(f"{what}: the duration must be a number of seconds, got {seconds!r}") from None
+    if not math.isfinite(s) or s <= 0:
+        raise EmsError(f"{what}: the duration must be a positive number of seconds, got {seconds!r}")
+    if not low <= s <= high:
+        raise EmsError(f"{what}: {s:g} s is outside the supported range {low:g}-{high:g} s")
+    return s
+
+
+def check_actions(actions) -> list[tuple[str, float]]:
+    """Validate ``[(text, seconds), ...]`` against the input limits; one clear error if not."""
+    try:
+        actions = list(actions)
+    except TypeError:
+        raise EmsError("actions must be a list of (text, seconds) pairs") from None
+    if not actions:
+        raise EmsError("give at least one action, e.g. [('walks forward', 3.0)]")
+    if len(actions) > MAX_ACTIONS:
+        raise EmsError(f"{len(actions)} actions is more than the limit of {MAX_ACTIONS}")
+    out = []
+    for k, a in enumerate(actions, 1):
+        if not isinstance(a, (tuple, list)) or len(a) != 2:
+            raise EmsError(f"action {k} must be a (text, seconds) pair, got {a!r}")
+        out.append((check_text(a[0], f"action {k}"), check_seconds(a[1], f"action {k}")))
+    total = sum(s for _, s in out)
+    if total > MAX_TOTAL_SECONDS:
+        raise EmsError(f"the actions add up to {total:g} s, more than the limit of {MAX_TOTAL_SECONDS:g} s")
+    return out
+
+
+def _latent(model, mu, logvar, seed, deterministic, salt: int = 0):
+    if deterministic:
+        return mu
+    g = torch.Generator(device="cpu").manual_seed(int(seed or 0) * 1_000_003 + salt)
+    eps = torch.randn(mu.shape, generator=g).to(mu.device)
+    return mu + eps * (0.5 * logvar).exp()
+
+
+def _frames(model, seconds: float) -> int:
+    return max(2, int(round(seconds * model.transform.fps)))
+
+
+def _ramp(k: int) -> np.ndarray:
+    return 0.5 - 0.5 * np.cos(np.pi * (np.arange(k) + 1) / (k + 1))
+
+
+def _connect(model, rows, seed, deterministic, salt: int = 1):
+    """N_cvae on (previous frames, T^i, next frames) triples -> C^i and its (P_prev, P_next)."""
+    from .model.layers import lengths_to_valid
+
+    joined = [torch.cat(r) for r in rows]
+    pads = [(len(r[0]), len(r[2])) for r in rows]
+    lengths = torch.tensor([len(j) for j in joined], device=model.device)
+    x = torch.zeros(len(joined), int(lengths.max()), joined[0].shape[1], device=model.device)
+    for k, j in enumerate(joined):
+        x[k, :len(j)] = j
+    mu, logvar = model.encode_connection(x, lengths_to_valid(lengths))
+    C = model.decode(_latent(model, mu, logvar, seed, deterministic, salt), lengths)
+    return [C[k, :int(lengths[k])] for k in range(len(joined))], pads
+
+
+def _assemble(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
+    """Cross-fade connection outputs C^i (P_prev + D_i + P_next frames each) into one sequence
+    of sum(D_i) frames: around each boundary the two windows overlap by P_prev + P_next frames."""
+    total = sum(durations)
+    starts = np.concatenate([[0], np.cumsum(durations)[:-1]])
+    out = np.zeros((total, pieces[0].shape[1]))
+    weight = np.zeros(total)
+    for c, (pp, pn), s, d in zip(pieces, pads, starts, durations):
+        w = np.ones(len(c))
+        if pp:
+            w[:2 * pp] = _ramp(2 * pp)[: len(w[:2 * pp])]
+        if pn:
+            w[len(c) - 2 * pn:] = np.minimum(w[len(c) - 2 * pn:], 1 - _ramp(2 * pn))
+        lo, hi = s - pp, s + d + pn
+        out[lo:hi] += w[:, None] * c
+        weight[lo:hi] += w
+    return out / np.maximum(weight, 1e-8)[:, None]
+
+
+@torch.no_grad()
+def generate(model, actions, seed: int | None = 0, deterministic: bool = False) -> Motion:
+    """Factorized generation: one continuous :class:`Motion` with one segment per action."""
+    actions = check_actions(actions)
+    model.eval()
+    texts = [atomic_text(t) or t for t, _ in actions]
+    prompts = prompt_heads(texts)
+    contexts = [(prompts[i - 1] if i else "", prompts[i], prompts[i + 1] if i + 1 < len(prompts) else "")
+                for i in range(len(prompts))]
+    # boundaries at the rounded cumulative times: each within half a frame of the exact sum
+    ends = np.round(np.cumsum([s for _, s in actions]) * model.transform.fps).astype(int)
+    durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
+    mu, logvar = model.encode_text(contexts)
+    lengths = torch.tensor(durations, device=model.device)
+    out = model.decode(_latent(model, mu, logvar, seed, deterministic), lengths)
+    T = [out[k, :d] for k, d in enumerate(durations)]
+    P = model.cfg.window
+    none = T[0][:0]
+    rows = [(T[i - 1][-P:] if i and P else none, T[i], T[i + 1][:P] if i + 1 < len(T) and P else none)
+            for i in range(len(T))]
+    C, pads = _connect(model, rows, seed, deterministic)
+    feats = _assemble([c.cpu().numpy() for c in C], pads, durations)
+    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic)
+
+
+def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, raw=None) -> Motion:
+    if raw is None:
+        raw = model.transform.denormalize(normalized)
+    raw[0, 1:4] = 0.0
+    fps = model.transform.fps
+    bounds = np.concatenate([[0], np.cumsum(durations)]) / fps
+    segments = [Segment(t, float(bounds[i]), float(bounds[i + 1])) for i, t in enumerate(texts)]
+    m = Motion.from_features(raw, model.transform, segments=segments)
+    m.generation = {"seed": seed, "deterministic": deterministic}
+    return m
+
+
+@torch.no_grad()
+def generate_full(model, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False) -> Motion:
+    """"Ours (full)": the whole description from one latent, ``seconds`` long."""
+    text = check_text(text, "the description", MAX_DESCRIPTION_CHARS)
+    seconds = check_seconds(seconds, "the description", MIN_ACTION_SECONDS, MAX_FULL_SECONDS)
+    model.eval()
+    mu, logvar = model.encode_text([("", text, "")])
+    D = _frames(model, seconds)
+    out = model.decode(_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
+    return _motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic)
+
+
+@torch.no_grad()
+def regenerate(model, motion: Motion, index: int, text: str | None = None, seconds: float | None = None,
+               seed: int | None = 0, deterministic: bool = False) -> Motion:
+    """Replace atomic action ``index`` of a factorized motion (local editing).
+
+    The new action is decoded from its text (with its neighbours' texts as context) and
+    connected by N_cvae to the P frames on each side of it taken from ``motion``; it is
+    cross-faded over those P frames. Every feature frame outside the action and those P frames
+    on each side is identical to ``motion``'s.
+    """
+    segs = list(motion.segments)
+    if not segs:
+        raise EmsError("this motion has no atomic actions to edit (it has no segments)")
+    if not isinstance(index, (int, np.integer)) or not 0 <= index < len(segs):
+        raise EmsError(f"action index must be 0-{len(segs) - 1}, got {index!r}")
+    fps = model.transform.fps
+    if abs(motion.fps - fps) > 1e-6 * fps:
+        motion = motion.resample(fps)
+    old_raw = motion.features(model.transform)
+    old = model.transform.normalize(old_raw)
+    bounds = [int(round(s.start * fps)) for s in segs] + [motion.num_frames]
+    a, b = bounds[index], bounds[index + 1]
+    new_text = check_text(text, f"action {index}") if text is not None else segs[index].text
+    new_seconds = check_seconds(seconds, f"action {index}") if seconds is not None else (b - a) / fps
+    texts = [s.text for s in segs]
+    texts[index] = new_text
+    prompts = prompt_heads([atomic_text(t) or t for t in texts])
+    ctx = (prompts[index - 1] if index else "", prompts[index], prompts[index + 1] if index + 1 < len(prompts) else "")
+    mu, logvar = model.encode_text([ctx])
+    D = _frames(model, new_seconds)
+    T = model.decode(_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))[0]
+    P = model.cfg.window
+    old_t = torch.as_tensor(old, dtype=T.dtype, device=T.device)
+    prev = old_t[max(0, a - P):a]
+    nxt = old_t[b:b + P]
+    (c,), ((pp, pn),) = _connect(model, [(prev, T, nxt)], seed, deterministic)
+    c = c.cpu().numpy()
+    middle = c[pp:pp + D]
+    head = _blend(old[a - pp:a], c[:pp]) if pp else old[:0]
+    tail = _blend(c[pp + D:], old[b:b + pn]) if pn else old[:0]
+    changed = model.transform.denormalize(np.concatenate([head, middle, tail]))
+    raw = np.concatenate([old_raw[:a - pp], changed, old_raw[b + pn:]])  # the rest: the very same numbers
+    durations = [bounds[k + 1] - bounds[k] for k in range(len(segs))]
+    durations[index] = D
+    return _motion(model, None, texts, durations, seed, deterministic, raw=raw)
+
+
+def _blend(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross-fade from ``a`` to ``b`` (same length)."""
+    w = _ramp(len(a))[:, None]
+    return (1 - w) * a + w * b

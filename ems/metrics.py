@@ -1,0 +1,170 @@
+"""Metrics: APE and AVE exactly as the TEMOS protocol (METRICS.md), plus motion-quality measures.
+
+APE / AVE compare generated joints with ground-truth joints (y up, metres) after each
+sequence is canonicalised on its own (no Procrustes): floor by a soft minimum of the feet,
+trajectory and heading integrated from their frame differences starting at the origin with a
+canonical heading, and the local pose turned into the body frame. Then, over a test set:
+
+* APE: mean over all frames of the L2 error of the root (3-vector), the ground trajectory
+  (2-vector), each local joint and each global joint ("mean local" / "mean global" average
+  over joints);
+* AVE: the L2 distance between generated and ground-truth per-coordinate variances over time
+  (``sum (x - mean)^2 / (L - 1)``), averaged over sequences (and joints).
+
+Motion-quality measures used by the model card (:func:`foot_skating`, :func:`foot_swing`,
+:func:`wave_oscillation`, :func:`planar_speed`, :func:`heading_change`) work on any joints.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import EmsError
+from .skeleton import FEET, joint
+
+COLUMNS = ("APE root", "APE traj", "APE local", "APE global", "AVE root", "AVE traj", "AVE local", "AVE global")
+L_HIP, R_HIP, L_SHOULDER, R_SHOULDER = (joint(n) for n in ("left_hip", "right_hip", "left_shoulder", "right_shoulder"))
+
+
+def softmin(x: np.ndarray, softness: float = 0.5) -> float:
+    """TEMOS's soft minimum: ``-(max(-x) + log(softness + exp(min(-x) - max(-x))))``."""
+    nx = -np.asarray(x, dtype=np.float64)
+    return float(-(nx.max() + np.log(softness + np.exp(nx.min() - nx.max()))))
+
+
+def canonicalize(joints: np.ndarray) -> dict:
+    """One sequence (F, 22, 3) -> root (F, 3), traj (F, 2), local (F, 21, 3), global (F, 22, 3)."""
+    j = np.asarray(joints, dtype=np.float64).copy()
+    if j.ndim != 3 or j.shape[1:] != (22, 3):
+        raise EmsError(f"APE/AVE need joints of shape (frames, 22, 3), got {j.shape}")
+    # 1. floor
+    j[..., 1] -= softmin(j[:, FEET, 1].min(1))
+    # 2. trajectory and local pose
+    root_y = j[:, 0, 1]
+    traj = j[:, 0, [0, 2]]
+    local = j[:, 1:].copy()
+    local[..., 0] -= traj[:, None, 0]
+    local[..., 2] -= traj[:, None, 1]
+    vel = np.zeros_like(traj)
+    vel[1:] = np.diff(traj, axis=0)
+    # 3. heading from the hips and shoulders
+    across = (j[:, R_HIP] - j[:, L_HIP]) + (j[:, R_SHOULDER] - j[:, L_SHOULDER])
+    fwd = np.stack([-across[:, 2], across[:, 0]], -1)
+    fwd /= np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-12)
+    angle = np.arctan2(fwd[:, 0], fwd[:, 1])
+    vel_angle = np.zeros_like(angle)
+    vel_angle[1:] = np.diff(angle)
+    # 4. body frame: rotate local x, z and the trajectory velocity by the inverse heading
+    c, s = np.cos(-angle), np.sin(-angle)
+    rot = lambda x, z, c, s: (c * x + s * z, -s * x + c * z)
+    lx, lz = rot(local[..., 0], local[..., 2], c[:, None], s[:, None])
+    vx, vz = rot(vel[:, 0], vel[:, 1], c, s)
+    # 5. integrate back from the origin with a canonical heading
+    a = np.cumsum(vel_angle)
+    a = a - a[0]
+    ca, sa = np.cos(a), np.sin(a)
+    gvx, gvz = rot(vx, vz, ca, -sa)
+    t = np.cumsum(np.stack([gvx, gvz], -1), axis=0)
+    t = t - t[0]
+    gx, gz = rot(lx, lz, ca[:, None], -sa[:, None])
+    glob = np.concatenate([np.stack([t[:, 0], root_y, t[:, 1]], -1)[:, None],
+                           np.stack([gx + t[:, None, 0], local[..., 1], gz + t[:, None, 1]], -1)], 1)
+    return {"root": glob[:, 0], "traj": t, "local": np.stack([lx, local[..., 1], lz], -1), "global": glob}
+
+
+class APEAVE:
+    """Accumulates APE / AVE over (generated, ground truth) pairs of joint sequences."""
+
+    def __init__(self):
+        self.frames = 0
+        self.sums = {k: 0.0 for k in ("root", "traj", "local", "global")}
+        self.ave: dict[str, list[float]] = {k: [] for k in ("root", "traj", "local", "global")}
+
+    def add(self, generated: np.ndarray, ground_truth: np.ndarray) -> None:
+        L = min(len(generated), len(ground_truth))
+        if L < 2:
+            raise EmsError("APE/AVE need at least 2 frames in both sequences (AVE divides by L - 1)")
+        g, t = canonicalize(generated[:L]), canonicalize(ground_truth[:L])
+        self.frames += L
+        for k in self.sums:
+            err = np.linalg.norm(g[k] - t[k], axis=-1)  # (L,) or (L, J)
+            self.sums[k] += float(err.mean(-1).sum() if err.ndim == 2 else err.sum())
+            var = lambda x: ((x - x.mean(0)) ** 2).sum(0) / (L - 1)
+            d = np.linalg.norm(var(g[k]) - var(t[k]), axis=-1)
+            self.ave[k].append(float(np.mean(d)))
+
+    def result(self) -> dict:
+        if not self.frames:
+            raise EmsError("no sequences were added")
+        out = {f"APE {k}": self.sums[k] / self.frames for k in self.sums}
+        out |= {f"AVE {k}": float(np.mean(v)) for k, v in self.ave.items()}
+        return {c: out[c] for c in COLUMNS}
+
+
+def ape_ave(pairs) -> dict:
+    """APE / AVE of an iterable of (generated joints, ground-truth joints)."""
+    acc = APEAVE()
+    for g, t in pairs:
+        acc.add(g, t)
+    return acc.result()
+
+
+# ----------------------------------------------------------------------------- motion quality
+
+def foot_skating(joints: np.ndarray, fps: float) -> float:
+    """Foot skating (m/s): the mean horizontal speed of the lower of the two toe joints,
+    frame by frame. In real walking the lower toe is the planted foot and barely moves; a
+    gliding generated walk slides it at body speed."""
+    toes = joints[:, [joint("left_foot"), joint("right_foot")]]
+    lower = toes[:, :, 1].argmin(1)
+    ground = toes[np.arange(len(toes)), lower][:, [0, 2]]
+    same = lower[1:] == lower[:-1]  # the speed of one foot, not a jump between feet
+    v = np.linalg.norm(np.diff(ground, axis=0), axis=-1) * fps
+    return float(v[same].mean()) if same.any() else 0.0
+
+
+def foot_swing(joints: np.ndarray) -> float:
+    """How far the feet swing: the mean over both ankles of the standard deviation of their
+    forward-backward position relative to the pelvis, in the body frame (m)."""
+    from .motion import Motion
+
+    lj = Motion(joints=joints, fps=30).local_joints
+    return float(np.mean([lj[:, joint(n), 2].std() for n in ("left_ankle", "right_ankle")]))
+
+
+def wave_oscillation(joints: np.ndarray, wrist: str, fps: float) -> float:
+    """Hand-wave oscillation (m): the standard deviation of the wrist's body-frame position
+    after removing a 1 s moving average, summed over the horizontal axes and height."""
+    from scipy.ndimage import uniform_filter1d
+
+    from .motion import Motion
+
+    lj = Motion(joints=joints, fps=fps).local_joints[:, joint(wrist)]
+    hf = lj - uniform_filter1d(lj, max(1, int(round(fps))), axis=0, mode="nearest")
+    return float(np.linalg.norm(hf.std(0)))
+
+
+def planar_speed(joints: np.ndarray, fps: float) -> float:
+    """Mean ground speed of the pelvis (m/s) from first to last frame."""
+    d = np.linalg.norm(joints[-1, 0, [0, 2]] - joints[0, 0, [0, 2]])
+    return float(d / max((len(joints) - 1) / fps, 1e-9))
+
+
+def facing(joints: np.ndarray) -> np.ndarray:
+    """Heading (radians, unwrapped) from the hips and shoulders, as in APE's canonicalisation;
+    + is counter-clockwise seen from above (a left turn)."""
+    across = (joints[:, R_HIP] - joints[:, L_HIP]) + (joints[:, R_SHOULDER] - joints[:, L_SHOULDER])
+    return np.unwrap(np.arctan2(across[:, 2], -across[:, 0]))  # facing +z is 0, as ems.rotations
+
+
+def heading_change(joints: np.ndarray) -> float:
+    """Total change of facing direction (degrees, + = left), ends averaged over 0.25 of the motion."""
+    h = facing(joints)
+    k = max(1, len(h) // 8)
+    return float(np.degrees(h[-k:].mean() - h[:k].mean()))
+
+
+def displacement_along_facing(joints: np.ndarray) -> float:
+    """Ground displacement (m) along the initial facing direction (negative = backwards)."""
+    h0 = facing(joints[:3]).mean()
+    fwd = np.array([np.sin(h0), np.cos(h0)])
+    return float((joints[-1, 0, [0, 2]] - joints[0, 0, [0, 2]]) @ fwd)

@@ -1,0 +1,165 @@
+"""EMS (Figure 2): N_avae (T_enc, M_enc, M_dec) and N_cvae (M_con sharing M_dec).
+
+* ``text_encoder`` (T_enc): frozen language-model token features of W_{i-1}, W_i, W_{i+1}
+  (each tagged with a learned segment embedding, or joined into one string as the published
+  code does: ``text_context``) -> distribution tokens (mu^t, sigma^t).
+* ``motion_encoder`` (M_enc): an atomic action's features H^i -> (mu^m, sigma^m).
+* ``connection_encoder`` (M_con): the window [last P frames of i-1 | i | first P of i+1]
+  -> (mu^c, sigma^c); its own weights (paper) or M_enc's (published code).
+* ``decoder`` (M_dec): ``M_dec(z, D)`` for every path (eq. 1-2, and 2P + D_i for N_cvae).
+* ``contrast`` (N_mlp): the MLP of the contrastive loss (eq. 10).
+
+Checkpoints are a folder: ``model.safetensors`` + ``config.json`` (config, feature transform
+with its normalisation statistics, text encoder name); loading never unpickles anything.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from ..config import EMSConfig
+from ..errors import EmsError
+from ..features import FEATURE_SIZE, FeatureTransform
+from ..text.encoder import TextFeatures
+from .layers import DistributionEncoder, MotionDecoder
+
+FORMAT_VERSION = 1
+
+
+class EMS(nn.Module):
+    def __init__(self, cfg: EMSConfig, transform: FeatureTransform, text_dim: int = 384):
+        super().__init__()
+        self.cfg, self.transform = cfg.validate(), transform
+        arch = dict(width=cfg.width, layers=cfg.layers, heads=cfg.heads, ffn=cfg.ffn, dropout=cfg.dropout,
+                    latent=cfg.latent)
+        self.text_encoder = DistributionEncoder(text_dim, segments=3, **arch)
+        self.motion_encoder = DistributionEncoder(FEATURE_SIZE, **arch)
+        self.connection_encoder = DistributionEncoder(FEATURE_SIZE, **arch) \
+            if cfg.separate_connection_encoder else self.motion_encoder
+        self.decoder = MotionDecoder(FEATURE_SIZE, **arch)
+        self.contrast = nn.Sequential(nn.Linear(cfg.latent, cfg.latent), nn.GELU(), nn.Linear(cfg.latent, cfg.latent))
+        self.text_features = TextFeatures(cfg.text_encoder, cfg.max_text_tokens)
+
+    @property
+    def device(self) -> torch.device:
+        return next(self.parameters()).device
+
+    # -- the four paths of Figure 2 -------------------------------------------------------------
+    def text_inputs(self, contexts: list[tuple[str, str, str]]):
+        """Token features, padding mask and segment ids for (W_{i-1}, W_i, W_{i+1}) triples."""
+        mode = self.cfg.text_context
+        if mode == "join":
+            contexts = [("", ", ".join(t for t in c if t), "") for c in contexts]
+        elif mode == "none":
+            contexts = [("", c[1], "") for c in contexts]
+        flat = [t for c in contexts for t in c if t]
+        feats = dict(zip(flat, self.text_features.encode(flat)))
+        rows, segs = [], []
+        for c in contexts:
+            parts = [(feats[t], k) for k, t in enumerate(c) if t]
+            rows.append(torch.cat([f for f, _ in parts]))
+            segs.append(torch.cat([torch.full((len(f),), k) for f, k in parts]))
+        T = max(len(r) for r in rows)
+        x = torch.zeros(len(rows), T, rows[0].shape[1])
+        valid = torch.zeros(len(rows), T, dtype=torch.bool)
+        seg = torch.zeros(len(rows), T, dtype=torch.long)
+        for i, (r, s) in enumerate(zip(rows, segs)):
+            x[i, :len(r)], valid[i, :len(r)], seg[i, :len(r)] = r, True, s
+        d = self.device
+        return x.to(d), valid.to(d), seg.to(d)
+
+    def encode_text(self, contexts: list[tuple[str, str, str]]):
+        """T_enc: (mu^t, logvar^t) of each (W_{i-1}, W_i, W_{i+1})."""
+        return self.text_encoder(*self.text_inputs(contexts))
+
+    def encode_motion(self, x: torch.Tensor, valid: torch.Tensor):
+        """M_enc: (mu^m, logvar^m) of normalised features (B, T, 136)."""
+        return self.motion_encoder(x, valid)
+
+    def encode_connection(self, x: torch.Tensor, valid: torch.Tensor):
+        """M_con: (mu^c, logvar^c) of normalised connection windows (B, 2P + D, 136)."""
+        return self.connection_encoder(x, valid)
+
+    def decode(self, z: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        """M_dec(z, D): normalised features (B, max D, 136)."""
+        return self.decoder(z, lengths)
+
+    @staticmethod
+    def sample(mu: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None):
+        """Reparameterisation: z = mu + sigma * eps."""
+        eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
+        return mu + eps * (0.5 * logvar).exp()
+
+    # -- generation (ems.generate) --------------------------------------------------------------
+    def generate(self, actions, seed: int | None = 0, deterministic: bool = False):
+        """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`."""
+        from ..generate import generate
+
+        return generate(self, actions, seed=seed, deterministic=deterministic)
+
+    def generate_full(self, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False):
+        """"Ours (full)": the whole description decoded from one latent."""
+        from ..generate import generate_full
+
+        return generate_full(self, text, seconds, seed=seed, deterministic=deterministic)
+
+    def regenerate(self, motion, index: int, text: str | None = None, seconds: float | None = None,
+                   seed: int | None = 0, deterministic: bool = False):
+        """Replace atomic action ``index`` of a factorized motion, leaving the rest as it was."""
+        from ..generate import regenerate
+
+        return regenerate(self, motion, index, text=text, seconds=seconds, seed=seed,
+                          deterministic=deterministic)
+
+    # -- checkpoints ----------------------------------------------------------------------------
+    def config_dict(self) -> dict:
+        return {"format_version": FORMAT_VERSION, "model": "ems", "config": self.cfg.to_dict(),
+                "transform": self.transform.to_dict(), "text_dim": self.text_encoder.proj.in_features}
+
+    def save_pretrained(self, folder, extra: dict | None = None) -> Path:
+        """Write ``model.safetensors`` and ``config.json`` into ``folder`` (atomically each)."""
+        from safetensors.torch import save
+
+        from ..io import atomic_write_bytes
+
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        state = {k: v.detach().cpu().contiguous() for k, v in self.state_dict().items()}
+        if not self.cfg.separate_connection_encoder:
+            state = {k: v for k, v in state.items() if not k.startswith("connection_encoder.")}
+        atomic_write_bytes(folder / "model.safetensors", save(state))
+        meta = self.config_dict() | (extra or {})
+        atomic_write_bytes(folder / "config.json", json.dumps(meta, indent=2).encode())
+        return folder
+
+    @classmethod
+    def from_pretrained(cls, folder, device: str | torch.device = "cpu") -> "EMS":
+        """Load a checkpoint folder (safetensors + JSON only: nothing is unpickled)."""
+        from safetensors import SafetensorError
+        from safetensors.torch import load_file
+
+        folder = Path(folder)
+        cfg_file, weights = folder / "config.json", folder / "model.safetensors"
+        if not cfg_file.is_file() or not weights.is_file():
+            raise EmsError(f"{folder} is not an ems checkpoint: it needs config.json and model.safetensors")
+        try:
+            meta = json.loads(cfg_file.read_text())
+            model = cls(EMSConfig.from_dict(meta["config"]), FeatureTransform.from_dict(meta["transform"]),
+                        text_dim=int(meta.get("text_dim", 384)))
+        except (ValueError, KeyError, TypeError) as e:
+            raise EmsError(f"{cfg_file} is not a valid ems config ({e})") from None
+        try:
+            state = load_file(str(weights))
+        except (SafetensorError, OSError) as e:
+            raise EmsError(f"{weights} cannot be read ({e}); the checkpoint is corrupt") from None
+        if not model.cfg.separate_connection_encoder:
+            state |= {"connection_encoder." + k[len("motion_encoder."):]: v for k, v in state.items()
+                      if k.startswith("motion_encoder.")}
+        missing, unexpected = model.load_state_dict(state, strict=False)
+        if missing or unexpected:
+            raise EmsError(f"{weights} does not match its config (missing {missing[:3]}, unexpected {unexpected[:3]})")
+        model.meta = meta
+        return model.to(device).eval()

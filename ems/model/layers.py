@@ -1,0 +1,87 @@
+"""Transformer pieces of Figure 2: distribution-token encoders and the duration-aware decoder.
+
+* :class:`DistributionEncoder` (T_enc, M_enc, M_con): inputs are projected to the model width,
+  two learnable *distribution tokens* are prepended (as in TEMOS / ACTOR), a transformer
+  encoder reads everything with sinusoidal positions and a padding mask, and the two tokens'
+  outputs become mu and log sigma^2 of the latent Gaussian.
+* :class:`MotionDecoder` (M_dec, eq. 1-2): ``M_dec(z, D)``: one query per output frame made of
+  sinusoidal encodings of the frame index and of its phase t / D within the duration, plus z;
+  a transformer encoder with a padding mask turns them into per-frame features.
+"""
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+
+def sinusoidal(positions: torch.Tensor, width: int) -> torch.Tensor:
+    """Sinusoidal encodings (..., width) of (fractional) positions (...)."""
+    half = width // 2
+    freq = torch.exp(-math.log(10_000.0) * torch.arange(half, device=positions.device) / half)
+    angle = positions[..., None].float() * freq
+    return torch.cat([torch.sin(angle), torch.cos(angle)], -1)
+
+
+def lengths_to_valid(lengths: torch.Tensor, T: int | None = None) -> torch.Tensor:
+    """(B,) lengths -> (B, T) bool, True on real frames."""
+    T = int(lengths.max()) if T is None else T
+    return torch.arange(T, device=lengths.device)[None] < lengths[:, None]
+
+
+def _encoder(width, layers, heads, ffn, dropout) -> nn.TransformerEncoder:
+    layer = nn.TransformerEncoderLayer(width, heads, ffn, dropout, activation="gelu",
+                                       batch_first=True, norm_first=True)
+    return nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
+
+
+class DistributionEncoder(nn.Module):
+    """Sequence (B, T, in_dim) with a padding mask -> (mu, logvar), each (B, latent)."""
+
+    def __init__(self, in_dim: int, width: int, layers: int, heads: int, ffn: int, dropout: float,
+                 latent: int, segments: int = 1):
+        super().__init__()
+        self.proj = nn.Linear(in_dim, width)
+        self.tokens = nn.Parameter(torch.randn(2, width) * 0.02)
+        self.segment = nn.Embedding(segments, width) if segments > 1 else None
+        self.encoder = _encoder(width, layers, heads, ffn, dropout)
+        self.norm = nn.LayerNorm(width)
+        self.mu, self.logvar = nn.Linear(width, latent), nn.Linear(width, latent)
+        self.width = width
+
+    def forward(self, x: torch.Tensor, valid: torch.Tensor, segment: torch.Tensor | None = None):
+        B, T, _ = x.shape
+        h = self.proj(x) + sinusoidal(torch.arange(T, device=x.device), self.width)
+        if self.segment is not None and segment is not None:
+            h = h + self.segment(segment)
+        h = torch.cat([self.tokens.expand(B, 2, self.width), h], 1)
+        keep = torch.cat([torch.ones(B, 2, dtype=torch.bool, device=x.device), valid], 1)
+        h = self.norm(self.encoder(h, src_key_padding_mask=~keep))
+        return self.mu(h[:, 0]), self.logvar(h[:, 1]).clamp(-12.0, 6.0)
+
+
+class MotionDecoder(nn.Module):
+    """``M_dec(z, D)``: latent (B, latent) and durations (B,) in frames -> (B, max D, out_dim)."""
+
+    def __init__(self, out_dim: int, width: int, layers: int, heads: int, ffn: int, dropout: float,
+                 latent: int):
+        super().__init__()
+        self.z_in = nn.Linear(latent, width)
+        self.phase = nn.Linear(16, width)
+        self.encoder = _encoder(width, layers, heads, ffn, dropout)
+        self.norm = nn.LayerNorm(width)
+        self.out = nn.Linear(width, out_dim)
+        self.width = width
+
+    def forward(self, z: torch.Tensor, lengths: torch.Tensor) -> torch.Tensor:
+        T = int(lengths.max())
+        valid = lengths_to_valid(lengths, T)
+        t = torch.arange(T, device=z.device)
+        phase = (t[None].float() / lengths[:, None].clamp(min=1).float()).clamp(max=1.0)  # t / D
+        zq = self.z_in(z)
+        q = sinusoidal(t, self.width)[None] + self.phase(sinusoidal(phase * 50.0, 16)) + zq[:, None]
+        h = torch.cat([zq[:, None], q], 1)
+        keep = torch.cat([torch.ones(len(z), 1, dtype=torch.bool, device=z.device), valid], 1)
+        h = self.norm(self.encoder(h, src_key_padding_mask=~keep))
+        return self.out(h[:, 1:]) * valid[..., None]

@@ -1,0 +1,196 @@
+"""The EMS model end to end with the `tiny` config: training, checkpoints, generation, editing."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from ems.config import preset
+from ems.errors import EmsError
+from ems.model.ems import EMS
+
+ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0),
+           ("turns around", 2.0), ("walks back quickly", 4.0)]
+
+
+@pytest.fixture(scope="session")
+def tiny_run(bandai_dir, cache_dir, prepared, tmp_path_factory):
+    from ems.train import train
+
+    out = tmp_path_factory.mktemp("tiny-run")
+    train(preset("tiny"), bandai_dir, out, cache_dir=cache_dir, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny(tiny_run) -> EMS:
+    return EMS.from_pretrained(tiny_run / "checkpoint")
+
+
+def test_checkpoint_is_safetensors_and_json(tiny_run):
+    files = sorted(p.name for p in (tiny_run / "checkpoint").iterdir())
+    assert files == ["config.json", "model.safetensors"]
+    meta = json.loads((tiny_run / "checkpoint" / "config.json").read_text())
+    assert meta["config"]["name"] == "tiny" and len(meta["transform"]["mean"]) == 136
+    assert meta["training"]["step"] == preset("tiny").steps
+
+
+def test_training_logs_every_loss_term_and_the_cache(tiny_run):
+    log = [json.loads(line) for line in (tiny_run / "train_log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log] == list(range(1, preset("tiny").steps + 1))
+    for key in ("rec_text", "rec_motion", "rec_synthetic", "rec_connection", "emb", "nat", "con",
+                "cache_replaced_ground_truth", "cache_below_threshold"):
+        assert key in log[-1]
+    assert log[-1]["nat"] > 0  # the frozen prior is in use
+    assert "val_rec_text" in log[-1]
+
+
+def test_loading_twice_gives_identical_motion(tiny_run, tiny):
+    again = EMS.from_pretrained(tiny_run / "checkpoint")
+    a = tiny.generate(ACTIONS, seed=5).joints
+    b = again.generate(ACTIONS, seed=5).joints
+    np.testing.assert_array_equal(a, b)
+
+
+def test_factorized_motion_has_the_requested_timeline(tiny):
+    m = tiny.generate(ACTIONS, seed=0)
+    assert [s.text for s in m.segments] == [t for t, _ in ACTIONS]
+    ends = np.cumsum([s for _, s in ACTIONS])
+    assert [s.end for s in m.segments] == pytest.approx(ends, abs=0.5 / 12.5 + 1e-9)  # within half a frame
+    assert m.num_frames == round(ends[-1] * 12.5) and m.segments[-1].end == pytest.approx(m.duration)
+    assert np.isfinite(m.joints).all()
+
+
+def test_sampling_is_seeded_and_deterministic_mode_ignores_seeds(tiny):
+    a, b, c = (tiny.generate(ACTIONS, seed=s).joints for s in (1, 1, 2))
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a - c).max() > 1e-4
+    d1, d2 = (tiny.generate(ACTIONS, seed=s, deterministic=True).joints for s in (1, 2))
+    np.testing.assert_array_equal(d1, d2)
+
+
+def test_full_description_is_one_segment_of_the_asked_length(tiny):
+    m = tiny.generate_full("a person walks forward, waves with the left hand and walks back", 11.0, seed=0)
+    assert len(m.segments) == 1 and m.num_frames == round(11.0 * 12.5)
+
+
+def test_regenerating_one_action_leaves_the_rest_untouched(tiny):
+    m = tiny.generate(ACTIONS, seed=0)
+    edited = tiny.regenerate(m, 2, text="turns left", seconds=3.0, seed=7)
+    P, fps = tiny.cfg.window, 12.5
+    f0, f1 = m.features(tiny.transform), edited.features(tiny.transform)
+    a, b = round(m.segments[2].start * fps), round(m.segments[2].end * fps)
+    np.testing.assert_array_equal(f1[:a - P], f0[:a - P])  # everything before, identical
+    shift = round(3.0 * fps) - (b - a)
+    np.testing.assert_array_equal(f1[b + shift + P:], f0[b + P:])  # everything after, identical
+    np.testing.assert_array_equal(edited.joints[:a - P], m.joints[:a - P])
+    assert [s.text for s in edited.segments] == ["a person walks forward", "the person waves with the left hand",
+                                                 "turns left", "walks back quickly"]
+    assert edited.segments[2].duration == pytest.approx(3.0, abs=0.5 / 12.5 + 1e-9)
+    assert np.abs(f1[a:b] - f0[a:b]).max() > 1e-3  # the action itself did change
+
+
+@pytest.mark.parametrize("actions, message", [
+    ([], "at least one action"),
+    ([("", 2.0)], "empty text"),
+    ([(3, 2.0)], "must be text"),
+    ([("walks", 0.0)], "positive"),
+    ([("walks", -1.0)], "positive"),
+    ([("walks", "abc")], "number of seconds"),
+    ([("walks", float("nan"))], "positive"),
+    ([("walks", 60.0)], "outside the supported range"),
+    ([("walks", 2.0)] * 257, "more than the limit"),
+    ([("walks " * 100, 2.0)], "characters long"),
+    ([("walks", 2.0, 3)], "pair"),
+])
+def test_bad_actions_get_one_clear_error(tiny, actions, message):
+    with pytest.raises(EmsError, match=message):
+        tiny.generate(actions)
+
+
+def test_non_ascii_text_is_fine(tiny):
+    assert tiny.generate([("a person waves — happily ☺", 2.0)], seed=0).num_frames == 25
+
+
+def test_corrupt_checkpoint_is_reported(tiny_run, tmp_path):
+    import shutil
+
+    bad = tmp_path / "bad"
+    shutil.copytree(tiny_run / "checkpoint", bad)
+    (bad / "model.safetensors").write_bytes(b"\x00" * 64)
+    with pytest.raises(EmsError, match="cannot be read"):
+        EMS.from_pretrained(bad)
+    with pytest.raises(EmsError, match="not an ems checkpoint"):
+        EMS.from_pretrained(tmp_path)
+
+
+def test_shared_connection_encoder_switch(tiny_run, bandai_dir, cache_dir, tmp_path):
+    from ems.train import train
+
+    cfg = preset("tiny", separate_connection_encoder=False, steps=2)
+    model = train(cfg, bandai_dir, tmp_path / "shared", cache_dir=cache_dir, progress=False,
+                  prior_dir=tiny_run / "prior")
+    assert model.connection_encoder is model.motion_encoder
+    again = EMS.from_pretrained(tmp_path / "shared" / "checkpoint")
+    assert again.connection_encoder is again.motion_encoder
+    n_shared = sum(p.numel() for p in again.parameters())
+    n_separate = sum(p.numel() for p in EMS(preset("tiny"), again.transform).parameters())
+    assert n_shared < n_separate
+
+
+def _train_cmd(*args):
+    return [sys.executable, "-m", "ems.train", *map(str, args)]
+
+
+def test_killed_run_resumes_and_finishes(bandai_dir, cache_dir, tiny_run, tmp_path):
+    out = tmp_path / "run"
+    env = dict(os.environ, EMS_CACHE_DIR=str(cache_dir))
+    cmd = _train_cmd("--config", "tiny", "--steps", 40, "--set", "checkpoint_every=2", "--data-dir", bandai_dir,
+                     "--out", out, "--prior", tiny_run / "prior")
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    state = out / "training_state.json"
+    deadline = time.time() + 300
+    while time.time() < deadline and not (state.exists() and json.loads(state.read_text())["step"] >= 4):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed_at = json.loads(state.read_text())["step"]
+    assert 4 <= killed_at < 40
+    r = subprocess.run(_train_cmd("--resume", out, "--prior", tiny_run / "prior"), env=env, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert json.loads(state.read_text())["step"] == 40
+    EMS.from_pretrained(out / "checkpoint")  # the checkpoint is whole
+    steps = [json.loads(line)["step"] for line in (out / "train_log.jsonl").read_text().splitlines()]
+    assert steps[-1] == 40 and set(range(killed_at + 1, 41)) <= set(steps)
+
+
+def test_ddp_on_two_cpu_processes_matches_one(bandai_dir, cache_dir, tiny_run, tmp_path):
+    env = dict(os.environ, EMS_CACHE_DIR=str(cache_dir), OMP_NUM_THREADS="1")
+    common = ["--config", "tiny", "--steps", 4, "--set", "full_fraction=0.25", "--set", "num_threads=1",
+              "--data-dir", bandai_dir, "--prior", tiny_run / "prior"]
+    one = subprocess.run(_train_cmd(*common, "--out", tmp_path / "one"), env=env, capture_output=True,
+                         text=True, timeout=600)
+    assert one.returncode == 0, one.stderr[-2000:]
+    two = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2",
+                          "--master_port", "29517", "-m", "ems.train", *map(str, common), "--out", tmp_path / "two"],
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert two.returncode == 0, two.stderr[-3000:]
+    one_model = EMS.from_pretrained(tmp_path / "one" / "checkpoint")
+    a, b = one_model.state_dict(), EMS.from_pretrained(tmp_path / "two" / "checkpoint").state_dict()
+    torch.manual_seed(0)  # the initial weights depend on the seed alone
+    init = EMS(preset("tiny", full_fraction=0.25, num_threads=1), one_model.transform).state_dict()
+    # Adam turns tiny gradient differences on near-zero gradients into full steps, so compare
+    # the whole update: the two runs must have moved the weights (nearly) the same way
+    flat = lambda d: torch.cat([v.flatten().float() for v in d.values()])
+    update_one, update_two = flat(a) - flat(init), flat(b) - flat(init)
+    cosine = float(torch.nn.functional.cosine_similarity(update_one, update_two, dim=0))
+    print(f"cosine of the two updates: {cosine:.4f}")
+    assert float(update_one.norm()) > 1e-2 and cosine > 0.9
