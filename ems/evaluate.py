@@ -83,7 +83,7 @@ def fidelity(model, dataset, prepared, seeds: int = 20) -> dict:
     for label, text, content in (("walk", "a person walks forward", "walk"),
                                  ("run", "a person runs forward", "run")):
         g, r = gen(text, 6.0), _real(dataset, prepared, content)
-        for name, f in (("foot_swing_m", foot_swing), ("foot_skating_m_s", lambda j: foot_skating(j, fps)),
+        for name, f in (("foot_swing_m", lambda j: foot_swing(j, fps)), ("foot_skating_m_s", lambda j: foot_skating(j, fps)),
                         ("speed_m_s", lambda j: planar_speed(j, fps))):
             out[f"{label}_{name}"] = {"generated": float(np.mean([f(j) for j in g])),
                                       "real": float(np.mean([f(j) for j in r]))}

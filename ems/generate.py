@@ -123,7 +123,8 @@ def _assemble(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarra
         if pp:
             w[:2 * pp] = _ramp(2 * pp)[: len(w[:2 * pp])]
         if pn:
-            w[len(c) - 2 * pn:] = np.minimum(w[len(c) - 2 * pn:], 1 - _ramp(2 * pn))
+            tail = w[max(0, len(c) - 2 * pn):]
+            tail[:] = np.minimum(tail, (1 - _ramp(2 * pn))[-len(tail):])
         lo, hi = s - pp, s + d + pn
         out[lo:hi] += w[:, None] * c
         weight[lo:hi] += w
@@ -223,7 +224,26 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     raw = np.concatenate([old_raw[:a - pp], changed, old_raw[b + pn:]])  # the rest: the very same numbers
     durations = [bounds[k + 1] - bounds[k] for k in range(len(segs))]
     durations[index] = D
-    return _motion(model, None, texts, durations, seed, deterministic, raw=raw)
+    new = _motion(model, None, texts, durations, seed, deterministic, raw=raw)
+    return _placed_like(new, Motion.from_features(old_raw, model.transform), motion)
+
+
+def _placed_like(new: Motion, decoded: Motion, original: Motion) -> Motion:
+    """Move ``new`` rigidly as ``decoded`` (the original's features, decoded) must move to
+    become ``original``, so that the frames the edit left alone keep their place in the world."""
+    from .rotations import heading_of, rot_y
+
+    turn = float(heading_of(original.rotations[0, 0]) - heading_of(decoded.rotations[0, 0]))
+    R = rot_y(turn)
+    shift = original.root[0] - R @ decoded.root[0]
+    if abs(turn) < 1e-12 and np.abs(shift).max() < 1e-12:
+        return new
+    rotations = new.rotations.copy()
+    rotations[:, 0] = R @ rotations[:, 0]
+    placed = Motion(rotations, new.root @ R.T + shift, fps=new.fps, segments=new.segments)
+    placed.__dict__["_features"] = new.__dict__["_features"]  # the same motion up to where it stands
+    placed.generation = new.generation
+    return placed
 
 
 def _blend(a: np.ndarray, b: np.ndarray) -> np.ndarray:

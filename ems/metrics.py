@@ -122,12 +122,12 @@ def foot_skating(joints: np.ndarray, fps: float) -> float:
     return float(v[same].mean()) if same.any() else 0.0
 
 
-def foot_swing(joints: np.ndarray) -> float:
+def foot_swing(joints: np.ndarray, fps: float = 12.5) -> float:
     """How far the feet swing: the mean over both ankles of the standard deviation of their
     forward-backward position relative to the pelvis, in the body frame (m)."""
     from .motion import Motion
 
-    lj = Motion(joints=joints, fps=30).local_joints
+    lj = Motion(joints=joints, fps=fps).local_joints
     return float(np.mean([lj[:, joint(n), 2].std() for n in ("left_ankle", "right_ankle")]))
 
 
@@ -144,9 +144,14 @@ def wave_oscillation(joints: np.ndarray, wrist: str, fps: float) -> float:
 
 
 def planar_speed(joints: np.ndarray, fps: float) -> float:
-    """Mean ground speed of the pelvis (m/s) from first to last frame."""
-    d = np.linalg.norm(joints[-1, 0, [0, 2]] - joints[0, 0, [0, 2]])
-    return float(d / max((len(joints) - 1) / fps, 1e-9))
+    """Mean ground speed of the pelvis (m/s): its path length over the motion, measured every
+    0.5 s (so that the stride's sway does not count, and a curved path counts fully)."""
+    step = max(1, int(round(0.5 * fps)))
+    path = joints[::step, 0][:, [0, 2]]
+    if len(path) < 2:
+        return 0.0
+    d = np.linalg.norm(np.diff(path, axis=0), axis=1).sum()
+    return float(d / ((len(path) - 1) * step / fps))
 
 
 def facing(joints: np.ndarray) -> np.ndarray:

@@ -53,12 +53,12 @@ def frozen(module: torch.nn.Module):
             p.requires_grad_(f)
 
 
-def connection_inputs(batch, text_out, cache: MotionCache | None):
+def connection_inputs(batch, text_out, cache: MotionCache | None, atom_len=None):
     """N_cvae inputs [tail of i-1 | T^i | head of i+1] (neighbours from the motion cache) and
     the ground-truth windows, for the atoms of a batch."""
     (win, win_len), pads = batch["windows"], batch["window_pads"]
     n = batch["n_atoms"]
-    atom_len = batch["atoms"][1][:n]
+    atom_len = batch["atoms"][1][:n] if atom_len is None else atom_len
     rows = []
     for k in range(n):
         p_prev, p_next = int(pads[k, 0]), int(pads[k, 1])
@@ -122,7 +122,16 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         "rec_synthetic": 0.5 * (masked_smooth_l1(T_syn, sx, svalid) + masked_smooth_l1(M_syn, sx, svalid)),
     }
     # N_cvae: refine and connect the text-path atoms with their (cached) neighbours
-    cin, clen = connection_inputs(batch, T, cache)
+    # an atom that starts at its heel strike is decoded again at its whole length for N_cvae
+    full_len = batch.get("connection_lengths", lengths.cpu()).to(dev)
+    T_conn = T
+    if bool((full_len != lengths).any()):
+        if cfg.text_trains_decoder:
+            T_conn = model.decode(z["t"], full_len)
+        else:
+            with frozen(model.decoder):
+                T_conn = model.decode(z["t"], full_len)
+    cin, clen = connection_inputs(batch, T_conn, cache, full_len)
     cvalid = lengths_to_valid(clen)
     conn = model.encode_connection(cin, cvalid)
     zc = sample(conn, 4, rows)
@@ -223,7 +232,7 @@ def train_prior(cfg: EMSConfig, prepared, transform: FeatureTransform, names: li
         batch = []
         for k in rng.integers(len(clips), size=64):
             c = clips[k]
-            s = int(rng.integers(0, max(1, len(c) - 24)))
+            s = int(rng.integers(1, max(2, len(c) - 24)))  # frame 0's velocities are 0 by definition
             batch.append(torch.as_tensor(c[s:s + 24], dtype=torch.float32))
         L = torch.tensor([len(b) for b in batch])
         xb = torch.zeros(len(batch), int(L.max()), batch[0].shape[1])
@@ -308,6 +317,8 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     cfg.validate()
     if cfg.num_threads:
         torch.set_num_threads(cfg.num_threads)
+    elif world > 1:  # processes share the machine's cores
+        torch.set_num_threads(max(1, (os.cpu_count() or 1) // world))
     device = torch.device(device or ("cuda" if torch.cuda.is_available() else "cpu"))
     if device.type == "cuda" and world > 1:
         device = torch.device("cuda", rank % torch.cuda.device_count())
@@ -417,6 +428,7 @@ def _shard(batch: dict, rank: int, world: int) -> dict:
             "full": cut(batch["full"], torch.tensor(fi)) if fi else None, "full_contexts": pick("full_contexts", fi),
             "windows": cut(batch["windows"], at), "window_pads": batch["window_pads"][at],
             "keys": pick("keys", ai), "head_ok": pick("head_ok", ai),
+            "connection_lengths": batch["connection_lengths"][at],
             "synthetic": cut(batch["synthetic"], at), "synthetic_contexts": pick("synthetic_contexts", ai)}
 
 

@@ -194,3 +194,69 @@ def test_ddp_on_two_cpu_processes_matches_one(bandai_dir, cache_dir, tiny_run, t
     cosine = float(torch.nn.functional.cosine_similarity(update_one, update_two, dim=0))
     print(f"cosine of the two updates: {cosine:.4f}")
     assert float(update_one.norm()) > 1e-2 and cosine > 0.9
+
+
+# ----------------------------------------------------------------------------- `ems generate`
+
+def _cli(*args):
+    from ems.cli import main
+
+    return main([str(a) for a in args])
+
+
+def test_cli_generates_from_actions_json_and_full(tiny_run, tmp_path, capsys):
+    ck = tiny_run / "checkpoint"
+    assert _cli("generate", "--action", "a person walks forward:3", "--action", "waves with the left hand:2",
+                "--out", tmp_path / "walk.npz", "--checkpoint", ck) == 0
+    from ems.export import load_motion
+
+    m = load_motion(tmp_path / "walk.npz")
+    assert [s.text for s in m.segments] == ["a person walks forward", "waves with the left hand"]
+    (tmp_path / "t.json").write_text(json.dumps({"texts": ["walks", "turns left"], "durations": [2, 2.5]}))
+    assert _cli("generate", "--json", tmp_path / "t.json", "--seed", 3, "--out", tmp_path / "t.gif",
+                "--checkpoint", ck) == 0
+    assert (tmp_path / "t.gif").read_bytes()[:3] == b"GIF"
+    assert _cli("generate", "--full", "a person walks and waves", "--seconds", 4, "--out", tmp_path / "f.bvh",
+                "--checkpoint", ck) == 0
+    assert load_motion(tmp_path / "f.bvh").duration == pytest.approx(4.0, abs=0.05)
+
+
+def test_cli_edit_changes_only_the_chosen_action(tiny_run, tmp_path):
+    from ems.export import load_motion
+
+    ck = tiny_run / "checkpoint"
+    _cli("generate", *sum((["--action", f"{t}:{s}"] for t, s in ACTIONS), []), "--out", tmp_path / "a.npz",
+         "--checkpoint", ck)
+    assert _cli("generate", "--edit", tmp_path / "a.npz", "--index", 2, "--action", "turns left:2",
+                "--out", tmp_path / "b.npz", "--checkpoint", ck) == 0
+    a, b = load_motion(tmp_path / "a.npz"), load_motion(tmp_path / "b.npz")
+    start = round(a.segments[2].start * a.fps) - 3
+    np.testing.assert_allclose(b.joints[:start], a.joints[:start], atol=1e-5)
+    assert b.segments[2].text == "turns left"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--action", "walks"], "TEXT:SECONDS"),
+    (["--action", "walks:soon"], "not a number"),
+    (["--action", "walks:0"], "positive"),
+    (["--full", "walks"], "needs --seconds"),
+    (["--json", "missing.json"], "no such file"),
+    (["--edit", "prev.npz", "--action", "walks:2"], "needs --index"),
+])
+def test_cli_bad_generate_input(tiny_run, tmp_path, capsys, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)
+    assert _cli("generate", *args, "--out", tmp_path / "x.npz", "--checkpoint", tiny_run / "checkpoint") == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_malformed_timeline_and_missing_checkpoint(tiny_run, tmp_path, capsys):
+    (tmp_path / "bad.json").write_text("{texts: [")
+    assert _cli("generate", "--json", tmp_path / "bad.json", "--out", tmp_path / "x.npz",
+                "--checkpoint", tiny_run / "checkpoint") == 2
+    assert "not valid JSON" in capsys.readouterr().err
+    (tmp_path / "odd.json").write_text(json.dumps({"texts": ["walks"], "durations": [1, 2]}))
+    assert _cli("generate", "--json", tmp_path / "odd.json", "--out", tmp_path / "x.npz",
+                "--checkpoint", tiny_run / "checkpoint") == 2
+    assert "1 texts but 2 durations" in capsys.readouterr().err
+    assert _cli("generate", "--action", "walks:2", "--out", tmp_path / "x.npz", "--checkpoint", tmp_path / "none") == 2
+    assert "no checkpoint" in capsys.readouterr().err

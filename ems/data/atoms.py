@@ -79,6 +79,7 @@ class AtomicSamples:
                                                 list(seq.texts)))
         self.atoms = [(s, i) for s, seq in enumerate(self.sequences) for i in range(len(seq.bounds))]
         self.max_frames = int(round(cfg.max_action_seconds * cfg.fps))
+        self.min_frames = max(2 * cfg.window + 1, int(round(cfg.min_action_seconds * cfg.fps)))
 
     def __len__(self) -> int:
         return len(self.atoms)
@@ -105,10 +106,13 @@ class AtomicSamples:
         n_full = int(round(size * self.cfg.full_fraction))
         picks = [self.atoms[k] for k in rng.integers(len(self.atoms), size=size - n_full)]
         atoms, windows, syn, syn_texts, contexts, keys, pads, head_ok = [], [], [], [], [], [], [], []
+        connection_lengths = []
         for s, i in picks:
             seq = self.sequences[s]
             a, b = seq.bounds[i]
             a0 = a + seq.gait_start[i]
+            if b - a0 < self.min_frames:  # too little left after the heel strike: keep the whole atom
+                a0 = a
             raw = seq.features[a0:b][: self.max_frames].copy()
             raw[0, 1:4] = raw[min(1, len(raw) - 1), 1:4]  # an atom starts moving, not from rest
             atoms.append(self._norm(raw))
@@ -119,23 +123,26 @@ class AtomicSamples:
             windows.append(self._norm(seq.features[lo:hi]))
             pads.append((a - lo, hi - b))
             keys.append((s, i))
-            head_ok.append(seq.gait_start[i] == 0 and b - a0 <= self.max_frames)
+            head_ok.append(a0 == a and b - a0 <= self.max_frames)
+            connection_lengths.append(b - a)  # N_cvae refines the whole action, heel strike or not
             f, t = self._synthetic(raw, seq.prompts[i], rng)
+            f[0, 1:4] = f[min(1, len(f) - 1), 1:4]  # as the original: no stop at frame 0
             syn.append(self._norm(f))
-            syn_texts.append(("", t, ""))
+            syn_texts.append((prev, t, nxt))  # the twin keeps the neighbours' texts (section 3.4)
         full, full_texts = [], []
         for s in rng.integers(len(self.sequences), size=n_full):
             seq = self.sequences[int(s)]
             cut = int(self.cfg.max_full_seconds * self.cfg.fps)
-            end = max(b for a, b in seq.bounds if a < cut)  # whole actions only
-            full.append(self._norm(seq.features[:min(end, cut)]))
-            covered = [t for (a, b), t in zip(seq.bounds, seq.texts) if a < cut and b <= end]
+            end = max((b for a, b in seq.bounds if b <= cut), default=seq.bounds[0][1])  # whole actions only
+            full.append(self._norm(seq.features[:end]))
+            covered = [t for (a, b), t in zip(seq.bounds, seq.texts) if b <= end]
             full_texts.append(("", full_description(covered), ""))
         return {"atoms": _pad(atoms), "contexts": contexts, "n_atoms": len(atoms), "global_rows": size,
                 "rows": list(range(len(atoms))), "full_rows": list(range(len(full))), "global_rows": size,
                 "rows": list(range(len(atoms))), "full_rows": list(range(len(full))),
                 "full": _pad(full) if full else None, "full_contexts": full_texts,
                 "windows": _pad(windows), "window_pads": torch.tensor(pads), "keys": keys,
+                "connection_lengths": torch.tensor(connection_lengths),
                 "head_ok": head_ok, "synthetic": _pad(syn), "synthetic_contexts": syn_texts}
 
 

@@ -30,9 +30,11 @@ FORMAT_VERSION = 1
 
 
 class EMS(nn.Module):
-    def __init__(self, cfg: EMSConfig, transform: FeatureTransform, text_dim: int = 384):
+    def __init__(self, cfg: EMSConfig, transform: FeatureTransform, text_dim: int | None = None):
         super().__init__()
         self.cfg, self.transform = cfg.validate(), transform
+        self.text_features = TextFeatures(cfg.text_encoder, cfg.max_text_tokens)
+        text_dim = text_dim or self.text_features.dim  # the frozen encoder's width (384 for MiniLM)
         arch = dict(width=cfg.width, layers=cfg.layers, heads=cfg.heads, ffn=cfg.ffn, dropout=cfg.dropout,
                     latent=cfg.latent)
         self.text_encoder = DistributionEncoder(text_dim, segments=3, **arch)
@@ -41,7 +43,6 @@ class EMS(nn.Module):
             if cfg.separate_connection_encoder else self.motion_encoder
         self.decoder = MotionDecoder(FEATURE_SIZE, **arch)
         self.contrast = nn.Sequential(nn.Linear(cfg.latent, cfg.latent), nn.GELU(), nn.Linear(cfg.latent, cfg.latent))
-        self.text_features = TextFeatures(cfg.text_encoder, cfg.max_text_tokens)
 
     @property
     def device(self) -> torch.device:

@@ -53,7 +53,9 @@ class TransitionPrior(nn.Module):
 
     def natural_loss(self, window: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
         """L_nat (eq. 6): smooth-L1 between each frame of a generated window (B, T, features)
-        and the frozen prior's prediction from the frame before it."""
-        prev, nxt, m = window[:, :-1], window[:, 1:], (valid[:, 1:] & valid[:, :-1]).float()
+        and the frozen prior's prediction from the frame before it. The frame before is the
+        condition, not a target: it is detached, so a window can only lower the loss by making
+        each frame a plausible successor of the previous one."""
+        prev, nxt, m = window[:, :-1].detach(), window[:, 1:], (valid[:, 1:] & valid[:, :-1]).float()
         err = F.smooth_l1_loss(self.predict(prev), nxt, reduction="none").mean(-1)
         return (err * m).sum() / m.sum().clamp(min=1)
