@@ -26,6 +26,7 @@ def main() -> None:
     ap.add_argument("--quality", required=True)
     ap.add_argument("--speed")
     ap.add_argument("--command", default="ems train --config small --data-dir ../shared/data/bandai-namco --out runs/small")
+    ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
     args = ap.parse_args()
     ck = Path(args.checkpoint)
     meta = json.loads((ck / "config.json").read_text())
@@ -43,7 +44,8 @@ def main() -> None:
         "  normalisation statistics, and training facts. Load with `ems.EMS.from_pretrained(folder)` — no network.",
         "* `prior/`: the frozen transition prior used by the natural loss during training (not needed to generate).", "",
         "## Training", "",
-        f"* Command: `{args.command}` (commit of this card's folder; the run trains the prior first).",
+        f"* Command: `{args.command}`" + (f" at commit `{args.commit}`" if args.commit else "")
+        + " (the run pretrains the transition prior first, then the model); `train_log.jsonl` is its log.",
         f"* Steps: {tr.get('step')} (batch {cfg['batch_size']}, AdamW lr {cfg['lr']}, width {cfg['width']}, "
         f"{cfg['layers']} layers, {cfg['heads']} heads, FFN {cfg['ffn']}, P = {cfg['window']}, "
         f"{'separate' if cfg['separate_connection_encoder'] else 'shared'} M_con).",
