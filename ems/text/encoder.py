@@ -48,6 +48,7 @@ class TextFeatures:
         from transformers.utils import logging as hf_logging
 
         hf_logging.set_verbosity_error()
+        hf_logging.disable_progress_bar()  # no "Loading weights" bar on every start
         path = model_path(self.name)
         try:
             self._tokenizer = AutoTokenizer.from_pretrained(path, local_files_only=True)
