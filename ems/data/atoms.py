@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from ..augment import SPEED_RANGE, change_speed, mirror
+from ..augment import SPEED_RANGE, change_speed, mirror, random_speed_ratio
 from ..motion import Motion
 from ..skeleton import joint
 from ..text import add_speed, full_description, names_side, prompt_heads, swap_sides
@@ -94,7 +94,7 @@ class AtomicSamples:
         if names_side(text) and rng.random() < self.cfg.mirror_or_speed:
             return mirror(motion).features(self.transform), swap_sides(text)
         low = max(SPEED_RANGE[0], len(raw) / self.max_frames)  # a slowed atom must still fit
-        ratio = float(np.exp(rng.uniform(np.log(low), np.log(SPEED_RANGE[1]))))
+        ratio = random_speed_ratio(rng, low)
         if abs(np.log(ratio)) < np.log(1.25):  # too close to 1 to be a contrast
             ratio = 1.25 ** (1 if ratio >= 1 else -1) if low < 0.8 else 1.25
         out = change_speed(motion, ratio, relabel=False)

@@ -88,12 +88,6 @@ class EMS(nn.Module):
         """M_dec(z, D): normalised features (B, max D, 136)."""
         return self.decoder(z, lengths)
 
-    @staticmethod
-    def sample(mu: torch.Tensor, logvar: torch.Tensor, generator: torch.Generator | None = None):
-        """Reparameterisation: z = mu + sigma * eps."""
-        eps = torch.randn(mu.shape, generator=generator, device=mu.device, dtype=mu.dtype)
-        return mu + eps * (0.5 * logvar).exp()
-
     # -- generation (ems.generate) --------------------------------------------------------------
     def generate(self, actions, seed: int | None = 0, deterministic: bool = False):
         """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`."""
