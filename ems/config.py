@@ -5,7 +5,13 @@
 
 ``paper``: section 4.3 sizes (width 256, 6 layers, FFN 1024, dropout 0.1, AdamW 1e-4, batch 64).
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
-``small``: what trains on 2 CPU cores in about 45 minutes (see the model card).
+``small``: what trains on 2 CPU cores in about 45 minutes (see the model card). Measured
+choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
+for 3,000 steps does not overfit); a motion-autoencoder warm-up of 1,800 cheap steps (the
+decoder learns to step only after ~1,000 autoencoder steps, and a text path trained before
+that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
+the decoder keeps stepping; and the 4 root numbers weigh 5x in l_1, or speed, "backward"
+and turns are 3 % of the loss and get ignored.
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations
@@ -29,6 +35,7 @@ class LossWeights:
     rec_motion: float = 1.0
     rec_synthetic: float = 1.0
     rec_connection: float = 1.0
+    root: float = 1.0  # weight of the 4 root features in l_1 (1 = the paper's plain mean); see losses.feature_weights
 
 
 @dataclass
@@ -62,6 +69,8 @@ class EMSConfig:
     lr: float = 1e-4
     weight_decay: float = 0.01
     steps: int = 200_000
+    autoencoder_steps: int = 0  # the first N steps train only the motion autoencoder (M_enc, M_con, M_dec)
+    autoencoder_crop_seconds: float = 6.0  # ... on the first seconds of each atom (cheaper steps)
     warmup_steps: int = 500
     grad_clip: float = 1.0
     eval_every: int = 1000
@@ -103,11 +112,12 @@ class EMSConfig:
 
 PRESETS = {
     "paper": dict(name="paper"),
-    "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32,
-                  lr=4e-4, steps=1200, warmup_steps=50, eval_every=100, checkpoint_every=50,
-                  train_sequences=1500, prior_steps=1500, prior_width=128, max_full_seconds=20.0),
+    "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32, dropout=0.0,
+                  lr=4e-4, steps=3000, autoencoder_steps=1800, warmup_steps=50, eval_every=100,
+                  checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
+                  max_full_seconds=20.0, text_trains_decoder=False, loss=dict(root=5.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
-                 steps=6, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
+                 steps=6, autoencoder_steps=2, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),
 }
 

@@ -9,12 +9,24 @@ import torch
 from torch.nn import functional as F
 
 
-def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """l_1 of eq. 4: smooth-L1 averaged over the real frames (valid (B, T)) and features."""
+def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
+                     feature_weights: torch.Tensor | None = None) -> torch.Tensor:
+    """l_1 of eq. 4: smooth-L1 averaged over the real frames (valid (B, T)) and features
+    (a weighted mean over features when ``feature_weights`` (D,) is given)."""
     T = min(prediction.shape[1], target.shape[1], valid.shape[1])
-    err = F.smooth_l1_loss(prediction[:, :T], target[:, :T], reduction="none").mean(-1)
+    err = F.smooth_l1_loss(prediction[:, :T], target[:, :T], reduction="none")
+    err = err.mean(-1) if feature_weights is None else (err * feature_weights).sum(-1) / feature_weights.sum()
     m = valid[:, :T].float()
     return (err * m).sum() / m.sum().clamp(min=1)
+
+
+def feature_weights(root: float, size: int = 136) -> torch.Tensor:
+    """Per-feature weights of l_1: ``root`` on the 4 root numbers (height, planar and heading
+    velocity), 1 on the 132 rotation numbers. The root is what makes speed, direction and turns;
+    with equal weights it is 3 % of the loss and the text's "quickly" or "backward" is ignored."""
+    w = torch.ones(size)
+    w[:4] = root
+    return w
 
 
 def reconstruction_loss(pairs, weights) -> torch.Tensor:

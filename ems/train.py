@@ -31,7 +31,8 @@ import torch
 from .config import EMSConfig, preset
 from .errors import EmsError
 from .features import FeatureTransform
-from .losses import contrastive_loss, embedding_loss, masked_smooth_l1, natural_loss
+from .losses import (contrastive_loss, embedding_loss, feature_weights, kl_to_standard_normal, masked_smooth_l1,
+                     natural_loss)
 from .model.ems import EMS
 from .model.layers import lengths_to_valid
 from .model.prior import TransitionPrior
@@ -51,6 +52,9 @@ def frozen(module: torch.nn.Module):
     finally:
         for p, f in zip(module.parameters(), flags):
             p.requires_grad_(f)
+
+
+_l1 = masked_smooth_l1
 
 
 def connection_inputs(batch, text_out, cache: MotionCache | None, atom_len=None):
@@ -93,6 +97,8 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     """All loss terms for one batch; returns (total, terms, text-path output)."""
     dev = model.device
     sample = _noise_sampler(batch)
+    fw = feature_weights(cfg.loss.root).to(dev)
+    masked_smooth_l1 = lambda p, t, v: _l1(p, t, v, fw)
     rows = batch.get("rows", list(range(batch["n_atoms"])))
     x, lengths = (t.to(dev) for t in batch["atoms"])
     sx, slen = (t.to(dev) for t in batch["synthetic"])
@@ -144,8 +150,13 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         fvalid = lengths_to_valid(flen)
         ftext, fmotion = model.encode_text(batch["full_contexts"]), model.encode_motion(fx, fvalid)
         frows = batch.get("full_rows", list(range(len(fx))))
-        out = model.decode(torch.cat([sample(ftext, 5, frows), sample(fmotion, 6, frows)]), torch.cat([flen, flen]))
-        terms["full"] = masked_smooth_l1(out[:len(fx)], fx, fvalid) + masked_smooth_l1(out[len(fx):], fx, fvalid)
+        M_full = model.decode(sample(fmotion, 6, frows), flen)
+        if cfg.text_trains_decoder:
+            T_full = model.decode(sample(ftext, 5, frows), flen)
+        else:
+            with frozen(model.decoder):
+                T_full = model.decode(sample(ftext, 5, frows), flen)
+        terms["full"] = masked_smooth_l1(T_full, fx, fvalid) + masked_smooth_l1(M_full, fx, fvalid)
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
     terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len)) if prior is not None else C.new_zeros(())
     terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0])
@@ -156,6 +167,35 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     return total, terms, T.detach()
 
 
+def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
+    """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on atoms and their synthetic
+    twins, M_con -> M_dec on ground-truth connection windows; no text. A decoder that has
+    learnt to step before the text paths pull it toward their average does not glide
+    (LESSONS.md). Returns (total, terms, None)."""
+    dev = model.device
+    sample = _noise_sampler(batch)
+    rows = batch.get("rows", list(range(batch["n_atoms"])))
+    fw = feature_weights(cfg.loss.root).to(dev)
+    crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))  # the first seconds are enough to learn to step
+    x, lengths, sx, slen, win, wlen = (t.to(dev) for pair in (batch["atoms"], batch["synthetic"], batch["windows"])
+                                       for t in (pair[0][:, :crop], pair[1].clamp(max=crop)))
+    valid, svalid, wvalid = lengths_to_valid(lengths), lengths_to_valid(slen), lengths_to_valid(wlen)
+    motion, smotion = model.encode_motion(x, valid), model.encode_motion(sx, svalid)
+    conn = model.encode_connection(win, wvalid)
+    out = model.decode(torch.cat([sample(motion, 1, rows), sample(smotion, 3, rows), sample(conn, 4, rows)]),
+                       torch.cat([lengths, slen, wlen]))
+    B = len(x)
+    zero = x.new_zeros(())
+    terms = {"rec_text": zero, "rec_motion": _l1(out[:B], x, valid, fw), "full": zero,
+             "rec_synthetic": _l1(out[B:2 * B], sx, svalid, fw), "rec_connection": _l1(out[2 * B:], win, wvalid, fw),
+             "emb": kl_to_standard_normal(*motion) + kl_to_standard_normal(*smotion) + kl_to_standard_normal(*conn),
+             "nat": zero, "con": zero}
+    w = cfg.loss
+    total = (w.rec * (w.rec_motion * terms["rec_motion"] + w.rec_synthetic * terms["rec_synthetic"]
+                      + w.rec_connection * terms["rec_connection"]) + w.emb * terms["emb"])
+    return total, terms, None
+
+
 class TrainingStep(torch.nn.Module):
     """The model with its loss as ``forward``, so that PyTorch DDP can wrap it."""
 
@@ -163,7 +203,9 @@ class TrainingStep(torch.nn.Module):
         super().__init__()
         self.model, self.cfg, self.prior = model, cfg, prior
 
-    def forward(self, batch, cache=None):
+    def forward(self, batch, cache=None, autoencoder: bool = False):
+        if autoencoder:
+            return autoencoder_losses(self.model, batch, self.cfg)
         return compute_losses(self.model, batch, self.cfg, self.prior, cache)
 
 
@@ -291,10 +333,14 @@ def _ddp():
 
 
 def learning_rate(cfg: EMSConfig, step: int) -> float:
-    """Linear warm-up, then cosine decay to 10 % of ``lr``."""
-    if step < cfg.warmup_steps:
-        return cfg.lr * (step + 1) / cfg.warmup_steps
-    t = (step - cfg.warmup_steps) / max(1, cfg.steps - cfg.warmup_steps)
+    """Linear warm-up, then cosine decay to 10 % of ``lr``; the motion-autoencoder warm-up
+    (``autoencoder_steps``) and the rest of training each get their own such schedule."""
+    start, end = (0, cfg.autoencoder_steps) if step < cfg.autoencoder_steps else (cfg.autoencoder_steps, cfg.steps)
+    step, span = step - start, max(1, end - start)
+    warm = min(cfg.warmup_steps, max(1, span // 4))
+    if step < warm:
+        return cfg.lr * (step + 1) / warm
+    t = (step - warm) / max(1, span - warm)
     return cfg.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
 
 
@@ -384,14 +430,16 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         batch["seed"] = cfg.seed * 1_000_003 + step
         if world > 1:
             batch = _shard(batch, rank, world)
-        total, terms, text_out = net(batch, cache)
+        warmup = step < cfg.autoencoder_steps  # motion autoencoder first, then all of eq. 3
+        total, terms, text_out = net(batch, cache, autoencoder=warmup)
         optimizer.zero_grad(set_to_none=True)
         total.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
-        update_cache(cache, batch, text_out, cfg.window)
+        if not warmup:
+            update_cache(cache, batch, text_out, cfg.window)
         step += 1
-        record = {"step": step, "loss": float(total.detach()), **{k: float(v.detach()) for k, v in terms.items()},
+        record = {"step": step, "phase": "autoencoder" if warmup else "ems", "loss": float(total.detach()), **{k: float(v.detach()) for k, v in terms.items()},
                   "lr": learning_rate(cfg, step - 1), "cache_generated": round(cache.generated_fraction(), 3),
                   **{f"cache_{k}": v for k, v in cache.counts.items()}}
         if step % cfg.eval_every == 0 or step == cfg.steps:
@@ -440,7 +488,7 @@ def validate(model: EMS, batch, cfg: EMSConfig, prior=None) -> float:
     mu, _ = model.encode_text(batch["contexts"])
     out = model.decode(mu, lengths.to(model.device))
     model.train()
-    return float(masked_smooth_l1(out.cpu(), x, lengths_to_valid(lengths)))
+    return float(_l1(out.cpu(), x, lengths_to_valid(lengths)))
 
 
 # ----------------------------------------------------------------------------- command line
@@ -465,13 +513,20 @@ def config_from_args(args) -> EMSConfig:
     if args.seed is not None:
         overrides["seed"] = args.seed
     defaults = EMSConfig().to_dict()
+    loss = dict(preset(args.config).loss.__dict__)
     for item in args.set:
         key, sep, value = item.partition("=")
+        if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
+            loss[key[5:]] = float(value)
+            continue
         if not sep or key not in defaults or key == "loss":
-            raise EmsError(f"--set needs FIELD=VALUE with a config field, got '{item}'")
+            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT), got '{item}'")
         kind = type(defaults[key])
-        overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)
-    return preset(args.config, **overrides)
+        try:
+            overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)
+        except ValueError:
+            raise EmsError(f"--set {key}: '{value}' is not a {kind.__name__}") from None
+    return preset(args.config, loss=loss, **overrides)
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from ems.losses import (contrastive_loss, embedding_loss, kl_between, kl_to_standard_normal,
-                        masked_smooth_l1, natural_loss)
+                        masked_smooth_l1, natural_loss, feature_weights)
 from ems.model.prior import TransitionPrior
 from ems.motion_cache import MotionCache
 
@@ -42,6 +42,18 @@ def test_reconstruction_ignores_padding():
     assert float(masked_smooth_l1(pred, target, valid)) == 0.0
     pred[0, 0] = 0.5  # smooth-L1 of 0.5 is 0.5 * 0.5^2 = 0.125, over 3 frames
     assert float(masked_smooth_l1(pred, target, valid)) == pytest.approx(0.125 / 3)
+
+
+def test_root_weight_counts_root_errors_more():
+    pred, target = torch.zeros(1, 1, 136), torch.zeros(1, 1, 136)
+    valid = torch.ones(1, 1, dtype=torch.bool)
+    pred[0, 0, 1] = 0.5  # a planar-velocity error: smooth-L1 0.125 on one of 136 numbers
+    assert float(masked_smooth_l1(pred, target, valid)) == pytest.approx(0.125 / 136)
+    w = feature_weights(5.0)
+    assert float(w.sum()) == 4 * 5 + 132
+    assert float(masked_smooth_l1(pred, target, valid, w)) == pytest.approx(5 * 0.125 / 152)
+    pred[0, 0, 1], pred[0, 0, 10] = 0.0, 0.5  # the same error on a rotation number counts once
+    assert float(masked_smooth_l1(pred, target, valid, w)) == pytest.approx(0.125 / 152)
 
 
 def test_contrastive_loss_is_larger_for_parallel_than_orthogonal_features():

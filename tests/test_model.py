@@ -52,6 +52,24 @@ def test_training_logs_every_loss_term_and_the_cache(tiny_run):
     assert "val_rec_text" in log[-1]
 
 
+def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, cache_dir, prepared, tmp_path):
+    from ems.train import train
+
+    cfg = preset("tiny")
+    log = [json.loads(line) for line in (tiny_run / "train_log.jsonl").read_text().splitlines()]
+    phases = [r["phase"] for r in log]
+    assert phases == ["autoencoder"] * cfg.autoencoder_steps + ["ems"] * (cfg.steps - cfg.autoencoder_steps)
+    assert all(r["rec_text"] == 0 and r["rec_motion"] > 0 for r in log[:cfg.autoencoder_steps])
+    assert all(r["rec_text"] > 0 for r in log[cfg.autoencoder_steps:])
+    warm = train(preset("tiny"), bandai_dir, tmp_path, cache_dir=cache_dir, progress=False,
+                 stop_after=cfg.autoencoder_steps)
+    torch.manual_seed(cfg.seed)
+    fresh = EMS(cfg, warm.transform)
+    for name in ("text_encoder", "decoder", "motion_encoder"):
+        same = all(torch.equal(a, b) for a, b in zip(getattr(warm, name).parameters(), getattr(fresh, name).parameters()))
+        assert same == (name == "text_encoder"), name
+
+
 def test_loading_twice_gives_identical_motion(tiny_run, tiny):
     again = EMS.from_pretrained(tiny_run / "checkpoint")
     a = tiny.generate(ACTIONS, seed=5).joints
