@@ -78,6 +78,20 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--data-dir")
     pr.add_argument("--cache-dir")
     pr.add_argument("--out", required=True, help="folder for prior.safetensors + prior.json")
+    rc = sub.add_parser("train-recognizer", help="train the action recogniser behind FID and Acc (ems evaluate)")
+    _add_data_dir(rc)
+    rc.add_argument("--out", required=True, help="folder for recognizer.safetensors + recognizer.json")
+    rc.add_argument("--steps", type=int, default=1500, help="training steps (default 1500)")
+    rc.add_argument("--seed", type=int, default=0)
+    ev = sub.add_parser("evaluate", help="APE/AVE, FID, Acc, diversity, transition jerk of a checkpoint")
+    ev.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    _add_data_dir(ev)
+    ev.add_argument("--split", default="test", choices=("test", "long", "all", "val"),
+                    help="test sequences, long (> 20 s) ones, or sequences of all clips of the data dir")
+    ev.add_argument("--sequences", type=int, default=50, help="how many sequences (default 50; long: a fifth)")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the sampled motions (diversity)")
+    ev.add_argument("--recognizer", help="recogniser folder (default: the shipped checkpoints_stub/recognizer)")
+    ev.add_argument("--json", metavar="FILE", help="write every number here (.json)")
     return parser
 
 
@@ -192,6 +206,54 @@ def cmd_train_prior(args) -> int:
     return 0
 
 
+def default_recognizer() -> Path:
+    return Path(__file__).resolve().parents[1] / "checkpoints_stub" / "recognizer"
+
+
+def cmd_train_recognizer(args) -> int:
+    from .recognition import train_recognizer
+
+    if args.steps < 1:
+        raise EmsError(f"--steps must be at least 1, got {args.steps}")
+    ds = _dataset(args)
+    prepared = ds.prepared(progress=True)
+    r = train_recognizer(ds, prepared, steps=args.steps, seed=args.seed, out=Path(args.out))
+    print(f"wrote {args.out}: accuracy on real test clips top-1 {r.meta['test_top1']:.3f}, "
+          f"top-5 {r.meta['test_top5']:.3f} ({r.meta['train_seconds']} s)")
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    import hashlib
+
+    from .evaluate import evaluate_sequences
+    from .io import atomic_write_bytes, check_output_path
+    from .recognition import ActionRecognizer
+
+    out = check_output_path(args.json, (".json",)) if args.json else None
+    if args.sequences < 2:
+        raise EmsError(f"--sequences must be at least 2, got {args.sequences}")
+    ckpt = Path(args.checkpoint) if args.checkpoint else default_checkpoint()
+    model = load_model(ckpt)
+    recognizer = ActionRecognizer.load(args.recognizer or default_recognizer())
+    ds = _dataset(args)
+    prepared = ds.prepared(fps=model.transform.fps, progress=True)
+    prepared.transform = model.transform
+    count = max(2, args.sequences // 5) if args.split == "long" else args.sequences
+    t = time.perf_counter()
+    result = evaluate_sequences(model, ds, prepared, recognizer, args.split, count, args.seed)
+    result = {"checkpoint": str(ckpt), "checkpoint_sha256": hashlib.sha256((ckpt / "model.safetensors").read_bytes()).hexdigest(),
+              "data_dir": str(ds.root), "split": args.split,
+              "recognizer_test_top1": recognizer.meta.get("test_top1"), **result,
+              "seconds": round(time.perf_counter() - t, 1)}
+    text = json.dumps(result, indent=2)
+    if out:
+        atomic_write_bytes(out, text.encode())
+        print(f"wrote {out}")
+    print(text)
+    return 0
+
+
 def _dataset(args):
     from .data.bandai import BandaiNamco
 
@@ -280,7 +342,8 @@ def cmd_export(args) -> int:
 
 COMMANDS = {("data", "info"): cmd_info, ("data", "prepare"): cmd_prepare,
             ("data", "preview"): cmd_preview, ("data", "export"): cmd_export,
-            ("generate", None): cmd_generate, ("train", None): cmd_train, ("train-prior", None): cmd_train_prior}
+            ("generate", None): cmd_generate, ("train", None): cmd_train, ("train-prior", None): cmd_train_prior,
+            ("train-recognizer", None): cmd_train_recognizer, ("evaluate", None): cmd_evaluate}
 
 
 def main(argv: list[str] | None = None) -> int:

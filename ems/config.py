@@ -7,9 +7,9 @@
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
 ``small``: what trains on 2 CPU cores in about 45 minutes (see the model card). Measured
 choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
-for 3,000 steps does not overfit); a motion-autoencoder warm-up of 1,800 cheap steps (the
-decoder learns to step only after ~1,000 autoencoder steps, and a text path trained before
-that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
+for 3,900 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
+lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
+trained before that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
 the decoder keeps stepping; and the 4 root numbers weigh 5x in l_1, or speed, "backward"
 and turns are 3 % of the loss and get ignored.
 ``tiny``: seconds; for tests and notebooks.
@@ -21,6 +21,9 @@ import json
 from dataclasses import dataclass, field
 
 from .errors import EmsError
+
+
+METHODS = ("ems", "temos", "teach", "text-context")
 
 
 @dataclass
@@ -53,6 +56,11 @@ class EMSConfig:
     window: int = 3  # P: frames of each neighbour in the connection window (at 12.5 fps)
     separate_connection_encoder: bool = True  # paper: M_con of its own; published code: reuse M_enc
     text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
+    # what is trained (ems.baselines): "ems"; "temos": whole description -> one latent -> whole
+    # sequence; "teach": each action from its and the previous text plus the previous action's
+    # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
+    method: str = "ems"
+    synthetic: bool = True  # synthetic twins (mirror / speed) and L_con (section 3.3); False: table 4's "w/o synthetic"
     # -- data
     fps: float = 12.5
     max_action_seconds: float = 10.0
@@ -71,6 +79,7 @@ class EMSConfig:
     steps: int = 200_000
     autoencoder_steps: int = 0  # the first N steps train only the motion autoencoder (M_enc, M_con, M_dec)
     autoencoder_crop_seconds: float = 6.0  # ... on the first seconds of each atom (cheaper steps)
+    autoencoder_lr: float = 0.0  # its peak learning rate (0: lr)
     warmup_steps: int = 500
     grad_clip: float = 1.0
     eval_every: int = 1000
@@ -107,13 +116,17 @@ class EMSConfig:
             raise EmsError(f"text_context must be segments, join or none, got {self.text_context!r}")
         if self.window < 0:
             raise EmsError("window (P) must be >= 0")
+        if self.method not in METHODS:
+            raise EmsError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.method == "teach" and self.window < 1:
+            raise EmsError("the TEACH-like baseline needs window (P) >= 1: it is conditioned on the last P frames")
         return self
 
 
 PRESETS = {
     "paper": dict(name="paper"),
     "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32, dropout=0.0,
-                  lr=4e-4, steps=3000, autoencoder_steps=1800, warmup_steps=50, eval_every=100,
+                  lr=4e-4, steps=3900, autoencoder_steps=2500, autoencoder_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, loss=dict(root=5.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,

@@ -96,3 +96,84 @@ def fidelity(model, dataset, prepared, seeds: int = 20) -> dict:
     for k, v in out.items():
         v["ratio"] = v["generated"] / v["real"] if v["real"] else None
     return out
+
+
+# ----------------------------------------------------------------------------- the paper's tables (issue 4)
+
+def _segment_frames(motion, fps: float) -> list[tuple[int, int]]:
+    return [(int(round(s.start * fps)), int(round(s.end * fps))) for s in motion.segments]
+
+
+def evaluate_sequences(model, dataset, prepared, recognizer, kind: str = "test", count: int = 50,
+                       seed: int = 0, real_train=None) -> dict:
+    """Every number of the benchmark table for one model on one sequence set.
+
+    For each of ``count`` sequences (:class:`ems.data.sequences.SequenceBuilder`, ``kind`` =
+    test / long / all): factorized generation (z = mu, as TEMOS's protocol) against the
+    ground truth for APE / AVE, over whole sequences (``factorized``) and, as the published EMS
+    evaluation does, over each action's window [P frames before | action | P after], each
+    window canonicalised on its own (``per_action``); each generated atomic action cut out and named by the
+    recogniser (Acc top-1 / top-5 against the content label of the clip behind its text);
+    the recogniser's features of those actions against real train and test clips (FID_train,
+    FID_test); diversity and multimodality of sampled actions (``seed``); peak jerk and area
+    under the jerk curve at the action boundaries (and the same for the ground truth); foot
+    skating. Also "full description" APE / AVE of the same model (one latent, whole paragraph).
+    """
+    from .data.sequences import SequenceBuilder
+    from .metrics import diversity, frechet_distance, multimodality, top_k_accuracy, transition_jerk
+
+    fps = model.transform.fps
+    builder = SequenceBuilder(dataset, prepared, kind)
+    pairs, full_pairs, atoms, labels, sampled, sampled_labels, windows = [], [], [], [], [], [], []
+    jerk_gen, jerk_gt, skate = [], [], []
+    for i in range(count):
+        seq = builder.build(i)
+        gt = seq.motion
+        actions = [(s.text, s.duration) for s in gt.segments]
+        fact = model.generate(actions, deterministic=True)
+        pairs.append((fact.joints, gt.joints))
+        P = getattr(model.cfg, "window", 3)
+        for (a, b), (ga, gb) in zip(_segment_frames(fact, fps), _segment_frames(gt, fps)):
+            lo, hi = max(0, a - P), min(fact.num_frames, b + P)
+            glo, ghi = max(0, ga - P), min(gt.num_frames, gb + P)
+            if min(hi - lo, ghi - glo) >= 2:
+                windows.append((fact.joints[lo:hi], gt.joints[glo:ghi]))
+        if hasattr(model, "generate_full"):
+            whole = model.generate_full(seq.full_description, min(gt.duration, 60.0), deterministic=True)
+            full_pairs.append((whole.joints, gt.joints))
+        contents = [dataset.clips[c].content for c in seq.spec.clips]
+        for (a, b), c in zip(_segment_frames(fact, fps), contents):
+            if b - a >= 4:
+                atoms.append(fact.crop(a, b))
+                labels.append(c)
+        samp = model.generate(actions, seed=seed * 100_003 + i)
+        for (a, b), c in zip(_segment_frames(samp, fps), contents):
+            if b - a >= 4:
+                sampled.append(samp.crop(a, b))
+                sampled_labels.append(c)
+        bounds = [a for a, _ in _segment_frames(fact, fps)[1:]]
+        jerk_gen.append(transition_jerk(fact.joints, bounds, fps))
+        jerk_gt.append(transition_jerk(gt.joints, [a for a, _ in _segment_frames(gt, fps)[1:]], fps))
+        skate.append(foot_skating(fact.joints, fps))
+    logits = recognizer.logits(atoms)
+    truth = recognizer.label_index(labels)
+    feats = recognizer.features(atoms)
+    if real_train is None:
+        real_train = recognizer.features([prepared.clip_features(n) for n in dataset.names(split="train")])
+    real_test = recognizer.features([prepared.clip_features(n) for n in dataset.names(split="test" if kind != "all" else None)])
+    sfeats = recognizer.features(sampled)
+    mean = lambda rows, key: float(np.nanmean([r[key] for r in rows])) if rows else float("nan")
+    out = {"sequences": count, "kind": kind, "seed": seed, "atomic_actions": len(atoms),
+           "factorized": ape_ave(pairs),
+           "per_action": ape_ave(windows),
+           "acc_top1": top_k_accuracy(logits, truth, 1), "acc_top5": top_k_accuracy(logits, truth, 5),
+           "fid_train": frechet_distance(feats, real_train), "fid_test": frechet_distance(feats, real_test),
+           "diversity": diversity(sfeats, pairs=min(200, 4 * len(sfeats)), seed=seed),
+           "multimodality": multimodality(sfeats, sampled_labels, pairs=20, seed=seed),
+           "peak_jerk": mean(jerk_gen, "peak_jerk"), "area_under_jerk": mean(jerk_gen, "area_under_jerk"),
+           "peak_jerk_ground_truth": mean(jerk_gt, "peak_jerk"),
+           "area_under_jerk_ground_truth": mean(jerk_gt, "area_under_jerk"),
+           "foot_skating_m_s": float(np.mean(skate))}
+    if full_pairs:
+        out["full_description"] = ape_ave(full_pairs)
+    return out

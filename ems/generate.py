@@ -143,6 +143,11 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False) 
     # boundaries at the rounded cumulative times: each within half a frame of the exact sum
     ends = np.round(np.cumsum([s for _, s in actions]) * model.transform.fps).astype(int)
     durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
+    if model.cfg.method != "ems":  # a baseline of tables 1, 2 and 4 (ems.baselines)
+        from .baselines import GENERATORS
+
+        feats = GENERATORS[model.cfg.method](model, texts, durations, seed, deterministic, _latent)
+        return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic)
     mu, logvar = model.encode_text(contexts)
     lengths = torch.tensor(durations, device=model.device)
     out = model.decode(_latent(model, mu, logvar, seed, deterministic), lengths)
@@ -190,6 +195,8 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     cross-faded over those P frames. Every feature frame outside the action and those P frames
     on each side is identical to ``motion``'s.
     """
+    if model.cfg.method != "ems":
+        raise EmsError(f"local editing needs EMS's connection net; this checkpoint is the {model.cfg.method} baseline")
     segs = list(motion.segments)
     if not segs:
         raise EmsError("this motion has no atomic actions to edit (it has no segments)")

@@ -173,3 +173,82 @@ def displacement_along_facing(joints: np.ndarray) -> float:
     h0 = facing(joints[:3]).mean()
     fwd = np.array([np.sin(h0), np.cos(h0)])
     return float((joints[-1, 0, [0, 2]] - joints[0, 0, [0, 2]]) @ fwd)
+
+
+# ----------------------------------------------------------------------------- distributions (table 3)
+
+def frechet_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Fréchet distance between Gaussians fitted to two feature sets (N, D):
+    ``|mu_a - mu_b|^2 + tr(S_a + S_b - 2 (S_a S_b)^(1/2))`` (FID, with the recogniser's features)."""
+    from scipy import linalg
+
+    a, b = np.asarray(a, np.float64), np.asarray(b, np.float64)
+    if len(a) < 2 or len(b) < 2:
+        raise EmsError("FID needs at least 2 feature vectors on each side")
+    mu = a.mean(0) - b.mean(0)
+    sa, sb = np.atleast_2d(np.cov(a, rowvar=False)), np.atleast_2d(np.cov(b, rowvar=False))
+    root = linalg.sqrtm(sa @ sb)
+    if not np.isfinite(root).all():  # near-singular covariances: regularise as the FID reference does
+        eps = np.eye(len(sa)) * 1e-6
+        root = linalg.sqrtm((sa + eps) @ (sb + eps))
+    return float(mu @ mu + np.trace(sa) + np.trace(sb) - 2 * np.trace(np.real(root)))
+
+
+def top_k_accuracy(logits: np.ndarray, labels: np.ndarray, k: int = 1) -> float:
+    """Share of rows whose true label is among the k highest logits."""
+    top = np.argsort(-np.asarray(logits), axis=1)[:, :k]
+    return float(np.mean([l in row for l, row in zip(np.asarray(labels), top)]))
+
+
+def diversity(features: np.ndarray, pairs: int = 200, seed: int = 0) -> float:
+    """ACTOR's diversity: mean distance between ``pairs`` random pairs of different samples."""
+    f = np.asarray(features, np.float64)
+    if len(f) < 2:
+        raise EmsError("diversity needs at least 2 samples")
+    rng = np.random.default_rng(seed)
+    i = rng.integers(len(f), size=pairs)
+    j = (i + rng.integers(1, len(f), size=pairs)) % len(f)  # j != i
+    return float(np.linalg.norm(f[i] - f[j], axis=1).mean())
+
+
+def multimodality(features: np.ndarray, labels, pairs: int = 20, seed: int = 0) -> float:
+    """ACTOR's multimodality: for each label with at least 2 samples, the mean distance between
+    ``pairs`` random pairs of its samples; then the mean over labels."""
+    f, labels = np.asarray(features, np.float64), np.asarray(labels)
+    per = []
+    for k, l in enumerate(sorted(set(labels.tolist()))):
+        g = f[labels == l]
+        if len(g) >= 2:
+            per.append(diversity(g, pairs, seed + k))
+    if not per:
+        raise EmsError("multimodality needs a label with at least 2 samples")
+    return float(np.mean(per))
+
+
+# ----------------------------------------------------------------------------- transitions (FlowMDM)
+
+def jerk_curve(joints: np.ndarray, fps: float) -> np.ndarray:
+    """Per-frame jerk (m/s^3): the third finite difference of every joint's position times fps^3,
+    its norm averaged over joints; frame t of the curve is centred between frames t and t+3."""
+    j = np.asarray(joints, np.float64)
+    if len(j) < 4:
+        return np.zeros(0)
+    third = np.diff(j, n=3, axis=0) * fps ** 3
+    return np.linalg.norm(third, axis=-1).mean(-1)
+
+
+def transition_jerk(joints: np.ndarray, boundaries, fps: float, seconds: float = 0.5) -> dict:
+    """Peak jerk (PJ, m/s^3) and area under the jerk curve (AUJ, m/s^2) within ``seconds`` of
+    each action boundary (a frame index), averaged over boundaries (after FlowMDM)."""
+    curve = jerk_curve(joints, fps)
+    w = max(1, int(round(seconds * fps)))
+    peaks, areas = [], []
+    for b in boundaries:
+        lo, hi = max(0, int(b) - 1 - w), min(len(curve), int(b) - 1 + w)  # curve[t] spans frames t..t+3
+        if hi > lo:
+            seg = curve[lo:hi]
+            peaks.append(float(seg.max()))
+            areas.append(float(seg.sum() / fps))
+    if not peaks:
+        return {"peak_jerk": float("nan"), "area_under_jerk": float("nan"), "boundaries": 0}
+    return {"peak_jerk": float(np.mean(peaks)), "area_under_jerk": float(np.mean(areas)), "boundaries": len(peaks)}

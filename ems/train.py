@@ -100,6 +100,8 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     fw = feature_weights(cfg.loss.root).to(dev)
     masked_smooth_l1 = lambda p, t, v: _l1(p, t, v, fw)
     rows = batch.get("rows", list(range(batch["n_atoms"])))
+    if batch.get("synthetic") is None:  # table 4's "w/o synthetic data": the atoms stand in, unused
+        batch = {**batch, "synthetic": batch["atoms"], "synthetic_contexts": batch["contexts"]}
     x, lengths = (t.to(dev) for t in batch["atoms"])
     sx, slen = (t.to(dev) for t in batch["synthetic"])
     n = batch["n_atoms"]
@@ -127,6 +129,10 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         "full": x.new_zeros(()),
         "rec_synthetic": 0.5 * (masked_smooth_l1(T_syn, sx, svalid) + masked_smooth_l1(M_syn, sx, svalid)),
     }
+    if not cfg.synthetic:
+        terms["rec_synthetic"] = terms["rec_synthetic"] * 0
+    if cfg.method == "text-context":  # no N_cvae
+        return _without_connection(model, batch, cfg, terms, text, motion, stext, smotion, sample, masked_smooth_l1, T)
     # N_cvae: refine and connect the text-path atoms with their (cached) neighbours
     # an atom that starts at its heel strike is decoded again at its whole length for N_cvae
     full_len = batch.get("connection_lengths", lengths.cpu()).to(dev)
@@ -160,6 +166,8 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
     terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len)) if prior is not None else C.new_zeros(())
     terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0])
+    if not cfg.synthetic:
+        terms["con"] = terms["con"] * 0
     w = cfg.loss
     rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
            + w.rec_synthetic * terms["rec_synthetic"] + w.rec_connection * terms["rec_connection"])
@@ -167,33 +175,47 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     return total, terms, T.detach()
 
 
-def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
-    """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on atoms and their synthetic
-    twins, M_con -> M_dec on ground-truth connection windows; no text. A decoder that has
-    learnt to step before the text paths pull it toward their average does not glide
-    (LESSONS.md). Returns (total, terms, None)."""
+def _without_connection(model, batch, cfg, terms, text, motion, stext, smotion, sample, l1, T):
+    """compute_losses' end for the text-context ablation: L_rec, L_emb and L_con, no N_cvae."""
     dev = model.device
-    sample = _noise_sampler(batch)
-    rows = batch.get("rows", list(range(batch["n_atoms"])))
-    fw = feature_weights(cfg.loss.root).to(dev)
-    crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))  # the first seconds are enough to learn to step
-    x, lengths, sx, slen, win, wlen = (t.to(dev) for pair in (batch["atoms"], batch["synthetic"], batch["windows"])
-                                       for t in (pair[0][:, :crop], pair[1].clamp(max=crop)))
-    valid, svalid, wvalid = lengths_to_valid(lengths), lengths_to_valid(slen), lengths_to_valid(wlen)
-    motion, smotion = model.encode_motion(x, valid), model.encode_motion(sx, svalid)
-    conn = model.encode_connection(win, wvalid)
-    out = model.decode(torch.cat([sample(motion, 1, rows), sample(smotion, 3, rows), sample(conn, 4, rows)]),
-                       torch.cat([lengths, slen, wlen]))
-    B = len(x)
-    zero = x.new_zeros(())
-    terms = {"rec_text": zero, "rec_motion": _l1(out[:B], x, valid, fw), "full": zero,
-             "rec_synthetic": _l1(out[B:2 * B], sx, svalid, fw), "rec_connection": _l1(out[2 * B:], win, wvalid, fw),
-             "emb": kl_to_standard_normal(*motion) + kl_to_standard_normal(*smotion) + kl_to_standard_normal(*conn),
-             "nat": zero, "con": zero}
+    zero = T.new_zeros(())
+    terms |= {"rec_connection": zero, "nat": zero, "emb": embedding_loss(text, motion) + embedding_loss(stext, smotion)}
+    if batch.get("full") is not None:
+        fx, flen = (t.to(dev) for t in batch["full"])
+        fvalid = lengths_to_valid(flen)
+        ftext, fmotion = model.encode_text(batch["full_contexts"]), model.encode_motion(fx, fvalid)
+        frows = batch.get("full_rows", list(range(len(fx))))
+        out = model.decode(torch.cat([sample(ftext, 5, frows), sample(fmotion, 6, frows)]), torch.cat([flen, flen]))
+        terms["full"] = l1(out[:len(fx)], fx, fvalid) + l1(out[len(fx):], fx, fvalid)
+        terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
+    n = batch["n_atoms"]
+    terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0]) if cfg.synthetic else zero
     w = cfg.loss
-    total = (w.rec * (w.rec_motion * terms["rec_motion"] + w.rec_synthetic * terms["rec_synthetic"]
-                      + w.rec_connection * terms["rec_connection"]) + w.emb * terms["emb"])
-    return total, terms, None
+    rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
+           + w.rec_synthetic * terms["rec_synthetic"])
+    return w.rec * rec + w.emb * terms["emb"] + w.con * terms["con"], terms, T.detach()
+
+
+def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
+    """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on the first seconds of the
+    atoms (whole sequences for the TEMOS-like baseline), no text. A decoder learns to step
+    only after several hundred such steps (a sudden drop of the loss); a text path trained
+    before that pulls it to the average pose and the feet glide (LESSONS.md). Cheap steps:
+    no text, no synthetic twins, no connection windows. Returns (total, terms, None)."""
+    dev = model.device
+    fw = feature_weights(cfg.loss.root).to(dev)
+    crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))
+    key, rows_key = ("atoms", "rows") if batch.get("atoms") is not None else ("full", "full_rows")
+    x, lengths = batch[key][0][:, :crop].to(dev), batch[key][1].clamp(max=crop).to(dev)
+    rows = batch.get(rows_key) or list(range(len(x)))
+    valid = lengths_to_valid(lengths)
+    motion = model.encode_motion(x, valid)
+    out = model.decode(_noise_sampler(batch)(motion, 1, rows), lengths)
+    zero = x.new_zeros(())
+    terms = {"rec_text": zero, "rec_motion": _l1(out, x, valid, fw), "full": zero, "rec_synthetic": zero,
+             "rec_connection": zero, "emb": kl_to_standard_normal(*motion), "nat": zero, "con": zero}
+    w = cfg.loss
+    return w.rec * w.rec_motion * terms["rec_motion"] + w.emb * terms["emb"], terms, None
 
 
 class TrainingStep(torch.nn.Module):
@@ -206,6 +228,11 @@ class TrainingStep(torch.nn.Module):
     def forward(self, batch, cache=None, autoencoder: bool = False):
         if autoencoder:
             return autoencoder_losses(self.model, batch, self.cfg)
+        if self.cfg.method in ("temos", "teach"):
+            from .baselines import teach_losses, temos_losses
+
+            losses = temos_losses if self.cfg.method == "temos" else teach_losses
+            return losses(self.model, batch, self.cfg, _noise_sampler(batch))
         return compute_losses(self.model, batch, self.cfg, self.prior, cache)
 
 
@@ -335,13 +362,15 @@ def _ddp():
 def learning_rate(cfg: EMSConfig, step: int) -> float:
     """Linear warm-up, then cosine decay to 10 % of ``lr``; the motion-autoencoder warm-up
     (``autoencoder_steps``) and the rest of training each get their own such schedule."""
-    start, end = (0, cfg.autoencoder_steps) if step < cfg.autoencoder_steps else (cfg.autoencoder_steps, cfg.steps)
+    ae = step < cfg.autoencoder_steps
+    start, end = (0, cfg.autoencoder_steps) if ae else (cfg.autoencoder_steps, cfg.steps)
+    lr = (cfg.autoencoder_lr or cfg.lr) if ae else cfg.lr
     step, span = step - start, max(1, end - start)
     warm = min(cfg.warmup_steps, max(1, span // 4))
     if step < warm:
-        return cfg.lr * (step + 1) / warm
+        return lr * (step + 1) / warm
     t = (step - warm) / max(1, span - warm)
-    return cfg.lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
+    return lr * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * min(1.0, t))))
 
 
 def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False, prior_dir=None,
@@ -380,7 +409,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     val = AtomicSamples(dataset, prepared, cfg, "val", count=max(8, cfg.train_sequences // 20))
 
     prior = None
-    if cfg.loss.nat > 0:
+    if cfg.loss.nat > 0 and cfg.method == "ems":  # only EMS's connection output meets the natural loss
         if prior_dir is None and (out / "prior" / "prior.json").is_file():
             prior_dir = out / "prior"
         if prior_dir is not None:
@@ -426,7 +455,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         model.train()
         for g in optimizer.param_groups:
             g["lr"] = learning_rate(cfg, step)
-        batch = samples.batch(cfg.batch_size, rng)
+        batch = samples.full_batch(cfg.batch_size, rng) if cfg.method == "temos" else samples.batch(cfg.batch_size, rng)
         batch["seed"] = cfg.seed * 1_000_003 + step
         if world > 1:
             batch = _shard(batch, rank, world)
@@ -436,7 +465,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         total.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
-        if not warmup:
+        if not warmup and text_out is not None and cfg.method == "ems":
             update_cache(cache, batch, text_out, cfg.window)
         step += 1
         record = {"step": step, "phase": "autoencoder" if warmup else "ems", "loss": float(total.detach()), **{k: float(v.detach()) for k, v in terms.items()},
@@ -462,8 +491,12 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
 
 def _shard(batch: dict, rank: int, world: int) -> dict:
     """Rank ``rank``'s share of a global batch (atoms and whole sequences split alike)."""
-    ai = list(range(batch["n_atoms"]))[rank::world]
     fi = list(range(len(batch["full"][1])))[rank::world] if batch["full"] is not None else []
+    if batch.get("atoms") is None:  # a TEMOS-like batch: whole sequences only
+        t, lens = batch["full"][0][fi], batch["full"][1][fi]
+        return {**batch, "full": (t[:, :int(lens.max())], lens), "full_rows": fi,
+                "full_contexts": [batch["full_contexts"][i] for i in fi]}
+    ai = list(range(batch["n_atoms"]))[rank::world]
 
     def cut(pair, rows):
         t, lens = pair[0][rows], pair[1][rows]
@@ -477,7 +510,8 @@ def _shard(batch: dict, rank: int, world: int) -> dict:
             "windows": cut(batch["windows"], at), "window_pads": batch["window_pads"][at],
             "keys": pick("keys", ai), "head_ok": pick("head_ok", ai),
             "connection_lengths": batch["connection_lengths"][at],
-            "synthetic": cut(batch["synthetic"], at), "synthetic_contexts": pick("synthetic_contexts", ai)}
+            "synthetic": cut(batch["synthetic"], at) if batch["synthetic"] is not None else None,
+            "synthetic_contexts": pick("synthetic_contexts", ai) if batch["synthetic"] is not None else []}
 
 
 @torch.no_grad()

@@ -44,6 +44,29 @@ def prepared(dataset):
     return dataset.prepared()
 
 
+@pytest.fixture(scope="session")
+def tiny_run(bandai_dir, cache_dir, prepared, tmp_path_factory):
+    """A `tiny` EMS trained on the real data (seconds); its run folder."""
+    from ems.config import preset
+    from ems.train import train
+
+    out = tmp_path_factory.mktemp("tiny-run")
+    train(preset("tiny"), bandai_dir, out, cache_dir=cache_dir, progress=False)
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_model_dir(tiny_run):
+    return tiny_run / "checkpoint"
+
+
+@pytest.fixture(scope="session")
+def tiny(tiny_run):
+    from ems.model.ems import EMS
+
+    return EMS.from_pretrained(tiny_run / "checkpoint")
+
+
 @pytest.fixture(autouse=True)
 def _isolated_cache(monkeypatch, tmp_path_factory):
     # never touch the user's ~/.cache/ems from tests

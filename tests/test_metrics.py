@@ -77,3 +77,55 @@ def test_quality_measures_on_real_clips(dataset):
     assert 60 < heading_change(turn.joints) < 130  # a left turn is positive
     assert wave_oscillation(wave.joints, "left_wrist", 30) > 2 * wave_oscillation(wave.joints, "right_wrist", 30)
     assert displacement_along_facing(back.joints) < -1.0 < displacement_along_facing(walk.joints)
+
+
+# -- table 3 and transition metrics, on hand-computed cases
+
+def test_frechet_distance_of_a_shifted_copy_is_the_squared_shift():
+    from ems.metrics import frechet_distance
+
+    a = np.random.default_rng(0).normal(size=(500, 3))
+    assert frechet_distance(a, a) == pytest.approx(0.0, abs=1e-6)
+    assert frechet_distance(a, a + np.array([3.0, 0.0, 4.0])) == pytest.approx(25.0, rel=1e-6)
+    # 1-D: N(0, 1) vs N(0, 4): (1 + 4 - 2 * 2) = 1
+    x = np.array([-1.0, 1.0] * 50)[:, None]  # variance 100 / 99 (unbiased)
+    assert frechet_distance(x, 2 * x) == pytest.approx((1 + 4 - 2 * 2) * 100 / 99)
+
+
+def test_top_k_accuracy_counts_labels_among_the_k_best():
+    from ems.metrics import top_k_accuracy
+
+    logits = np.array([[0.1, 0.7, 0.2], [0.5, 0.1, 0.4], [0.1, 0.3, 0.4]])
+    labels = np.array([1, 2, 0])
+    assert top_k_accuracy(logits, labels, 1) == pytest.approx(1 / 3)
+    assert top_k_accuracy(logits, labels, 2) == pytest.approx(2 / 3)
+    assert top_k_accuracy(logits, labels, 3) == 1.0
+
+
+def test_diversity_and_multimodality_on_an_equilateral_triangle():
+    from ems.metrics import diversity, multimodality
+
+    tri = np.array([[0.0, 0.0], [2.0, 0.0], [1.0, np.sqrt(3.0)]])  # every pair 2 apart
+    assert diversity(tri, pairs=50) == pytest.approx(2.0)
+    far = tri * 10 + 100
+    both = np.vstack([tri, far])
+    labels = ["a"] * 3 + ["b"] * 3
+    assert multimodality(both, labels, pairs=30) == pytest.approx((2.0 + 20.0) / 2)
+    assert diversity(both, pairs=400) > 20.0  # pairs across the groups are far apart
+
+
+def test_jerk_of_a_cubic_is_constant_and_peaks_at_a_jump():
+    from ems.metrics import jerk_curve, transition_jerk
+
+    fps = 10.0
+    t = np.arange(20) / fps
+    joints = np.zeros((20, 22, 3))
+    joints[..., 0] = (t ** 3)[:, None]  # x = t^3: jerk 6 m/s^3 everywhere
+    np.testing.assert_allclose(jerk_curve(joints, fps), 6.0, rtol=1e-9)
+    step = np.zeros((20, 22, 3))
+    step[10:, :, 1] = 0.1  # a 10 cm jump at frame 10
+    tj = transition_jerk(step, [10], fps, seconds=0.3)
+    assert tj["peak_jerk"] == pytest.approx(0.2 * fps ** 3)  # a step's third difference is [1, -2, 1] * 0.1
+    assert tj["area_under_jerk"] == pytest.approx((0.1 + 0.2 + 0.1) * fps ** 3 / fps)
+    smooth = transition_jerk(joints, [10], fps, seconds=0.3)
+    assert smooth["peak_jerk"] == pytest.approx(6.0) and smooth["boundaries"] == 1

@@ -20,20 +20,6 @@ ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left han
            ("turns around", 2.0), ("walks back quickly", 4.0)]
 
 
-@pytest.fixture(scope="session")
-def tiny_run(bandai_dir, cache_dir, prepared, tmp_path_factory):
-    from ems.train import train
-
-    out = tmp_path_factory.mktemp("tiny-run")
-    train(preset("tiny"), bandai_dir, out, cache_dir=cache_dir, progress=False)
-    return out
-
-
-@pytest.fixture(scope="session")
-def tiny(tiny_run) -> EMS:
-    return EMS.from_pretrained(tiny_run / "checkpoint")
-
-
 def test_checkpoint_is_safetensors_and_json(tiny_run):
     files = sorted(p.name for p in (tiny_run / "checkpoint").iterdir())
     assert files == ["config.json", "model.safetensors"]

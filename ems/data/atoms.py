@@ -125,25 +125,32 @@ class AtomicSamples:
             keys.append((s, i))
             head_ok.append(a0 == a and b - a0 <= self.max_frames)
             connection_lengths.append(b - a)  # N_cvae refines the whole action, heel strike or not
-            f, t = self._synthetic(raw, seq.prompts[i], rng)
-            f[0, 1:4] = f[min(1, len(f) - 1), 1:4]  # as the original: no stop at frame 0
-            syn.append(self._norm(f))
-            syn_texts.append((prev, t, nxt))  # the twin keeps the neighbours' texts (section 3.4)
+            if self.cfg.synthetic:
+                f, t = self._synthetic(raw, seq.prompts[i], rng)
+                f[0, 1:4] = f[min(1, len(f) - 1), 1:4]  # as the original: no stop at frame 0
+                syn.append(self._norm(f))
+                syn_texts.append((prev, t, nxt))  # the twin keeps the neighbours' texts (section 3.4)
+        full = self.full_batch(n_full, rng)
+        return {"atoms": _pad(atoms), "contexts": contexts, "n_atoms": len(atoms), "global_rows": size,
+                "rows": list(range(len(atoms))), "full_rows": list(range(n_full)),
+                "full": full["full"], "full_contexts": full["full_contexts"],
+                "windows": _pad(windows), "window_pads": torch.tensor(pads), "keys": keys,
+                "connection_lengths": torch.tensor(connection_lengths),
+                "head_ok": head_ok, "synthetic": _pad(syn) if syn else None, "synthetic_contexts": syn_texts}
+
+    def full_batch(self, size: int, rng: np.random.Generator) -> dict:
+        """``size`` whole sequences (up to ``max_full_seconds``, ending on whole actions) with
+        their full description: the "Ours (full)" share of a batch, and all of a TEMOS-like one."""
         full, full_texts = [], []
-        for s in rng.integers(len(self.sequences), size=n_full):
+        for s in rng.integers(len(self.sequences), size=size):
             seq = self.sequences[int(s)]
             cut = int(self.cfg.max_full_seconds * self.cfg.fps)
             end = max((b for a, b in seq.bounds if b <= cut), default=seq.bounds[0][1])  # whole actions only
             full.append(self._norm(seq.features[:end]))
             covered = [t for (a, b), t in zip(seq.bounds, seq.texts) if b <= end]
             full_texts.append(("", full_description(covered), ""))
-        return {"atoms": _pad(atoms), "contexts": contexts, "n_atoms": len(atoms), "global_rows": size,
-                "rows": list(range(len(atoms))), "full_rows": list(range(len(full))), "global_rows": size,
-                "rows": list(range(len(atoms))), "full_rows": list(range(len(full))),
-                "full": _pad(full) if full else None, "full_contexts": full_texts,
-                "windows": _pad(windows), "window_pads": torch.tensor(pads), "keys": keys,
-                "connection_lengths": torch.tensor(connection_lengths),
-                "head_ok": head_ok, "synthetic": _pad(syn), "synthetic_contexts": syn_texts}
+        return {"full": _pad(full) if full else None, "full_contexts": full_texts, "n_atoms": 0,
+                "global_rows": size, "full_rows": list(range(size))}
 
 
 def _pad(arrays: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:

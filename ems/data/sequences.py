@@ -73,17 +73,17 @@ def parse_sequence_id(text: str) -> tuple[str, int]:
 
 
 class SequenceBuilder:
-    """Builds the sequences of one split (or the long test set) from prepared clips."""
+    """Builds the sequences of one split (or the long test set, or ``all`` clips) from prepared clips."""
 
     def __init__(self, dataset, prepared, kind: str = "test", *, seed: int = 0, min_actions: int = 2,
                  max_actions: int = 8, blend_seconds: float = 0.3):
-        if kind not in (*SPLITS, "long"):
-            raise EmsError(f"unknown sequence set '{kind}'")
+        if kind not in (*SPLITS, "long", "all"):
+            raise EmsError(f"unknown sequence set '{kind}': choose train, val, test, long or all")
         if not 1 <= min_actions <= max_actions:
             raise EmsError(f"need 1 <= min_actions <= max_actions, got {min_actions}, {max_actions}")
         self.dataset, self.prepared, self.kind, self.seed = dataset, prepared, kind, seed
         self.min_actions, self.max_actions, self.blend_seconds = min_actions, max_actions, blend_seconds
-        split = "test" if kind == "long" else kind
+        split = "test" if kind == "long" else None if kind == "all" else kind  # all: every clip of the data
         fps = prepared.fps
         lengths = dict(zip(prepared.names, prepared.lengths))
         self.pool = [n for n in dataset.names(split=split)

@@ -43,6 +43,8 @@ class EMS(nn.Module):
             if cfg.separate_connection_encoder else self.motion_encoder
         self.decoder = MotionDecoder(FEATURE_SIZE, **arch)
         self.contrast = nn.Sequential(nn.Linear(cfg.latent, cfg.latent), nn.GELU(), nn.Linear(cfg.latent, cfg.latent))
+        if cfg.method == "teach":  # the TEACH-like baseline reads the previous action's last frames
+            self.past = nn.Linear(FEATURE_SIZE, cfg.width)
 
     @property
     def device(self) -> torch.device:
@@ -72,9 +74,15 @@ class EMS(nn.Module):
         d = self.device
         return x.to(d), valid.to(d), seg.to(d)
 
-    def encode_text(self, contexts: list[tuple[str, str, str]]):
-        """T_enc: (mu^t, logvar^t) of each (W_{i-1}, W_i, W_{i+1})."""
-        return self.text_encoder(*self.text_inputs(contexts))
+    def encode_text(self, contexts: list[tuple[str, str, str]], past: torch.Tensor | None = None,
+                    past_valid: torch.Tensor | None = None):
+        """T_enc: (mu^t, logvar^t) of each (W_{i-1}, W_i, W_{i+1}); the TEACH-like baseline also
+        reads ``past`` (B, P, 136): the previous action's last frames (normalised features)."""
+        x, valid, seg = self.text_inputs(contexts)
+        if past is None:
+            return self.text_encoder(x, valid, seg)
+        return self.text_encoder(x, valid, seg, extra=self.past(past.to(self.device)),
+                                 extra_valid=past_valid.to(self.device))
 
     def encode_motion(self, x: torch.Tensor, valid: torch.Tensor):
         """M_enc: (mu^m, logvar^m) of normalised features (B, T, 136)."""

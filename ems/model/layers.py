@@ -50,13 +50,20 @@ class DistributionEncoder(nn.Module):
         self.mu, self.logvar = nn.Linear(width, latent), nn.Linear(width, latent)
         self.width = width
 
-    def forward(self, x: torch.Tensor, valid: torch.Tensor, segment: torch.Tensor | None = None):
+    def forward(self, x: torch.Tensor, valid: torch.Tensor, segment: torch.Tensor | None = None,
+                extra: torch.Tensor | None = None, extra_valid: torch.Tensor | None = None):
+        """``extra``: tokens already at the model width (B, E, width) read after the inputs
+        (the TEACH-like baseline's past frames), with their own positions and mask."""
         B, T, _ = x.shape
         h = self.proj(x) + sinusoidal(torch.arange(T, device=x.device), self.width)
         if self.segment is not None and segment is not None:
             h = h + self.segment(segment)
+        keep = valid
+        if extra is not None:
+            h = torch.cat([h, extra + sinusoidal(torch.arange(extra.shape[1], device=x.device), self.width)], 1)
+            keep = torch.cat([valid, extra_valid], 1)
         h = torch.cat([self.tokens.expand(B, 2, self.width), h], 1)
-        keep = torch.cat([torch.ones(B, 2, dtype=torch.bool, device=x.device), valid], 1)
+        keep = torch.cat([torch.ones(B, 2, dtype=torch.bool, device=x.device), keep], 1)
         h = self.norm(self.encoder(h, src_key_padding_mask=~keep))
         return self.mu(h[:, 0]), self.logvar(h[:, 1]).clamp(-12.0, 6.0)
 

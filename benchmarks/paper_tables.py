@@ -1,0 +1,198 @@
+"""Tables 2 and 4 of the paper, reproduced on the Bandai-Namco sequences: one command trains and
+evaluates EMS, its baselines and its ablations with the same code, data, budget and seeds.
+
+    python benchmarks/paper_tables.py --budget small        # 2 CPU cores, < 2 hours; resumes if interrupted
+    python benchmarks/paper_tables.py --budget paper        # section 4.3 sizes, for a GPU
+    python benchmarks/paper_tables.py --budget tiny         # a minute: checks the pipeline
+
+Rows (``ems.baselines`` for the methods, config switches for the ablations): EMS, TEMOS-like,
+TEACH-like, text-context only (no N_cvae), motion-context only (no neighbour texts), P = 1 / 5,
+without synthetic data, without L_nat, shared M_con. The headline rows are trained with
+``--seeds`` seeds (default 3) and reported as mean +- 95 % interval (Student t); the ablations
+with the first seed. Each run lives in ``benchmarks/runs/paper_tables/BUDGET/ROW-sSEED`` and is
+skipped when finished, resumed when interrupted. The action recogniser (FID, Acc) is trained
+once per budget. Results: ``benchmarks/results/paper_tables_BUDGET.json`` and ``.md``; with
+``--readme`` the markdown table also replaces the block between the README's markers.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ems.config import preset
+from ems.data.bandai import BandaiNamco
+from ems.evaluate import evaluate_sequences
+from ems.io import atomic_write_bytes
+from ems.model.ems import EMS
+from ems.recognition import ActionRecognizer, train_recognizer
+from ems.train import train
+
+HERE = Path(__file__).resolve().parent
+ROWS = {  # name -> config overrides
+    "EMS": {},
+    "TEMOS-like": {"method": "temos"},
+    "TEACH-like": {"method": "teach"},
+    "text-context only": {"method": "text-context"},
+    "motion-context only": {"text_context": "none"},
+    "P = 1": {"window": 1},
+    "P = 5": {"window": 5},
+    "w/o synthetic data": {"synthetic": False},
+    "w/o L_nat": {"loss": {"nat": 0.0}},
+    "shared M_con": {"separate_connection_encoder": False},
+}
+HEADLINE = ("EMS", "TEMOS-like", "TEACH-like", "text-context only")
+BUDGETS = {  # the same for every row: config preset and its overrides, sequences evaluated
+    "tiny": dict(preset="tiny", overrides=dict(steps=6, autoencoder_steps=2), sequences=6, recognizer_steps=30),
+    "small": dict(preset="small", overrides=dict(steps=500, autoencoder_steps=300, train_sequences=800,
+                                                 prior_steps=600, checkpoint_every=50, eval_every=100),
+                  sequences=40, recognizer_steps=800),
+    "paper": dict(preset="paper", overrides=dict(steps=100_000, autoencoder_steps=10_000), sequences=200,
+                  recognizer_steps=5000),
+}
+COLUMNS = ("APE root", "APE traj", "APE local", "APE global", "AVE root", "AVE traj", "AVE local", "AVE global")
+
+
+def config_for(budget: dict, row: str, seed: int):
+    over = dict(budget["overrides"]) | {"seed": seed}
+    row_over = dict(ROWS[row])
+    loss = row_over.pop("loss", None)
+    cfg = preset(budget["preset"], **over, **row_over)
+    if loss:
+        for k, v in loss.items():
+            setattr(cfg.loss, k, v)
+    return cfg.validate()
+
+
+def run_row(row: str, seed: int, budget_name: str, data_dir, cache_dir, prior_dir) -> Path:
+    """Train one row (or resume / skip it); returns its checkpoint folder."""
+    budget = BUDGETS[budget_name]
+    out = HERE / "runs" / "paper_tables" / budget_name / f"{row.replace(' ', '_').replace('/', '')}-s{seed}"
+    cfg = config_for(budget, row, seed)
+    state = out / "training_state.json"
+    if state.is_file() and json.loads(state.read_text())["step"] >= cfg.steps:
+        return out / "checkpoint"
+    t = time.perf_counter()
+    prior = prior_dir if cfg.method == "ems" and cfg.loss.nat > 0 else None
+    train(cfg, data_dir, out, resume=state.is_file(), prior_dir=prior, cache_dir=cache_dir, progress=False)
+    print(f"  trained {row} seed {seed} in {time.perf_counter() - t:.0f} s", flush=True)
+    return out / "checkpoint"
+
+
+def interval(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % interval (Student t; 0 for one value)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2:
+        return float(v.mean()), 0.0
+    return float(v.mean()), float(stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / math.sqrt(len(v)))
+
+
+def markdown(results: dict, budget_name: str, wall: float, command: str) -> str:
+    fmt = lambda m, h: f"{m:.3f} ± {h:.3f}" if h else f"{m:.3f}"
+    head = ["method", *COLUMNS, "per-action APE root", "FID test", "Acc top-1", "Acc top-5", "peak jerk", "AUJ",
+            "long APE root"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row, runs in results["rows"].items():
+        cells = [row + (f" ({len(runs)} seeds)" if len(runs) > 1 else "")]
+        get = lambda f: interval([f(r) for r in runs])
+        cells += [fmt(*get(lambda r, c=c: r["test"]["factorized"][c])) for c in COLUMNS]
+        cells.append(fmt(*get(lambda r: r["test"]["per_action"]["APE root"])))
+        cells += [fmt(*get(lambda r, k=k: r["test"][k])) for k in ("fid_test", "acc_top1", "acc_top5", "peak_jerk",
+                                                                      "area_under_jerk")]
+        cells.append(fmt(*get(lambda r: r["long"]["factorized"]["APE root"])))
+        lines.append("| " + " | ".join(cells) + " |")
+    rec = results["recognizer"]
+    lines.append("")
+    lines.append(f"Budget `{budget_name}`; `{command}`; wall time {wall / 60:.0f} min on this machine. "
+                 f"Test: {results['sequences']} sequences; long: {max(2, results['sequences'] // 5)}. "
+                 f"Ground-truth peak jerk {results['ground_truth']['peak_jerk']:.1f}, AUJ "
+                 f"{results['ground_truth']['area_under_jerk']:.1f}. The recogniser names real test clips "
+                 f"top-1 {rec['test_top1']:.3f}, top-5 {rec['test_top5']:.3f}.")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--budget", default="small", choices=tuple(BUDGETS))
+    ap.add_argument("--data-dir", default=str(HERE.parent.parent / "shared" / "data" / "bandai-namco"))
+    ap.add_argument("--cache-dir")
+    ap.add_argument("--seeds", type=int, default=3, help="seeds of the headline rows (default 3)")
+    ap.add_argument("--rows", nargs="*", default=list(ROWS), help="a subset of the rows")
+    ap.add_argument("--readme", action="store_true", help="write the table into the README")
+    args = ap.parse_args(argv)
+    unknown = [r for r in args.rows if r not in ROWS]
+    if unknown:
+        print(f"unknown rows {unknown}; choose from {list(ROWS)}", file=sys.stderr)
+        return 2
+    budget = BUDGETS[args.budget]
+    started = time.perf_counter()
+    torch.manual_seed(0)
+    ds = BandaiNamco(args.data_dir, cache_dir=args.cache_dir)
+    root = HERE / "runs" / "paper_tables" / args.budget
+    rec_dir = root / "recognizer"
+    if not (rec_dir / "recognizer.json").is_file():
+        train_recognizer(ds, ds.prepared(), steps=budget["recognizer_steps"], out=rec_dir, progress=False)
+    recognizer = ActionRecognizer.load(rec_dir)
+    prior_dir = root / "prior"
+    if not (prior_dir / "prior.json").is_file():
+        from ems.features import FeatureTransform
+        from ems.train import train_prior
+
+        cfg = config_for(budget, "EMS", 0)
+        prepared = ds.prepared(fps=cfg.fps)
+        names = ds.names(split="train")
+        tr = FeatureTransform(fps=cfg.fps).fit([prepared.clip_features(n) for n in names])
+        train_prior(cfg, prepared, tr, names, prior_dir, progress=False)
+    results = {"budget": args.budget, "sequences": budget["sequences"], "rows": {},
+               "recognizer": recognizer.meta}
+    real_train = None
+    for row in args.rows:
+        seeds = range(args.seeds) if row in HEADLINE else range(1)
+        for seed in seeds:
+            ckpt = run_row(row, seed, args.budget, args.data_dir, args.cache_dir, prior_dir)
+            done = ckpt.parent / "evaluation.json"
+            if done.is_file():
+                ev = json.loads(done.read_text())
+            else:
+                model = EMS.from_pretrained(ckpt)
+                prepared = ds.prepared(fps=model.transform.fps)
+                prepared.transform = model.transform
+                if real_train is None:
+                    real_train = recognizer.features([prepared.clip_features(n) for n in ds.names(split="train")])
+                ev = {k: evaluate_sequences(model, ds, prepared, recognizer, k, n, seed=seed, real_train=real_train)
+                      for k, n in (("test", budget["sequences"]), ("long", max(2, budget["sequences"] // 5)))}
+                atomic_write_bytes(done, json.dumps(ev).encode())
+            results["rows"].setdefault(row, []).append(ev)
+            print(f"{row} seed {seed}: APE root {ev['test']['factorized']['APE root']:.3f}, "
+                  f"Acc {ev['test']['acc_top1']:.3f}, peak jerk {ev['test']['peak_jerk']:.1f}", flush=True)
+    first = next(iter(results["rows"].values()))[0]["test"]
+    results["ground_truth"] = {"peak_jerk": first["peak_jerk_ground_truth"],
+                               "area_under_jerk": first["area_under_jerk_ground_truth"]}
+    wall = time.perf_counter() - started
+    results["wall_seconds"] = round(wall, 1)
+    command = f"python benchmarks/paper_tables.py --budget {args.budget}"
+    table = markdown(results, args.budget, wall, command)
+    out = HERE / "results" / f"paper_tables_{args.budget}"
+    atomic_write_bytes(out.with_suffix(".json"), json.dumps(results, indent=2).encode())
+    atomic_write_bytes(out.with_suffix(".md"), (table + "\n").encode())
+    print(table)
+    if args.readme:
+        readme = HERE.parent / "README.md"
+        text = readme.read_text()
+        start, end = "<!-- paper-tables:start -->", "<!-- paper-tables:end -->"
+        if start in text and end in text:
+            text = text[:text.index(start) + len(start)] + "\n" + table + "\n" + text[text.index(end):]
+            atomic_write_bytes(readme, text.encode())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

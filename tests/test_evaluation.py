@@ -1,0 +1,148 @@
+"""Issue 4's machinery on real data: the action recogniser, the baselines, the evaluator and `ems evaluate`."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from ems.config import preset
+from ems.errors import EmsError
+from ems.model.ems import EMS
+
+ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0), ("turns left", 2.0)]
+
+
+@pytest.fixture(scope="session")
+def recognizer(dataset, prepared, tmp_path_factory):
+    from ems.recognition import train_recognizer
+
+    out = tmp_path_factory.mktemp("recognizer")
+    train_recognizer(dataset, prepared, steps=80, progress=False, out=out)
+    from ems.recognition import ActionRecognizer
+
+    return ActionRecognizer.load(out)
+
+
+@pytest.fixture(scope="session")
+def baseline_runs(bandai_dir, cache_dir, prepared, tmp_path_factory):
+    from ems.train import train
+
+    runs = {}
+    for method in ("temos", "teach", "text-context"):
+        out = tmp_path_factory.mktemp(f"tiny-{method}")
+        train(preset("tiny", method=method), bandai_dir, out, cache_dir=cache_dir, progress=False)
+        runs[method] = out
+    return runs
+
+
+def test_recogniser_names_real_test_clips_far_above_chance(recognizer, dataset):
+    # 26 content labels: chance is 4 %; even 80 steps of training name most real test clips
+    assert recognizer.labels == dataset.contents
+    assert recognizer.meta["test_top1"] > 0.4
+    assert recognizer.meta["test_top5"] >= recognizer.meta["test_top1"]
+
+
+def test_recogniser_round_trip_and_corrupt_file(recognizer, prepared, dataset, tmp_path):
+    from ems.recognition import ActionRecognizer
+
+    recognizer.save(tmp_path / "r")
+    again = ActionRecognizer.load(tmp_path / "r")
+    clips = [prepared.clip_features(n) for n in dataset.names(split="test")[:5]]
+    np.testing.assert_array_equal(recognizer.logits(clips), again.logits(clips))
+    # a Motion and its prepared features give the same recogniser features
+    m = prepared.motion(dataset.names(split="test")[0])
+    np.testing.assert_allclose(recognizer.features([m]), recognizer.features(clips[:1]), atol=1e-4)
+    (tmp_path / "r" / "recognizer.safetensors").write_bytes(b"not a tensor file")
+    with pytest.raises(EmsError, match="corrupt"):
+        ActionRecognizer.load(tmp_path / "r")
+    with pytest.raises(EmsError, match="train-recognizer"):
+        ActionRecognizer.load(tmp_path / "nothing")
+
+
+@pytest.mark.parametrize("method", ["temos", "teach", "text-context"])
+def test_baselines_generate_the_timeline_and_refuse_local_editing(baseline_runs, method):
+    model = EMS.from_pretrained(baseline_runs[method] / "checkpoint")
+    assert model.cfg.method == method
+    m = model.generate(ACTIONS, seed=0)
+    assert [s.text for s in m.segments] == [t for t, _ in ACTIONS]
+    assert m.num_frames == round(7.0 * 12.5) and np.isfinite(m.joints).all()
+    a, b = model.generate(ACTIONS, seed=3).joints, model.generate(ACTIONS, seed=3).joints
+    np.testing.assert_array_equal(a, b)
+    with pytest.raises(EmsError, match="connection net"):
+        model.regenerate(m, 1, text="runs forward")
+
+
+def test_text_context_joins_atoms_by_averaging_only_near_boundaries(baseline_runs):
+    from ems.baselines import generate_text_context
+    from ems.generate import _latent
+    from ems.text import prompt_heads
+
+    model = EMS.from_pretrained(baseline_runs["text-context"] / "checkpoint")
+    texts, durations = [t for t, _ in ACTIONS], [38, 25, 25]
+    feats = generate_text_context(model, texts, durations, 0, True, _latent)
+    prompts = prompt_heads(texts)
+    ctx = [("", prompts[0], prompts[1]), (prompts[0], prompts[1], prompts[2]), (prompts[1], prompts[2], "")]
+    with torch.no_grad():
+        mu, _ = model.encode_text(ctx)
+        atoms = model.decode(mu, torch.tensor(durations))
+    P = model.cfg.window
+    raw = np.concatenate([atoms[k, :d].numpy() for k, d in enumerate(durations)])
+    near = np.zeros(len(raw), bool)
+    for b in (38, 63):
+        near[b - P:b + P] = True
+    np.testing.assert_allclose(feats[~near], raw[~near], atol=1e-5)
+    assert np.abs(feats[near] - raw[near]).max() > 1e-4  # the joins were smoothed
+
+
+def test_teach_reads_the_previous_actions_last_frames():
+    from ems.baselines import past_frames
+
+    win = torch.arange(2 * 9 * 1, dtype=torch.float32).reshape(2, 9, 1).repeat(1, 1, 136)
+    batch = {"windows": (win, torch.tensor([9, 7])), "window_pads": torch.tensor([[3, 2], [0, 2]]), "n_atoms": 2}
+    past, valid = past_frames(batch, 2)
+    assert past[0, :, 0].tolist() == [1.0, 2.0]  # frames 1 and 2: the last 2 of the 3 previous frames
+    assert valid[0].tolist() == [True, True]
+    assert not valid[1].any() and float(past[1].abs().sum()) == 0.0  # a first action has no past
+
+
+def test_without_synthetic_data_trains_no_twin_and_no_contrast(bandai_dir, cache_dir, prepared, tmp_path):
+    from ems.train import train
+
+    train(preset("tiny", synthetic=False), bandai_dir, tmp_path, cache_dir=cache_dir, progress=False)
+    log = [json.loads(line) for line in (tmp_path / "train_log.jsonl").read_text().splitlines()]
+    ems_steps = [r for r in log if r["phase"] == "ems"]
+    assert ems_steps and all(r["rec_synthetic"] == 0 and r["con"] == 0 for r in ems_steps)
+    assert all(r["rec_connection"] > 0 for r in ems_steps)
+
+
+def test_evaluate_sequences_reports_every_number(tiny_model_dir, dataset, prepared, recognizer):
+    from ems.evaluate import evaluate_sequences
+
+    model = EMS.from_pretrained(tiny_model_dir)
+    prepared.transform = model.transform
+    out = evaluate_sequences(model, dataset, prepared, recognizer, "test", 3, seed=1)
+    for key in ("acc_top1", "acc_top5", "fid_train", "fid_test", "diversity", "multimodality", "peak_jerk",
+                "area_under_jerk", "peak_jerk_ground_truth", "foot_skating_m_s"):
+        assert np.isfinite(out[key]), key
+    assert 0 <= out["acc_top1"] <= out["acc_top5"] <= 1
+    assert out["atomic_actions"] >= 6 and out["sequences"] == 3
+    assert set(out["factorized"]) == set(out["full_description"]) and out["factorized"]["APE root"] > 0
+    assert out["peak_jerk_ground_truth"] > 0
+
+
+def test_cli_evaluate_writes_json_and_rejects_bad_input(tiny_model_dir, bandai_dir, cache_dir, recognizer, tmp_path,
+                                                        capsys):
+    from ems.cli import main
+
+    recognizer.save(tmp_path / "rec")
+    common = ["evaluate", "--checkpoint", str(tiny_model_dir), "--data-dir", str(bandai_dir), "--cache-dir",
+              str(cache_dir), "--recognizer", str(tmp_path / "rec"), "--sequences", "2"]
+    assert main(common + ["--json", str(tmp_path / "r.txt")]) == 2
+    assert ".json" in capsys.readouterr().err
+    assert main(common[:-1] + ["1"]) == 2
+    assert main(common + ["--json", str(tmp_path / "r.json"), "--seed", "4"]) == 0
+    r = json.loads((tmp_path / "r.json").read_text())
+    assert r["split"] == "test" and r["seed"] == 4 and r["sequences"] == 2 and len(r["checkpoint_sha256"]) == 64
+    assert main(common + ["--split", "long"]) == 0
