@@ -7,7 +7,7 @@
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
 ``small``: what trains on 2 CPU cores in about 45 minutes (see the model card). Measured
 choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
-for 3,900 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
+for 3,800 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
 lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
 trained before that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
 the decoder keeps stepping; and the 4 root numbers weigh 5x in l_1, or speed, "backward"
@@ -126,7 +126,7 @@ class EMSConfig:
 PRESETS = {
     "paper": dict(name="paper"),
     "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32, dropout=0.0,
-                  lr=4e-4, steps=3900, autoencoder_steps=2500, autoencoder_lr=1e-3, warmup_steps=50, eval_every=100,
+                  lr=4e-4, steps=3800, autoencoder_steps=2500, autoencoder_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, loss=dict(root=5.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,

@@ -68,7 +68,8 @@ def connection_inputs(batch, text_out, cache: MotionCache | None, atom_len=None)
         p_prev, p_next = int(pads[k, 0]), int(pads[k, 1])
         gt = win[k, :win_len[k]]
         s, i = batch["keys"][k]
-        prev = gt[:p_prev] if cache is None or not p_prev else cache.get((s, i - 1), "tail", gt[:p_prev])
+        real_prev = cache is None or not p_prev or batch.get("prev_is_ground_truth", [False] * n)[k]
+        prev = gt[:p_prev] if real_prev else cache.get((s, i - 1), "tail", gt[:p_prev])
         nxt = gt[len(gt) - p_next:] if cache is None or not p_next else cache.get((s, i + 1), "head", gt[len(gt) - p_next:])
         rows.append(torch.cat([prev.to(text_out.device), text_out[k, :atom_len[k]], nxt.to(text_out.device)]))
     lengths = torch.tensor([len(r) for r in rows], device=text_out.device)
@@ -200,8 +201,9 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on the first seconds of the
     atoms (whole sequences for the TEMOS-like baseline), no text. A decoder learns to step
     only after several hundred such steps (a sudden drop of the loss); a text path trained
-    before that pulls it to the average pose and the feet glide (LESSONS.md). Cheap steps:
-    no text, no synthetic twins, no connection windows. Returns (total, terms, None)."""
+    before that pulls it to the average pose and the feet glide (LESSONS.md). M_con -> M_dec
+    learns the same on the connection windows (whose gait phase is aligned as the atoms').
+    Cheap steps: no text, no synthetic twins. Returns (total, terms, None)."""
     dev = model.device
     fw = feature_weights(cfg.loss.root).to(dev)
     crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))
@@ -209,13 +211,25 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     x, lengths = batch[key][0][:, :crop].to(dev), batch[key][1].clamp(max=crop).to(dev)
     rows = batch.get(rows_key) or list(range(len(x)))
     valid = lengths_to_valid(lengths)
+    sample = _noise_sampler(batch)
     motion = model.encode_motion(x, valid)
-    out = model.decode(_noise_sampler(batch)(motion, 1, rows), lengths)
     zero = x.new_zeros(())
-    terms = {"rec_text": zero, "rec_motion": _l1(out, x, valid, fw), "full": zero, "rec_synthetic": zero,
+    terms = {"rec_text": zero, "rec_motion": zero, "full": zero, "rec_synthetic": zero,
              "rec_connection": zero, "emb": kl_to_standard_normal(*motion), "nat": zero, "con": zero}
+    if key == "atoms" and cfg.method == "ems" and cfg.separate_connection_encoder:  # M_con learns to step too
+        wx, wlen = batch["windows"][0][:, :crop].to(dev), batch["windows"][1].clamp(max=crop).to(dev)
+        wvalid = lengths_to_valid(wlen)
+        conn = model.encode_connection(wx, wvalid)
+        out = model.decode(torch.cat([sample(motion, 1, rows), sample(conn, 4, rows)]), torch.cat([lengths, wlen]))
+        terms["rec_connection"] = _l1(out[len(x):], wx, wvalid, fw)
+        terms["emb"] = terms["emb"] + kl_to_standard_normal(*conn)
+        out = out[:len(x)]
+    else:
+        out = model.decode(sample(motion, 1, rows), lengths)
+    terms["rec_motion"] = _l1(out, x, valid, fw)
     w = cfg.loss
-    return w.rec * w.rec_motion * terms["rec_motion"] + w.emb * terms["emb"], terms, None
+    total = w.rec * (w.rec_motion * terms["rec_motion"] + w.rec_connection * terms["rec_connection"])
+    return total + w.emb * terms["emb"], terms, None
 
 
 class TrainingStep(torch.nn.Module):
@@ -509,6 +523,7 @@ def _shard(batch: dict, rank: int, world: int) -> dict:
             "full": cut(batch["full"], torch.tensor(fi)) if fi else None, "full_contexts": pick("full_contexts", fi),
             "windows": cut(batch["windows"], at), "window_pads": batch["window_pads"][at],
             "keys": pick("keys", ai), "head_ok": pick("head_ok", ai),
+            "prev_is_ground_truth": pick("prev_is_ground_truth", ai),
             "connection_lengths": batch["connection_lengths"][at],
             "synthetic": cut(batch["synthetic"], at) if batch["synthetic"] is not None else None,
             "synthetic_contexts": pick("synthetic_contexts", ai) if batch["synthetic"] is not None else []}

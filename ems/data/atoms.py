@@ -106,7 +106,7 @@ class AtomicSamples:
         n_full = int(round(size * self.cfg.full_fraction))
         picks = [self.atoms[k] for k in rng.integers(len(self.atoms), size=size - n_full)]
         atoms, windows, syn, syn_texts, contexts, keys, pads, head_ok = [], [], [], [], [], [], [], []
-        connection_lengths = []
+        connection_lengths, prev_real = [], []
         for s, i in picks:
             seq = self.sequences[s]
             a, b = seq.bounds[i]
@@ -119,12 +119,17 @@ class AtomicSamples:
             prev = seq.prompts[i - 1] if i > 0 else ""
             nxt = seq.prompts[i + 1] if i + 1 < len(seq.prompts) else ""
             contexts.append((prev, seq.prompts[i], nxt))
-            lo, hi = (max(0, a - P) if i > 0 else a), (min(len(seq.features), b + P) if nxt else b)
+            # N_cvae's window [P frames before | the atom | P frames after]; an atom that starts at
+            # its heel strike keeps that start, with the P real frames before it as "before"
+            # (not the cached tail of i-1, which ends at a), so the window's gait phase is aligned too
+            start = a0
+            lo, hi = (max(0, start - P) if i > 0 else start), (min(len(seq.features), b + P) if nxt else b)
             windows.append(self._norm(seq.features[lo:hi]))
-            pads.append((a - lo, hi - b))
+            pads.append((start - lo, hi - b))
             keys.append((s, i))
             head_ok.append(a0 == a and b - a0 <= self.max_frames)
-            connection_lengths.append(b - a)  # N_cvae refines the whole action, heel strike or not
+            prev_real.append(a0 > a)
+            connection_lengths.append(b - start)
             if self.cfg.synthetic:
                 f, t = self._synthetic(raw, seq.prompts[i], rng)
                 f[0, 1:4] = f[min(1, len(f) - 1), 1:4]  # as the original: no stop at frame 0
@@ -135,7 +140,7 @@ class AtomicSamples:
                 "rows": list(range(len(atoms))), "full_rows": list(range(n_full)),
                 "full": full["full"], "full_contexts": full["full_contexts"],
                 "windows": _pad(windows), "window_pads": torch.tensor(pads), "keys": keys,
-                "connection_lengths": torch.tensor(connection_lengths),
+                "connection_lengths": torch.tensor(connection_lengths), "prev_is_ground_truth": prev_real,
                 "head_ok": head_ok, "synthetic": _pad(syn) if syn else None, "synthetic_contexts": syn_texts}
 
     def full_batch(self, size: int, rng: np.random.Generator) -> dict:
