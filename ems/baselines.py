@@ -15,7 +15,8 @@ budget) and differ only in what is trained and how a timeline is generated:
   each boundary.
 
 None of them uses the paper's synthetic data, natural loss or contrastive loss: those belong
-to EMS (and have their own rows in table 4).
+to EMS (and have their own rows in table 4). They share EMS's config otherwise, including how
+T_enc learns (``loss.rec_text``, ``loss.match``).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ import numpy as np
 import torch
 from scipy.ndimage import uniform_filter1d
 
-from .losses import embedding_loss, feature_weights, kl_between, kl_to_standard_normal, masked_smooth_l1
+from .losses import embedding_loss, feature_weights, kl_between, kl_to_standard_normal, latent_match, masked_smooth_l1
 from .model.layers import lengths_to_valid
 from .text import full_description, prompt_heads
 
@@ -43,9 +44,10 @@ def temos_losses(model, batch, cfg, sample):
     zero = fx.new_zeros(())
     terms = {"rec_text": masked_smooth_l1(out[:B], fx, fvalid, fw), "rec_motion": masked_smooth_l1(out[B:], fx, fvalid, fw),
              "full": zero, "rec_synthetic": zero, "rec_connection": zero, "emb": embedding_loss(text, motion),
-             "nat": zero, "con": zero}
+             "nat": zero, "con": zero, "match": latent_match(motion, text)}
     w = cfg.loss
-    total = w.rec * (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"]) + w.emb * terms["emb"]
+    total = (w.rec * (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"]) + w.emb * terms["emb"]
+             + w.match * terms["match"])
     return total, terms, None
 
 
@@ -80,9 +82,10 @@ def teach_losses(model, batch, cfg, sample):
     terms = {"rec_text": masked_smooth_l1(out[:B], x, valid, fw), "rec_motion": masked_smooth_l1(out[B:], x, valid, fw),
              "full": zero, "rec_synthetic": zero, "rec_connection": zero,
              "emb": kl_to_standard_normal(*text) + kl_to_standard_normal(*motion) + kl_between(*text, *motion),
-             "nat": zero, "con": zero}
+             "nat": zero, "con": zero, "match": latent_match(motion, text)}
     w = cfg.loss
-    total = w.rec * (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"]) + w.emb * terms["emb"]
+    total = (w.rec * (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"]) + w.emb * terms["emb"]
+             + w.match * terms["match"])
     return total, terms, None
 
 

@@ -10,8 +10,12 @@ choices there: no dropout (dropout's masks took a third of a CPU step, and a mod
 for 3,800 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
 lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
 trained before that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
-the decoder keeps stepping; and the 4 root numbers weigh 5x in l_1, or speed, "backward"
-and turns are 3 % of the loss and get ignored.
+the decoder keeps stepping; T_enc learns by matching each sample's motion posterior
+(``loss.match``, KL(motion || text) with the motion side detached) instead of by
+reconstruction (``loss.rec_text = 0``): reconstruction through the decoder regresses to the
+average of a text's motions, which glides, while a text distribution that covers its
+motions' latents decodes, when sampled, to motions that step; and the 4 root numbers weigh
+5x in l_1, or speed, "backward" and turns are 3 % of the loss and get ignored.
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations
@@ -39,6 +43,7 @@ class LossWeights:
     rec_synthetic: float = 1.0
     rec_connection: float = 1.0
     root: float = 1.0  # weight of the 4 root features in l_1 (1 = the paper's plain mean); see losses.feature_weights
+    match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 
 
 @dataclass
@@ -56,6 +61,7 @@ class EMSConfig:
     window: int = 3  # P: frames of each neighbour in the connection window (at 12.5 fps)
     separate_connection_encoder: bool = True  # paper: M_con of its own; published code: reuse M_enc
     text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
+    connection_trains_text: bool = True  # False: N_cvae's input T^i is detached (its loss does not reach T_enc)
     # what is trained (ems.baselines): "ems"; "temos": whole description -> one latent -> whole
     # sequence; "teach": each action from its and the previous text plus the previous action's
     # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
@@ -128,7 +134,8 @@ PRESETS = {
     "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32, dropout=0.0,
                   lr=4e-4, steps=3800, autoencoder_steps=2500, autoencoder_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
-                  max_full_seconds=20.0, text_trains_decoder=False, loss=dict(root=5.0)),
+                  max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
+                  loss=dict(root=5.0, match=0.01, rec_text=0.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
                  steps=6, autoencoder_steps=2, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),

@@ -54,6 +54,14 @@ def embedding_loss(text, motion, connection=None) -> torch.Tensor:
     return loss
 
 
+def latent_match(motion, text) -> torch.Tensor:
+    """KL(motion posterior || text distribution), the motion side detached: trains T_enc to
+    cover the latents of its text's motions (mean and spread) rather than to regress their
+    average through the decoder. A strong-weight, reversed, stop-gradient form of eq. 5's
+    KL(text || motion) term; weight ``loss.match`` (0 = the paper)."""
+    return kl_between(motion[0].detach(), motion[1].detach(), *text)
+
+
 def contrastive_loss(mlp, original_text, synthetic_text, original_motion, synthetic_motion) -> torch.Tensor:
     """L_con (eq. 9-10): the mean dot product of normalised N_mlp features of original and
     synthetic samples, for text (L_tcon) and motion (L_mcon); minimising it pushes "left"

@@ -31,8 +31,8 @@ import torch
 from .config import EMSConfig, preset
 from .errors import EmsError
 from .features import FeatureTransform
-from .losses import (contrastive_loss, embedding_loss, feature_weights, kl_to_standard_normal, masked_smooth_l1,
-                     natural_loss)
+from .losses import (contrastive_loss, embedding_loss, feature_weights, kl_to_standard_normal, latent_match,
+                     masked_smooth_l1, natural_loss)
 from .model.ems import EMS
 from .model.layers import lengths_to_valid
 from .model.prior import TransitionPrior
@@ -113,6 +113,8 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     smotion = model.encode_motion(sx, svalid)
     z = {k: sample(d, salt, rows) for salt, (k, d) in
          enumerate((("t", text), ("m", motion), ("st", stext), ("sm", smotion)))}
+    if cfg.loss.rec_text == 0:  # T_enc learns from loss.match (and L_con) only, not by reconstruction
+        z["t"], z["st"] = z["t"].detach(), z["st"].detach()
     # motion paths update the decoder; the text paths do too unless text_trains_decoder is off
     T_all = int(max(lengths.max(), slen.max()))
     dec_m = model.decode(torch.cat([z["m"], z["sm"]]), torch.cat([lengths, slen]))
@@ -144,6 +146,8 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         else:
             with frozen(model.decoder):
                 T_conn = model.decode(z["t"], full_len)
+    if not cfg.connection_trains_text:
+        T_conn = T_conn.detach()
     cin, clen = connection_inputs(batch, T_conn, cache, full_len)
     cvalid = lengths_to_valid(clen)
     conn = model.encode_connection(cin, cvalid)
@@ -158,21 +162,26 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         ftext, fmotion = model.encode_text(batch["full_contexts"]), model.encode_motion(fx, fvalid)
         frows = batch.get("full_rows", list(range(len(fx))))
         M_full = model.decode(sample(fmotion, 6, frows), flen)
+        zf = sample(ftext, 5, frows)
+        zf = zf.detach() if cfg.loss.rec_text == 0 else zf
         if cfg.text_trains_decoder:
-            T_full = model.decode(sample(ftext, 5, frows), flen)
+            T_full = model.decode(zf, flen)
         else:
             with frozen(model.decoder):
-                T_full = model.decode(sample(ftext, 5, frows), flen)
+                T_full = model.decode(zf, flen)
         terms["full"] = masked_smooth_l1(T_full, fx, fvalid) + masked_smooth_l1(M_full, fx, fvalid)
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
     terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len)) if prior is not None else C.new_zeros(())
     terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0])
     if not cfg.synthetic:
         terms["con"] = terms["con"] * 0
+    terms["match"] = latent_match(motion, text) + (latent_match(smotion, stext) if cfg.synthetic else 0)
+    if batch.get("full") is not None:
+        terms["match"] = terms["match"] + latent_match(fmotion, ftext)
     w = cfg.loss
     rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
            + w.rec_synthetic * terms["rec_synthetic"] + w.rec_connection * terms["rec_connection"])
-    total = w.rec * rec + w.emb * terms["emb"] + w.nat * terms["nat"] + w.con * terms["con"]
+    total = w.rec * rec + w.emb * terms["emb"] + w.nat * terms["nat"] + w.con * terms["con"] + w.match * terms["match"]
     return total, terms, T.detach()
 
 
@@ -191,10 +200,13 @@ def _without_connection(model, batch, cfg, terms, text, motion, stext, smotion, 
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
     n = batch["n_atoms"]
     terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0]) if cfg.synthetic else zero
+    terms["match"] = latent_match(motion, text) + (latent_match(smotion, stext) if cfg.synthetic else 0)
+    if batch.get("full") is not None:
+        terms["match"] = terms["match"] + latent_match(fmotion, ftext)
     w = cfg.loss
     rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
            + w.rec_synthetic * terms["rec_synthetic"])
-    return w.rec * rec + w.emb * terms["emb"] + w.con * terms["con"], terms, T.detach()
+    return w.rec * rec + w.emb * terms["emb"] + w.con * terms["con"] + w.match * terms["match"], terms, T.detach()
 
 
 def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
@@ -215,7 +227,7 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     motion = model.encode_motion(x, valid)
     zero = x.new_zeros(())
     terms = {"rec_text": zero, "rec_motion": zero, "full": zero, "rec_synthetic": zero,
-             "rec_connection": zero, "emb": kl_to_standard_normal(*motion), "nat": zero, "con": zero}
+             "rec_connection": zero, "emb": kl_to_standard_normal(*motion), "nat": zero, "con": zero, "match": zero}
     if key == "atoms" and cfg.method == "ems" and cfg.separate_connection_encoder:  # M_con learns to step too
         wx, wlen = batch["windows"][0][:, :crop].to(dev), batch["windows"][1].clamp(max=crop).to(dev)
         wvalid = lengths_to_valid(wlen)

@@ -107,3 +107,17 @@ def test_cache_keeps_the_better_generated_window():
     assert not cache.offer("a", "head", worse, gt) and cache.counts["not_better"] == 1
     assert cache.offer("a", "head", best, gt) and cache.counts["improved"] == 1
     assert torch.equal(cache.get("a", "head", gt), best)
+
+
+def test_latent_match_is_kl_of_motion_to_text_and_trains_only_the_text_side():
+    from ems.losses import latent_match
+
+    mu_m, lv_m = torch.zeros(2, 3, requires_grad=True), torch.zeros(2, 3, requires_grad=True)
+    mu_t, lv_t = torch.ones(2, 3, requires_grad=True), torch.zeros(2, 3, requires_grad=True)
+    loss = latent_match((mu_m, lv_m), (mu_t, lv_t))
+    assert float(loss) == pytest.approx(1.5)  # unit variances, mean gap 1 in 3 dims: 3 * 0.5
+    loss.backward()
+    assert mu_m.grad is None and lv_m.grad is None  # the motion posterior is a fixed target
+    assert float(mu_t.grad.abs().sum()) > 0
+    same = latent_match((mu_t.detach(), lv_t.detach()), (mu_t.detach(), lv_t.detach()))
+    assert float(same) == pytest.approx(0.0)
