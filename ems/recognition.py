@@ -101,6 +101,7 @@ class ActionRecognizer(nn.Module):
 
     @classmethod
     def load(cls, folder) -> "ActionRecognizer":
+        from safetensors import SafetensorError
         from safetensors.torch import load_file
 
         folder = Path(folder)
@@ -111,7 +112,7 @@ class ActionRecognizer(nn.Module):
             meta = json.loads((folder / "recognizer.json").read_text())
             model = cls(meta["labels"], FeatureTransform.from_dict(meta["transform"]), meta["hidden"])
             model.load_state_dict(load_file(str(folder / "recognizer.safetensors")))
-        except (ValueError, KeyError, RuntimeError, OSError) as e:
+        except (ValueError, KeyError, RuntimeError, OSError, SafetensorError) as e:
             raise EmsError(f"{folder} holds a corrupt recogniser ({e})") from None
         model.meta = meta
         return model.eval()
