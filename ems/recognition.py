@@ -1,7 +1,7 @@
 """The action recogniser behind FID and recognition accuracy (table 3; METRICS.md).
 
 No pretrained motion evaluator can be downloaded here, so the project trains its own: a
-two-layer bidirectional GRU over the model's per-frame features (:mod:`ems.features`, with
+one-layer bidirectional GRU over the model's per-frame features (:mod:`ems.features`, with
 the recogniser's own normalisation) that names the *content* label of a clip (``walk``,
 ``wave-left-hand``, ...; 26 labels in Bandai-Namco 1 + 2). It trains on random 2-6 s crops of
 real train clips and reports
@@ -36,7 +36,7 @@ class ActionRecognizer(nn.Module):
     def __init__(self, labels: list[str], transform: FeatureTransform, hidden: int = 128):
         super().__init__()
         self.labels, self.transform = list(labels), transform
-        self.gru = nn.GRU(FEATURE_SIZE, hidden, num_layers=2, batch_first=True, bidirectional=True)
+        self.gru = nn.GRU(FEATURE_SIZE, hidden, num_layers=1, batch_first=True, bidirectional=True)
         self.embed = nn.Sequential(nn.Linear(2 * hidden, FEATURE_DIM), nn.GELU())
         self.classify = nn.Linear(FEATURE_DIM, len(self.labels))
         self.hidden = hidden

@@ -11,10 +11,6 @@ from ems.config import preset
 from ems.errors import EmsError
 from ems.model.ems import EMS
 
-SLOW_RECOGNISER = pytest.mark.skip(
-    reason="issue 4 in progress: training the GRU recogniser took minutes on 2 cores, too slow for CI as sized; "
-           "to be made fast before the evaluator lands")
-
 ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0), ("turns left", 2.0)]
 
 
@@ -41,7 +37,6 @@ def baseline_runs(bandai_dir, cache_dir, prepared, tmp_path_factory):
     return runs
 
 
-@SLOW_RECOGNISER
 def test_recogniser_names_real_test_clips_far_above_chance(recognizer, dataset):
     # 26 content labels: chance is 4 %; even 80 steps of training name most real test clips
     assert recognizer.labels == dataset.contents
@@ -49,7 +44,6 @@ def test_recogniser_names_real_test_clips_far_above_chance(recognizer, dataset):
     assert recognizer.meta["test_top5"] >= recognizer.meta["test_top1"]
 
 
-@SLOW_RECOGNISER
 def test_recogniser_round_trip_and_corrupt_file(recognizer, prepared, dataset, tmp_path):
     from ems.recognition import ActionRecognizer
 
@@ -123,7 +117,6 @@ def test_without_synthetic_data_trains_no_twin_and_no_contrast(bandai_dir, cache
     assert all(r["rec_connection"] > 0 for r in ems_steps)
 
 
-@SLOW_RECOGNISER
 def test_evaluate_sequences_reports_every_number(tiny_model_dir, dataset, prepared, recognizer):
     from ems.evaluate import evaluate_sequences
 
@@ -139,7 +132,6 @@ def test_evaluate_sequences_reports_every_number(tiny_model_dir, dataset, prepar
     assert out["peak_jerk_ground_truth"] > 0
 
 
-@SLOW_RECOGNISER
 def test_cli_evaluate_writes_json_and_rejects_bad_input(tiny_model_dir, bandai_dir, cache_dir, recognizer, tmp_path,
                                                         capsys):
     from ems.cli import main
