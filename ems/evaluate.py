@@ -122,7 +122,7 @@ def evaluate_sequences(model, dataset, prepared, recognizer, kind: str = "test",
     from .data.sequences import SequenceBuilder
     from .metrics import diversity, frechet_distance, multimodality, top_k_accuracy, transition_jerk
 
-    fps = model.transform.fps
+    fps, P = model.transform.fps, model.cfg.window
     builder = SequenceBuilder(dataset, prepared, kind)
     pairs, full_pairs, atoms, labels, sampled, sampled_labels, windows = [], [], [], [], [], [], []
     jerk_gen, jerk_gt, skate = [], [], []
@@ -132,7 +132,6 @@ def evaluate_sequences(model, dataset, prepared, recognizer, kind: str = "test",
         actions = [(s.text, s.duration) for s in gt.segments]
         fact = model.generate(actions, deterministic=True)
         pairs.append((fact.joints, gt.joints))
-        P = getattr(model.cfg, "window", 3)
         for (a, b), (ga, gb) in zip(_segment_frames(fact, fps), _segment_frames(gt, fps)):
             lo, hi = max(0, a - P), min(fact.num_frames, b + P)
             glo, ghi = max(0, ga - P), min(gt.num_frames, gb + P)

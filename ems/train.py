@@ -116,46 +116,46 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     if cfg.loss.rec_text == 0:  # T_enc learns from loss.match (and L_con) only, not by reconstruction
         z["t"], z["st"] = z["t"].detach(), z["st"].detach()
     # motion paths update the decoder; the text paths do too unless text_trains_decoder is off
-    T_all = int(max(lengths.max(), slen.max()))
-    dec_m = model.decode(torch.cat([z["m"], z["sm"]]), torch.cat([lengths, slen]))
-    if cfg.text_trains_decoder:
-        dec_t = model.decode(torch.cat([z["t"], z["st"]]), torch.cat([lengths, slen]))
-    else:
+    def decode_text(z_text, lens):
+        if cfg.text_trains_decoder:
+            return model.decode(z_text, lens)
         with frozen(model.decoder):
-            dec_t = model.decode(torch.cat([z["t"], z["st"]]), torch.cat([lengths, slen]))
+            return model.decode(z_text, lens)
+
+    dec_m = model.decode(torch.cat([z["m"], z["sm"]]), torch.cat([lengths, slen]))
+    dec_t = decode_text(torch.cat([z["t"], z["st"]]), torch.cat([lengths, slen]))
     B = len(x)
     M, M_syn = dec_m[:B], dec_m[B:]
     T, T_syn = dec_t[:B], dec_t[B:]
+    zero = x.new_zeros(())
     terms = {
         "rec_text": masked_smooth_l1(T, x, valid),
         "rec_motion": masked_smooth_l1(M, x, valid),
-        "full": x.new_zeros(()),
+        "full": zero,
         "rec_synthetic": 0.5 * (masked_smooth_l1(T_syn, sx, svalid) + masked_smooth_l1(M_syn, sx, svalid)),
+        "rec_connection": zero, "nat": zero,
     }
     if not cfg.synthetic:
         terms["rec_synthetic"] = terms["rec_synthetic"] * 0
-    if cfg.method == "text-context":  # no N_cvae
-        return _without_connection(model, batch, cfg, terms, text, motion, stext, smotion, sample, masked_smooth_l1, T)
-    # N_cvae: refine and connect the text-path atoms with their (cached) neighbours
-    # an atom that starts at its heel strike is decoded again at its whole length for N_cvae
-    full_len = batch.get("connection_lengths", lengths.cpu()).to(dev)
-    T_conn = T
-    if bool((full_len != lengths).any()):
-        if cfg.text_trains_decoder:
-            T_conn = model.decode(z["t"], full_len)
-        else:
-            with frozen(model.decoder):
-                T_conn = model.decode(z["t"], full_len)
-    if not cfg.connection_trains_text:
-        T_conn = T_conn.detach()
-    cin, clen = connection_inputs(batch, T_conn, cache, full_len)
-    cvalid = lengths_to_valid(clen)
-    conn = model.encode_connection(cin, cvalid)
-    zc = sample(conn, 4, rows)
-    (gt_win, gt_len) = (t.to(dev) for t in batch["windows"])
-    C = model.decode(zc, gt_len)
-    terms["rec_connection"] = masked_smooth_l1(C, gt_win, lengths_to_valid(gt_len))
-    terms["emb"] = embedding_loss(text, motion, conn) + embedding_loss(stext, smotion)
+    terms["emb"] = embedding_loss(stext, smotion)
+    if cfg.method == "text-context":  # table 4's "text-context only": no N_cvae
+        terms["emb"] = embedding_loss(text, motion) + terms["emb"]
+    else:
+        # N_cvae: refine and connect the text-path atoms with their (cached) neighbours
+        # an atom that starts at its heel strike is decoded again at its whole length for N_cvae
+        full_len = batch.get("connection_lengths", lengths.cpu()).to(dev)
+        T_conn = decode_text(z["t"], full_len) if bool((full_len != lengths).any()) else T
+        if not cfg.connection_trains_text:
+            T_conn = T_conn.detach()
+        cin, clen = connection_inputs(batch, T_conn, cache, full_len)
+        conn = model.encode_connection(cin, lengths_to_valid(clen))
+        (gt_win, gt_len) = (t.to(dev) for t in batch["windows"])
+        C = model.decode(sample(conn, 4, rows), gt_len)
+        terms["rec_connection"] = masked_smooth_l1(C, gt_win, lengths_to_valid(gt_len))
+        terms["emb"] = embedding_loss(text, motion, conn) + terms["emb"]
+        if prior is not None:
+            terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len))
+    terms["match"] = latent_match(motion, text) + (latent_match(smotion, stext) if cfg.synthetic else 0)
     if batch.get("full") is not None:  # whole sequences with their full description ("Ours (full)")
         fx, flen = (t.to(dev) for t in batch["full"])
         fvalid = lengths_to_valid(flen)
@@ -163,50 +163,17 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         frows = batch.get("full_rows", list(range(len(fx))))
         M_full = model.decode(sample(fmotion, 6, frows), flen)
         zf = sample(ftext, 5, frows)
-        zf = zf.detach() if cfg.loss.rec_text == 0 else zf
-        if cfg.text_trains_decoder:
-            T_full = model.decode(zf, flen)
-        else:
-            with frozen(model.decoder):
-                T_full = model.decode(zf, flen)
+        T_full = decode_text(zf.detach() if cfg.loss.rec_text == 0 else zf, flen)
         terms["full"] = masked_smooth_l1(T_full, fx, fvalid) + masked_smooth_l1(M_full, fx, fvalid)
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
-    terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len)) if prior is not None else C.new_zeros(())
-    terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0])
-    if not cfg.synthetic:
-        terms["con"] = terms["con"] * 0
-    terms["match"] = latent_match(motion, text) + (latent_match(smotion, stext) if cfg.synthetic else 0)
-    if batch.get("full") is not None:
         terms["match"] = terms["match"] + latent_match(fmotion, ftext)
+    terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0]) \
+        if cfg.synthetic else zero
     w = cfg.loss
     rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
            + w.rec_synthetic * terms["rec_synthetic"] + w.rec_connection * terms["rec_connection"])
     total = w.rec * rec + w.emb * terms["emb"] + w.nat * terms["nat"] + w.con * terms["con"] + w.match * terms["match"]
     return total, terms, T.detach()
-
-
-def _without_connection(model, batch, cfg, terms, text, motion, stext, smotion, sample, l1, T):
-    """compute_losses' end for the text-context ablation: L_rec, L_emb and L_con, no N_cvae."""
-    dev = model.device
-    zero = T.new_zeros(())
-    terms |= {"rec_connection": zero, "nat": zero, "emb": embedding_loss(text, motion) + embedding_loss(stext, smotion)}
-    if batch.get("full") is not None:
-        fx, flen = (t.to(dev) for t in batch["full"])
-        fvalid = lengths_to_valid(flen)
-        ftext, fmotion = model.encode_text(batch["full_contexts"]), model.encode_motion(fx, fvalid)
-        frows = batch.get("full_rows", list(range(len(fx))))
-        out = model.decode(torch.cat([sample(ftext, 5, frows), sample(fmotion, 6, frows)]), torch.cat([flen, flen]))
-        terms["full"] = l1(out[:len(fx)], fx, fvalid) + l1(out[len(fx):], fx, fvalid)
-        terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
-    n = batch["n_atoms"]
-    terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0]) if cfg.synthetic else zero
-    terms["match"] = latent_match(motion, text) + (latent_match(smotion, stext) if cfg.synthetic else 0)
-    if batch.get("full") is not None:
-        terms["match"] = terms["match"] + latent_match(fmotion, ftext)
-    w = cfg.loss
-    rec = (w.rec_text * terms["rec_text"] + w.rec_motion * terms["rec_motion"] + terms["full"]
-           + w.rec_synthetic * terms["rec_synthetic"])
-    return w.rec * rec + w.emb * terms["emb"] + w.con * terms["con"] + w.match * terms["match"], terms, T.detach()
 
 
 def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
@@ -330,9 +297,7 @@ def train_prior(cfg: EMSConfig, prepared, transform: FeatureTransform, names: li
             s = int(rng.integers(1, max(2, len(c) - 24)))  # frame 0's velocities are 0 by definition
             batch.append(torch.as_tensor(c[s:s + 24], dtype=torch.float32))
         L = torch.tensor([len(b) for b in batch])
-        xb = torch.zeros(len(batch), int(L.max()), batch[0].shape[1])
-        for i, b in enumerate(batch):
-            xb[i, :len(b)] = b
+        xb = torch.nn.utils.rnn.pad_sequence(batch, batch_first=True)
         loss = prior.training_loss(xb, lengths_to_valid(L))
         opt.zero_grad()
         loss.backward()
