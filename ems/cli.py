@@ -67,6 +67,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
     gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     gen.add_argument("--deterministic", action="store_true", help="decode z = mu instead of sampling")
+    gen.add_argument("--no-plant-feet", dest="plant_feet", action="store_false",
+                     help="keep the decoder's raw output (no foot contact cleanup, see ems.contact)")
     gen.add_argument("--fps", type=float, default=30.0, help="frame rate of .bvh/.mp4/.gif output (default 30)")
     gen.add_argument("--out", required=True, help="output: .npz, .bvh, .bvh.gz, .mp4 or .gif")
     from .train import add_arguments
@@ -169,13 +171,14 @@ def cmd_generate(args) -> int:
     if previous is not None:
         (text, seconds), = actions
         motion = model.regenerate(previous, args.index, text=text, seconds=seconds, seed=args.seed,
-                                  deterministic=args.deterministic)
+                                  deterministic=args.deterministic, plant_feet=args.plant_feet)
         caption = f"edited action {args.index}: {text}"
     elif args.full is not None:
-        motion = model.generate_full(args.full, args.seconds, seed=args.seed, deterministic=args.deterministic)
+        motion = model.generate_full(args.full, args.seconds, seed=args.seed, deterministic=args.deterministic,
+                                     plant_feet=args.plant_feet)
         caption = "full description"
     else:
-        motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic)
+        motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic, plant_feet=args.plant_feet)
         caption = f"EMS, {len(actions)} actions"
     seconds = time.perf_counter() - t
     write_motion(motion, out, args.fps, caption)

@@ -86,6 +86,8 @@ class EMSConfig:
     autoencoder_steps: int = 0  # the first N steps train only the motion autoencoder (M_enc, M_con, M_dec)
     autoencoder_crop_seconds: float = 6.0  # ... on the first seconds of each atom (cheaper steps)
     autoencoder_lr: float = 0.0  # its peak learning rate (0: lr)
+    text_steps: int = 0  # the last N steps train only T_enc, by loss.match (see train.text_match_losses)
+    text_lr: float = 0.0  # their peak learning rate (0: lr)
     warmup_steps: int = 500
     grad_clip: float = 1.0
     eval_every: int = 1000
@@ -124,6 +126,9 @@ class EMSConfig:
             raise EmsError("window (P) must be >= 0")
         if self.method not in METHODS:
             raise EmsError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
+        if self.autoencoder_steps + self.text_steps > self.steps:
+            raise EmsError(f"autoencoder_steps ({self.autoencoder_steps}) + text_steps ({self.text_steps}) "
+                           f"exceed steps ({self.steps})")
         if self.method == "teach" and self.window < 1:
             raise EmsError("the TEACH-like baseline needs window (P) >= 1: it is conditioned on the last P frames")
         return self
@@ -132,12 +137,12 @@ class EMSConfig:
 PRESETS = {
     "paper": dict(name="paper"),
     "small": dict(name="small", width=128, layers=3, heads=4, ffn=256, latent=128, batch_size=32, dropout=0.0,
-                  lr=4e-4, steps=3800, autoencoder_steps=2500, autoencoder_lr=1e-3, warmup_steps=50, eval_every=100,
+                  lr=4e-4, steps=5300, autoencoder_steps=2500, autoencoder_lr=1e-3, text_steps=1500, text_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
                   loss=dict(root=5.0, match=0.01, rec_text=0.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
-                 steps=6, autoencoder_steps=2, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
+                 steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),
 }
 

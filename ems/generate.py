@@ -132,8 +132,9 @@ def _assemble(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarra
 
 
 @torch.no_grad()
-def generate(model, actions, seed: int | None = 0, deterministic: bool = False) -> Motion:
-    """Factorized generation: one continuous :class:`Motion` with one segment per action."""
+def generate(model, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True) -> Motion:
+    """Factorized generation: one continuous :class:`Motion` with one segment per action.
+    ``plant_feet``: pin planted feet (:mod:`ems.contact`); False gives the decoder's raw output."""
     actions = check_actions(actions)
     model.eval()
     texts = [atomic_text(t) or t for t, _ in actions]
@@ -147,7 +148,7 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False) 
         from .baselines import GENERATORS
 
         feats = GENERATORS[model.cfg.method](model, texts, durations, seed, deterministic, _latent)
-        return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic)
+        return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
     mu, logvar = model.encode_text(contexts)
     lengths = torch.tensor(durations, device=model.device)
     out = model.decode(_latent(model, mu, logvar, seed, deterministic), lengths)
@@ -158,23 +159,45 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False) 
             for i in range(len(T))]
     C, pads = _connect(model, rows, seed, deterministic)
     feats = _assemble([c.cpu().numpy() for c in C], pads, durations)
-    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic)
+    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
 
 
-def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, raw=None) -> Motion:
+def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
+            raw=None, frames: slice | None = None) -> Motion:
+    """The motion of decoded features, with one segment per action; ``plant_feet`` (limited to
+    ``frames``) pins planted feet (:mod:`ems.contact`) and re-encodes the result as features, so
+    that the returned motion is exactly the decoding of its own features."""
     if raw is None:
         raw = model.transform.denormalize(normalized)
     raw[0, 1:4] = 0.0
+    if plant_feet:
+        raw = _planted(model, raw, frames)
     fps = model.transform.fps
     bounds = np.concatenate([[0], np.cumsum(durations)]) / fps
     segments = [Segment(t, float(bounds[i]), float(bounds[i + 1])) for i, t in enumerate(texts)]
     m = Motion.from_features(raw, model.transform, segments=segments)
-    m.generation = {"seed": seed, "deterministic": deterministic}
+    m.generation = {"seed": seed, "deterministic": deterministic, "plant_feet": plant_feet}
     return m
 
 
+def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
+    """Raw features with the planted feet pinned, changed in ``frames`` only (default all)."""
+    from .contact import plant_feet
+
+    motion = Motion.from_features(raw, model.transform)
+    planted = plant_feet(motion, frames=frames)
+    if planted is motion:
+        return raw
+    out = raw.copy()
+    new = model.transform.features(planted.rotations, planted.root)
+    rows = frames if frames is not None else slice(None)
+    out[rows, 4:] = new[rows, 4:]  # only the legs' rotations changed; the root numbers stay bit-exact
+    return out
+
+
 @torch.no_grad()
-def generate_full(model, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False) -> Motion:
+def generate_full(model, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False,
+                  plant_feet: bool = True) -> Motion:
     """"Ours (full)": the whole description from one latent, ``seconds`` long."""
     text = check_text(text, "the description", MAX_DESCRIPTION_CHARS)
     seconds = check_seconds(seconds, "the description", MIN_ACTION_SECONDS, MAX_FULL_SECONDS)
@@ -182,18 +205,18 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
     mu, logvar = model.encode_text([("", text, "")])
     D = _frames(model, seconds)
     out = model.decode(_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
-    return _motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic)
+    return _motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet)
 
 
 @torch.no_grad()
 def regenerate(model, motion: Motion, index: int, text: str | None = None, seconds: float | None = None,
-               seed: int | None = 0, deterministic: bool = False) -> Motion:
+               seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True) -> Motion:
     """Replace atomic action ``index`` of a factorized motion (local editing).
 
     The new action is decoded from its text (with its neighbours' texts as context) and
     connected by N_cvae to the P frames on each side of it taken from ``motion``; it is
     cross-faded over those P frames. Every feature frame outside the action and those P frames
-    on each side is identical to ``motion``'s.
+    on each side is identical to ``motion``'s (``plant_feet`` pins feet in the changed frames only).
     """
     if model.cfg.method != "ems":
         raise EmsError(f"local editing needs EMS's connection net; this checkpoint is the {model.cfg.method} baseline")
@@ -231,7 +254,8 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     raw = np.concatenate([old_raw[:a - pp], changed, old_raw[b + pn:]])  # the rest: the very same numbers
     durations = [bounds[k + 1] - bounds[k] for k in range(len(segs))]
     durations[index] = D
-    new = _motion(model, None, texts, durations, seed, deterministic, raw=raw)
+    new = _motion(model, None, texts, durations, seed, deterministic, plant_feet, raw=raw,
+                  frames=slice(a - pp, a - pp + len(changed)))  # feet are pinned in the changed frames only
     return _placed_like(new, Motion.from_features(old_raw, model.transform), motion)
 
 

@@ -34,7 +34,7 @@ def test_training_logs_every_loss_term_and_the_cache(tiny_run):
     for key in ("rec_text", "rec_motion", "rec_synthetic", "rec_connection", "emb", "nat", "con",
                 "cache_replaced_ground_truth", "cache_below_threshold"):
         assert key in log[-1]
-    assert log[-1]["nat"] > 0  # the frozen prior is in use
+    assert [r for r in log if r["phase"] == "ems"][-1]["nat"] > 0  # the frozen prior is in use
     assert "val_rec_text" in log[-1]
 
 
@@ -44,9 +44,11 @@ def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, ca
     cfg = preset("tiny")
     log = [json.loads(line) for line in (tiny_run / "train_log.jsonl").read_text().splitlines()]
     phases = [r["phase"] for r in log]
-    assert phases == ["autoencoder"] * cfg.autoencoder_steps + ["ems"] * (cfg.steps - cfg.autoencoder_steps)
+    joint = cfg.steps - cfg.autoencoder_steps - cfg.text_steps
+    assert phases == ["autoencoder"] * cfg.autoencoder_steps + ["ems"] * joint + ["text"] * cfg.text_steps
     assert all(r["rec_text"] == 0 and r["rec_motion"] > 0 for r in log[:cfg.autoencoder_steps])
-    assert all(r["rec_text"] > 0 for r in log[cfg.autoencoder_steps:])
+    assert all(r["rec_text"] > 0 for r in log[cfg.autoencoder_steps:cfg.steps - cfg.text_steps])
+    assert all(r["match"] > 0 and r["rec_motion"] == 0 for r in log[cfg.steps - cfg.text_steps:])
     warm = train(preset("tiny"), bandai_dir, tmp_path, cache_dir=cache_dir, progress=False,
                  stop_after=cfg.autoencoder_steps)
     torch.manual_seed(cfg.seed)
@@ -54,6 +56,24 @@ def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, ca
     for name in ("text_encoder", "decoder", "motion_encoder"):
         same = all(torch.equal(a, b) for a, b in zip(getattr(warm, name).parameters(), getattr(fresh, name).parameters()))
         assert same == (name == "text_encoder"), name
+
+
+def test_the_text_phase_trains_the_text_encoder_alone(tiny, prepared, dataset):
+    import numpy as np
+
+    from ems.data.atoms import AtomicSamples
+    from ems.train import text_match_losses
+
+    prepared.transform = tiny.transform
+    batch = AtomicSamples(dataset, prepared, tiny.cfg, "train", count=6).batch(6, np.random.default_rng(0))
+    tiny.train()
+    tiny.zero_grad(set_to_none=True)
+    total, terms, _ = text_match_losses(tiny, batch, tiny.cfg)
+    total.backward()
+    tiny.eval()
+    moved = {name.split(".")[0] for name, p in tiny.named_parameters() if p.grad is not None and p.grad.abs().sum() > 0}
+    tiny.zero_grad(set_to_none=True)
+    assert moved == {"text_encoder"} and float(terms["match"]) > 0
 
 
 def test_loading_twice_gives_identical_motion(tiny_run, tiny):
@@ -138,7 +158,7 @@ def test_corrupt_checkpoint_is_reported(tiny_run, tmp_path):
 def test_shared_connection_encoder_switch(tiny_run, bandai_dir, cache_dir, tmp_path):
     from ems.train import train
 
-    cfg = preset("tiny", separate_connection_encoder=False, steps=2)
+    cfg = preset("tiny", separate_connection_encoder=False, steps=2, text_steps=0)
     model = train(cfg, bandai_dir, tmp_path / "shared", cache_dir=cache_dir, progress=False,
                   prior_dir=tiny_run / "prior")
     assert model.connection_encoder is model.motion_encoder

@@ -97,25 +97,27 @@ class EMS(nn.Module):
         return self.decoder(z, lengths)
 
     # -- generation (ems.generate) --------------------------------------------------------------
-    def generate(self, actions, seed: int | None = 0, deterministic: bool = False):
-        """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`."""
+    def generate(self, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True):
+        """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`
+        (``plant_feet``: foot contact cleanup, :mod:`ems.contact`)."""
         from ..generate import generate
 
-        return generate(self, actions, seed=seed, deterministic=deterministic)
+        return generate(self, actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
 
-    def generate_full(self, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False):
+    def generate_full(self, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False,
+                      plant_feet: bool = True):
         """"Ours (full)": the whole description decoded from one latent."""
         from ..generate import generate_full
 
-        return generate_full(self, text, seconds, seed=seed, deterministic=deterministic)
+        return generate_full(self, text, seconds, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
 
     def regenerate(self, motion, index: int, text: str | None = None, seconds: float | None = None,
-                   seed: int | None = 0, deterministic: bool = False):
+                   seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True):
         """Replace atomic action ``index`` of a factorized motion, leaving the rest as it was."""
         from ..generate import regenerate
 
         return regenerate(self, motion, index, text=text, seconds=seconds, seed=seed,
-                          deterministic=deterministic)
+                          deterministic=deterministic, plant_feet=plant_feet)
 
     # -- checkpoints ----------------------------------------------------------------------------
     def config_dict(self) -> dict:

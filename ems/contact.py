@@ -1,0 +1,139 @@
+"""Foot contact cleanup: planted feet stay where they were planted (not in the paper).
+
+A decoder that regresses rotations and root velocity from a latent smooths the legs a little
+more than the root, so the standing foot of a generated walk slides along the ground with the
+body (``metrics.foot_skating``: 0.5 m/s against 0.04 m/s for real walking, and even the motion
+autoencoder's own reconstructions of real clips slide that much). This is the classic
+footskate problem of motion editing, and this module applies the classic fix (Kovar, Schreiner
+and Gleicher, "Footskate cleanup for motion capture editing", SCA 2002): find the frames in
+which each foot is planted, pin the toe to one place per contact, and bend that leg with
+two-bone inverse kinematics (hip and knee) to reach it. The root trajectory, the upper body and
+every joint's rotation outside the legs stay exactly as generated, so APE root, speed, heading
+and the hands are untouched; the legs now sweep back under the body as real legs do.
+
+A foot is planted while its toe is at most ``max_height`` above the ground and it is the
+lower toe or barely moving (standing on both feet). Each contact's toe position is that of its
+middle frame; the correction fades in and out over ``fade`` frames around the contact. Where a
+pinned toe is out of the leg's reach the leg is stretched as far as it goes.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .skeleton import PARENTS, forward_kinematics, joint
+
+LEGS = {"left": ("left_hip", "left_knee", "left_ankle", "left_foot"),
+        "right": ("right_hip", "right_knee", "right_ankle", "right_foot")}
+
+
+def contacts(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25) -> np.ndarray:
+    """(F, 2) booleans: is the left / right foot planted in each frame (see the module text)."""
+    toes = joints[:, [joint("left_foot"), joint("right_foot")]]
+    low = toes[:, :, 1] <= max_height
+    lower = toes[:, :, 1] == toes[:, :, 1].min(1, keepdims=True)
+    speed = np.zeros(toes.shape[:2])
+    speed[1:] = np.linalg.norm(np.diff(toes[:, :, [0, 2]], axis=0), axis=-1) * fps
+    speed[0] = speed[min(1, len(speed) - 1)]
+    return low & (lower | (speed <= still_speed))
+
+
+def _intervals(flags: np.ndarray) -> list[tuple[int, int]]:
+    """Runs of True as half-open [start, end) frame ranges."""
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
+
+
+def toe_offsets(toe: np.ndarray, planted: np.ndarray, fade: int = 2) -> np.ndarray:
+    """(F, 2) horizontal (x, z) corrections that pin the toe, per contact, at its position in
+    the contact's middle frame, faded linearly to 0 over ``fade`` frames on either side."""
+    F = len(toe)
+    out = np.zeros((F, 2))
+    weight = np.zeros(F)
+    for a, b in _intervals(planted):
+        pin = toe[(a + b - 1) // 2, [0, 2]]
+        out[a:b] += pin - toe[a:b][:, [0, 2]]
+        weight[a:b] += 1
+        for k in range(1, fade + 1):
+            w = 1 - k / (fade + 1)
+            for t, edge in ((a - k, a), (b - 1 + k, b - 1)):
+                if 0 <= t < F and not planted[t]:
+                    out[t] += w * (pin - toe[edge, [0, 2]])
+                    weight[t] += w
+    return np.where(weight[:, None] > 1, out / np.maximum(weight, 1)[:, None], out)
+
+
+def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) from unit axes (N, 3) and angles (N,) (Rodrigues)."""
+    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
+    c, s, C = np.cos(angle), np.sin(angle), 1 - np.cos(angle)
+    return np.stack([np.stack([c + x * x * C, x * y * C - z * s, x * z * C + y * s], -1),
+                     np.stack([y * x * C + z * s, c + y * y * C, y * z * C - x * s], -1),
+                     np.stack([z * x * C - y * s, z * y * C + x * s, c + z * z * C], -1)], -2)
+
+
+def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.where(n > 1e-9, v / np.maximum(n, 1e-12), fallback)
+
+
+def two_bone_ik(rotations: np.ndarray, root: np.ndarray, skeleton, leg: str, ankle_target: np.ndarray) -> np.ndarray:
+    """New local rotations (F, J, 3, 3) in which the ``leg``'s ankle reaches ``ankle_target``
+    (F, 3) as closely as the leg allows, by turning the hip and bending the knee; the foot
+    keeps its orientation in the world and no other joint changes."""
+    hip, knee, ankle, _ = (joint(n) for n in LEGS[leg])
+    pos, glob = forward_kinematics(rotations, root, skeleton, return_global=True)
+    H, K, A = pos[:, hip], pos[:, knee], pos[:, ankle]
+    a = np.linalg.norm(K - H, axis=-1)
+    b = np.linalg.norm(A - K, axis=-1)
+    d = np.linalg.norm(ankle_target - H, axis=-1)
+    d = np.clip(d, np.abs(a - b) + 1e-4, a + b - 1e-4)
+    # 1. the knee: bend it so that the hip-ankle distance becomes d (law of cosines)
+    knee_axis_fallback = glob[:, knee, :, 0]  # the knee's own x axis when the leg is straight
+    n = _unit(np.cross(H - K, A - K), knee_axis_fallback)
+    cur = np.arccos(np.clip(np.sum(_unit(H - K, n) * _unit(A - K, n), -1), -1, 1))
+    want = np.arccos(np.clip((a * a + b * b - d * d) / (2 * a * b), -1, 1))
+    bend = _axis_angle(n, want - cur)
+    A1 = K + np.einsum("fab,fb->fa", bend, A - K)
+    # 2. the hip: swing the whole leg so that the ankle points at the target
+    u, v = A1 - H, ankle_target - H
+    m = _unit(np.cross(u, v), n)
+    swing = _axis_angle(m, np.arccos(np.clip(np.sum(_unit(u, m) * _unit(v, m), -1), -1, 1)))
+    g_hip = swing @ glob[:, hip]
+    g_knee = swing @ bend @ glob[:, knee]
+    out = rotations.copy()
+    out[:, hip] = np.swapaxes(glob[:, PARENTS[hip]], -1, -2) @ g_hip
+    out[:, knee] = np.swapaxes(g_hip, -1, -2) @ g_knee
+    out[:, ankle] = np.swapaxes(g_knee, -1, -2) @ glob[:, ankle]  # the foot keeps its world orientation
+    return out
+
+
+def plant_feet(motion, *, max_height: float = 0.10, still_speed: float = 0.25, fade: int = 2,
+               frames: slice | None = None):
+    """``motion`` with its planted feet pinned (see the module text); the same object if no
+    foot is planted. ``frames`` limits the change to those frames (local editing)."""
+    from .motion import Motion
+
+    j = motion.joints
+    planted = contacts(j, motion.fps, max_height, still_speed)
+    rotations = motion.rotations
+    changed = False
+    for side, col in (("left", 0), ("right", 1)):
+        toe = j[:, joint(LEGS[side][3])]
+        off = toe_offsets(toe, planted[:, col], fade)
+        if not np.abs(off).max() > 1e-9:
+            continue
+        target = motion.joints[:, joint(LEGS[side][2])].copy()
+        target[:, [0, 2]] += off
+        rotations = two_bone_ik(rotations, motion.root, motion.skeleton, side, target)
+        changed = True
+    if not changed:
+        return motion
+    if frames is not None:
+        keep = np.ones(len(rotations), bool)
+        keep[frames] = False
+        rotations[keep] = motion.rotations[keep]
+    out = Motion(rotations, motion.root, fps=motion.fps, skeleton=motion._skeleton, segments=motion.segments,
+                 name=motion.name)
+    if hasattr(motion, "generation"):
+        out.generation = motion.generation
+    return out
