@@ -37,7 +37,8 @@ def main() -> None:
     result["test"] = sequence_errors(model, SequenceBuilder(ds, prepared, "test"), args.sequences)
     result["long"] = sequence_errors(model, SequenceBuilder(ds, prepared, "long"), max(5, args.sequences // 5))
     result["controls"] = control_checks(model, args.seeds)
-    result["fidelity"] = fidelity(model, ds, prepared, args.seeds)
+    result["fidelity"] = fidelity(model, ds, prepared, args.seeds)  # as generated (feet planted, ems.contact)
+    result["fidelity_raw"] = fidelity(model, ds, prepared, args.seeds, plant_feet=False)  # the decoder's own output
     result["seconds"] = round(time.perf_counter() - t, 1)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(result, indent=2))

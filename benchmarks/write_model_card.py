@@ -49,9 +49,11 @@ def main() -> None:
         f"* Steps: {tr.get('step')} (batch {cfg['batch_size']}, AdamW lr {cfg['lr']}, width {cfg['width']}, "
         f"{cfg['layers']} layers, {cfg['heads']} heads, FFN {cfg['ffn']}, P = {cfg['window']}, "
         f"{'separate' if cfg['separate_connection_encoder'] else 'shared'} M_con, dropout {cfg['dropout']}).",
-        f"* Two phases: the first {cfg.get('autoencoder_steps', 0)} steps train the motion autoencoder alone "
-        f"(M_enc and M_dec on the first {cfg.get('autoencoder_crop_seconds', 6.0):g} s of each atom, peak lr {cfg.get('autoencoder_lr') or cfg['lr']}), the rest "
-        f"all of eq. 3; root features weigh {cfg['loss'].get('root', 1.0):g}x in l_1; the text paths "
+        f"* Three phases: the first {cfg.get('autoencoder_steps', 0)} steps train the motion autoencoder alone "
+        f"(M_enc and M_dec on the first {cfg.get('autoencoder_crop_seconds', 6.0):g} s of each atom, peak lr {cfg.get('autoencoder_lr') or cfg['lr']}); the next "
+        f"{cfg['steps'] - cfg.get('autoencoder_steps', 0) - cfg.get('text_steps', 0)} all of eq. 3; the last {cfg.get('text_steps', 0)} "
+        f"T_enc alone, by matching the motion posteriors of atoms, twins and whole sequences (peak lr {cfg.get('text_lr') or cfg['lr']}). "
+        f"Root features weigh {cfg['loss'].get('root', 1.0):g}x in l_1; the text paths "
         f"{'update' if cfg.get('text_trains_decoder', True) else 'do not update'} M_dec; T_enc learns by "
         f"reconstruction weighted {cfg['loss'].get('rec_text', 2.0):g} and by matching each sample's motion posterior "
         f"(KL(motion || text), weight {cfg['loss'].get('match', 0.0):g}).",
@@ -82,12 +84,17 @@ def main() -> None:
     s = c["speeds_m_s"]
     lines += ["", f"Mean speeds: walks {s['walks']:.2f} m/s, quickly {s['quickly']:.2f}, slowly {s['slowly']:.2f}, "
               f"runs {s['runs']:.2f}; turn left {c['turn_left_degrees']:+.0f}°, turn right {c['turn_right_degrees']:+.0f}°.",
-              "", "Fidelity against real test clips of the same label (ratio = generated / real):", "",
-              "| measure | generated | real | ratio | target |", "|---|---|---|---|---|"]
+              "", "Fidelity against real test clips of the same label (ratio = generated / real). *As generated*: what",
+              "`generate` returns, with planted feet pinned by the foot contact cleanup (`ems.contact`, on by default);",
+              "*raw*: the decoder's own output (`plant_feet=False`, `--no-plant-feet`).", "",
+              "| measure | generated | raw | real | ratio | raw ratio | target |", "|---|---|---|---|---|---|---|"]
     goals = {"foot_swing_m": "≥ 0.8", "foot_skating_m_s": "≤ 1.5", "speed_m_s": "0.8–1.2", "oscillation_m": "≥ 0.8"}
+    raw = q.get("fidelity_raw", {})
     for key, v in f.items():
         goal = next((g for k, g in goals.items() if key.endswith(k)), "")
-        lines.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {v['real']:.3f} | {fmt(v['ratio'], 2)} | {goal} |")
+        r = raw.get(key, {})
+        lines.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {fmt(r.get('generated'))} | {v['real']:.3f} | "
+                     f"{fmt(v['ratio'], 2)} | {fmt(r.get('ratio'), 2)} | {goal} |")
     if args.speed:
         sp = json.loads(Path(args.speed).read_text())
         lines += ["", f"## Speed (2 CPU cores, `python benchmarks/generation_speed.py --checkpoint {ck}`)", "",

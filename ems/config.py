@@ -15,7 +15,10 @@ the decoder keeps stepping; T_enc learns by matching each sample's motion poster
 reconstruction (``loss.rec_text = 0``): reconstruction through the decoder regresses to the
 average of a text's motions, which glides, while a text distribution that covers its
 motions' latents decodes, when sampled, to motions that step; and the 4 root numbers weigh
-5x in l_1, or speed, "backward" and turns are 3 % of the loss and get ignored.
+5x in l_1, or speed, "backward" and turns are 3 % of the loss and get ignored; and the last
+1,500 steps (``text_steps``, about 6 minutes) train T_enc alone by that match, because after the
+joint phase the text distributions still lag behind the motion latents ("walks backward" went
+from 5 % to 80 % of seeds in a 950-step trial).
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations

@@ -24,6 +24,7 @@ from .skeleton import PARENTS, forward_kinematics, joint
 
 LEGS = {"left": ("left_hip", "left_knee", "left_ankle", "left_foot"),
         "right": ("right_hip", "right_knee", "right_ankle", "right_foot")}
+LEG_JOINTS = tuple(joint(n) for leg in LEGS.values() for n in leg[:3])  # the joints whose rotations change
 
 
 def contacts(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25) -> np.ndarray:

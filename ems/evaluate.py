@@ -75,10 +75,11 @@ def _real(dataset, prepared, content: str, style: str | None = None, split: str 
     return [prepared.motion(n).joints for n in names]
 
 
-def fidelity(model, dataset, prepared, seeds: int = 20) -> dict:
-    """Generated versus real (test split, model frame rate) for walking, running and waving."""
+def fidelity(model, dataset, prepared, seeds: int = 20, plant_feet: bool = True) -> dict:
+    """Generated versus real (test split, model frame rate) for walking, running and waving;
+    ``plant_feet=False`` measures the decoder's raw output (no :mod:`ems.contact` cleanup)."""
     fps = model.transform.fps
-    gen = lambda text, s: [model.generate([(text, s)], seed=k).joints for k in range(seeds)]
+    gen = lambda text, s: [model.generate([(text, s)], seed=k, plant_feet=plant_feet).joints for k in range(seeds)]
     out = {}
     for label, text, content in (("walk", "a person walks forward", "walk"),
                                  ("run", "a person runs forward", "run")):

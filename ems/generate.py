@@ -182,7 +182,7 @@ def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic
 
 def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
     """Raw features with the planted feet pinned, changed in ``frames`` only (default all)."""
-    from .contact import plant_feet
+    from .contact import LEG_JOINTS, plant_feet
 
     motion = Motion.from_features(raw, model.transform)
     planted = plant_feet(motion, frames=frames)
@@ -191,7 +191,9 @@ def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
     out = raw.copy()
     new = model.transform.features(planted.rotations, planted.root)
     rows = frames if frames is not None else slice(None)
-    out[rows, 4:] = new[rows, 4:]  # only the legs' rotations changed; the root numbers stay bit-exact
+    for j in LEG_JOINTS:  # only the legs' local rotations changed: every other number stays bit-exact
+        cols = slice(4 + 6 * j, 10 + 6 * j)
+        out[rows, cols] = new[rows, cols]
     return out
 
 
