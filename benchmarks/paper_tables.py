@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -85,6 +86,15 @@ def run_row(row: str, seed: int, budget_name: str, data_dir, cache_dir, prior_di
     return out / "checkpoint"
 
 
+def _write_seconds(folder: Path, seconds: float) -> None:
+    atomic_write_bytes(folder / "seconds.json", json.dumps({"seconds": round(seconds, 1)}).encode())
+
+
+def _read_seconds(folder: Path) -> float:
+    f = folder / "seconds.json"
+    return json.loads(f.read_text())["seconds"] if f.is_file() else 0.0
+
+
 def interval(values: list[float]) -> tuple[float, float]:
     """Mean and the half-width of its 95 % interval (Student t; 0 for one value)."""
     from scipy import stats
@@ -111,7 +121,7 @@ def markdown(results: dict, budget_name: str, wall: float, command: str) -> str:
         lines.append("| " + " | ".join(cells) + " |")
     rec = results["recognizer"]
     lines.append("")
-    lines.append(f"Budget `{budget_name}`; `{command}`; wall time {wall / 60:.0f} min on this machine. "
+    lines.append(f"Budget `{budget_name}`; `{command}`; wall time {wall / 60:.0f} min on {results['machine']} (training and evaluation of every row, summed). "
                  f"Test: {results['sequences']} sequences; long: {max(2, results['sequences'] // 5)}. "
                  f"Ground-truth peak jerk {results['ground_truth']['peak_jerk']:.1f}, AUJ "
                  f"{results['ground_truth']['area_under_jerk']:.1f}. The recogniser names real test clips "
@@ -139,7 +149,9 @@ def main(argv=None) -> int:
     root = HERE / "runs" / "paper_tables" / args.budget
     rec_dir = root / "recognizer"
     if not (rec_dir / "recognizer.json").is_file():
+        t = time.perf_counter()
         train_recognizer(ds, ds.prepared(), steps=budget["recognizer_steps"], out=rec_dir, progress=False)
+        _write_seconds(rec_dir, time.perf_counter() - t)
     recognizer = ActionRecognizer.load(rec_dir)
     prior_dir = root / "prior"
     if not (prior_dir / "prior.json").is_file():
@@ -150,7 +162,9 @@ def main(argv=None) -> int:
         prepared = ds.prepared(fps=cfg.fps)
         names = ds.names(split="train")
         tr = FeatureTransform(fps=cfg.fps).fit([prepared.clip_features(n) for n in names])
+        t = time.perf_counter()
         train_prior(cfg, prepared, tr, names, prior_dir, progress=False)
+        _write_seconds(prior_dir, time.perf_counter() - t)
     results = {"budget": args.budget, "sequences": budget["sequences"], "rows": {},
                "recognizer": recognizer.meta}
     real_train = None
@@ -162,6 +176,7 @@ def main(argv=None) -> int:
             if done.is_file():
                 ev = json.loads(done.read_text())
             else:
+                t = time.perf_counter()
                 model = EMS.from_pretrained(ckpt)
                 prepared = ds.prepared(fps=model.transform.fps)
                 prepared.transform = model.transform
@@ -169,15 +184,21 @@ def main(argv=None) -> int:
                     real_train = recognizer.features([prepared.clip_features(n) for n in ds.names(split="train")])
                 ev = {k: evaluate_sequences(model, ds, prepared, recognizer, k, n, seed=seed, real_train=real_train)
                       for k, n in (("test", budget["sequences"]), ("long", max(2, budget["sequences"] // 5)))}
+                ev["seconds"] = round(time.perf_counter() - t, 1)
                 atomic_write_bytes(done, json.dumps(ev).encode())
+            ev["train_seconds"] = json.loads((ckpt.parent / "training_state.json").read_text())["wall_seconds"]
             results["rows"].setdefault(row, []).append(ev)
             print(f"{row} seed {seed}: APE root {ev['test']['factorized']['APE root']:.3f}, "
                   f"Acc {ev['test']['acc_top1']:.3f}, peak jerk {ev['test']['peak_jerk']:.1f}", flush=True)
     first = next(iter(results["rows"].values()))[0]["test"]
     results["ground_truth"] = {"peak_jerk": first["peak_jerk_ground_truth"],
                                "area_under_jerk": first["area_under_jerk_ground_truth"]}
-    wall = time.perf_counter() - started
+    # the benchmark's cost, summed over its pieces (so that a resumed benchmark counts every part once)
+    wall = _read_seconds(rec_dir) + _read_seconds(prior_dir) + sum(
+        ev.get("seconds", 0) + ev["train_seconds"] for runs in results["rows"].values() for ev in runs)
     results["wall_seconds"] = round(wall, 1)
+    results["machine"] = torch.cuda.get_device_name() if torch.cuda.is_available() else f"{os.cpu_count()} CPU cores"
+    results["this_invocation_seconds"] = round(time.perf_counter() - started, 1)
     command = f"python benchmarks/paper_tables.py --budget {args.budget}"
     table = markdown(results, args.budget, wall, command)
     out = HERE / "results" / f"paper_tables_{args.budget}"

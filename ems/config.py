@@ -7,7 +7,7 @@
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
 ``small``: what trains on 2 CPU cores in about 45 minutes (see the model card). Measured
 choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
-for 3,800 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
+for 5,300 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
 lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
 trained before that glides); the text paths then do not update M_dec (``text_trains_decoder``) so that
 the decoder keeps stepping; T_enc learns by matching each sample's motion posterior

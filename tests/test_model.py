@@ -78,9 +78,13 @@ def test_the_text_phase_trains_the_text_encoder_alone(tiny, prepared, dataset):
 
 def test_loading_twice_gives_identical_motion(tiny_run, tiny):
     again = EMS.from_pretrained(tiny_run / "checkpoint")
+    for (name, p), q in zip(tiny.state_dict().items(), again.state_dict().values()):
+        assert torch.equal(p, q), name
     a = tiny.generate(ACTIONS, seed=5).joints
     b = again.generate(ACTIONS, seed=5).joints
-    np.testing.assert_array_equal(a, b)
+    # not bit-equal when other tests ran first: a caption's language-model features are cached
+    # from the batch it was first encoded in, and batch shape changes float rounding (~1e-9)
+    np.testing.assert_allclose(a, b, atol=1e-6)
 
 
 def test_factorized_motion_has_the_requested_timeline(tiny):
