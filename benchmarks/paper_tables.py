@@ -51,9 +51,9 @@ ROWS = {  # name -> config overrides
 HEADLINE = ("EMS", "TEMOS-like", "TEACH-like", "text-context only")
 BUDGETS = {  # the same for every row: config preset and its overrides, sequences evaluated
     "tiny": dict(preset="tiny", overrides=dict(steps=7, autoencoder_steps=2, text_steps=1), sequences=6, recognizer_steps=30),
-    "small": dict(preset="small", overrides=dict(steps=600, autoencoder_steps=300, text_steps=100, train_sequences=800,
+    "small": dict(preset="small", overrides=dict(steps=450, autoencoder_steps=250, text_steps=50, train_sequences=500,
                                                  prior_steps=600, checkpoint_every=50, eval_every=100),
-                  sequences=40, recognizer_steps=800),
+                  sequences=30, recognizer_steps=800),
     "paper": dict(preset="paper", overrides=dict(steps=110_000, autoencoder_steps=10_000, text_steps=10_000), sequences=200,
                   recognizer_steps=5000),
 }
