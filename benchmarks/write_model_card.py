@@ -11,9 +11,14 @@ from pathlib import Path
 
 from ems.io import atomic_write_bytes
 
-TARGETS = {  # issue #3's quality bar
-    "left_hand_rises_more": 0.9, "right_hand_rises_more": 0.9,
-}
+
+#: issue #3's fidelity bar: (lowest, highest) ratio generated / real, by the measure's name ending
+FIDELITY_BOUNDS = {"foot_swing_m": (0.8, None), "foot_skating_m_s": (None, 1.5), "speed_m_s": (0.8, 1.2),
+                   "oscillation_m": (0.8, None)}
+
+
+def _goal(lo, hi) -> str:
+    return f"{lo}–{hi}" if lo and hi else (f"≥ {lo}" if lo else f"≤ {hi}")
 
 
 def fmt(x, digits=3):
@@ -90,15 +95,13 @@ def main() -> None:
               "`generate` returns, with planted feet pinned by the foot contact cleanup (`ems.contact`, on by default);",
               "*raw*: the decoder's own output (`plant_feet=False`, `--no-plant-feet`).", "",
               "| measure | generated | raw | real | ratio | raw ratio | target |", "|---|---|---|---|---|---|---|"]
-    goals = {"foot_swing_m": "≥ 0.8", "foot_skating_m_s": "≤ 1.5", "speed_m_s": "0.8–1.2", "oscillation_m": "≥ 0.8"}
     raw = q.get("fidelity_raw", {})
     for key, v in f.items():
-        goal = next((g for k, g in goals.items() if key.endswith(k)), "")
+        goal = next((_goal(*b) for k, b in FIDELITY_BOUNDS.items() if key.endswith(k)), "")
         r = raw.get(key, {})
         lines.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {fmt(r.get('generated'))} | {v['real']:.3f} | "
                      f"{fmt(v['ratio'], 2)} | {fmt(r.get('ratio'), 2)} | {goal} |")
-    bounds = {"foot_swing_m": (0.8, None), "foot_skating_m_s": (None, 1.5), "speed_m_s": (0.8, 1.2), "oscillation_m": (0.8, None)}
-    missed = [k.replace("_", " ") for k, v in f.items() for end, (lo, hi) in bounds.items() if k.endswith(end)
+    missed = [k.replace("_", " ") for k, v in f.items() for end, (lo, hi) in FIDELITY_BOUNDS.items() if k.endswith(end)
               and v["ratio"] is not None and ((lo and v["ratio"] < lo) or (hi and v["ratio"] > hi))]
     lines += ["", "Fidelity targets not met (as generated): " + (", ".join(missed) if missed else "none") + "."]
     if args.speed:

@@ -19,6 +19,7 @@ pinned toe is out of the leg's reach the leg is stretched as far as it goes.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .skeleton import PARENTS, forward_kinematics, joint
 
@@ -64,12 +65,8 @@ def toe_offsets(toe: np.ndarray, planted: np.ndarray, fade: int = 2) -> np.ndarr
 
 
 def _axis_angle(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """Rotation matrices (N, 3, 3) from unit axes (N, 3) and angles (N,) (Rodrigues)."""
-    x, y, z = axis[:, 0], axis[:, 1], axis[:, 2]
-    c, s, C = np.cos(angle), np.sin(angle), 1 - np.cos(angle)
-    return np.stack([np.stack([c + x * x * C, x * y * C - z * s, x * z * C + y * s], -1),
-                     np.stack([y * x * C + z * s, c + y * y * C, y * z * C - x * s], -1),
-                     np.stack([z * x * C - y * s, z * y * C + x * s, c + z * z * C], -1)], -2)
+    """Rotation matrices (N, 3, 3) from unit axes (N, 3) and angles (N,)."""
+    return Rotation.from_rotvec(axis * angle[:, None]).as_matrix()
 
 
 def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
@@ -77,12 +74,15 @@ def _unit(v: np.ndarray, fallback: np.ndarray) -> np.ndarray:
     return np.where(n > 1e-9, v / np.maximum(n, 1e-12), fallback)
 
 
-def two_bone_ik(rotations: np.ndarray, root: np.ndarray, skeleton, leg: str, ankle_target: np.ndarray) -> np.ndarray:
+def two_bone_ik(rotations: np.ndarray, root: np.ndarray, skeleton, leg: str, ankle_target: np.ndarray,
+                kinematics: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """New local rotations (F, J, 3, 3) in which the ``leg``'s ankle reaches ``ankle_target``
     (F, 3) as closely as the leg allows, by turning the hip and bending the knee; the foot
-    keeps its orientation in the world and no other joint changes."""
+    keeps its orientation in the world and no other joint changes. ``kinematics``: the
+    positions and world rotations of ``forward_kinematics(..., return_global=True)``, if known
+    (the legs are separate chains, so one call serves both)."""
     hip, knee, ankle, _ = (joint(n) for n in LEGS[leg])
-    pos, glob = forward_kinematics(rotations, root, skeleton, return_global=True)
+    pos, glob = kinematics or forward_kinematics(rotations, root, skeleton, return_global=True)
     H, K, A = pos[:, hip], pos[:, knee], pos[:, ankle]
     a = np.linalg.norm(K - H, axis=-1)
     b = np.linalg.norm(A - K, axis=-1)
@@ -114,18 +114,18 @@ def plant_feet(motion, *, max_height: float = 0.10, still_speed: float = 0.25, f
     foot is planted. ``frames`` limits the change to those frames (local editing)."""
     from .motion import Motion
 
-    j = motion.joints
+    kinematics = forward_kinematics(motion.rotations, motion.root, motion.skeleton, return_global=True)
+    j = kinematics[0]
     planted = contacts(j, motion.fps, max_height, still_speed)
     rotations = motion.rotations
     changed = False
     for side, col in (("left", 0), ("right", 1)):
-        toe = j[:, joint(LEGS[side][3])]
-        off = toe_offsets(toe, planted[:, col], fade)
+        off = toe_offsets(j[:, joint(LEGS[side][3])], planted[:, col], fade)
         if not np.abs(off).max() > 1e-9:
             continue
-        target = motion.joints[:, joint(LEGS[side][2])].copy()
+        target = j[:, joint(LEGS[side][2])].copy()
         target[:, [0, 2]] += off
-        rotations = two_bone_ik(rotations, motion.root, motion.skeleton, side, target)
+        rotations = two_bone_ik(rotations, motion.root, motion.skeleton, side, target, kinematics)
         changed = True
     if not changed:
         return motion

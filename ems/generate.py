@@ -183,17 +183,16 @@ def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic
 def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
     """Raw features with the planted feet pinned, changed in ``frames`` only (default all)."""
     from .contact import LEG_JOINTS, plant_feet
+    from .rotations import matrix_to_6d
 
     motion = Motion.from_features(raw, model.transform)
     planted = plant_feet(motion, frames=frames)
     if planted is motion:
         return raw
     out = raw.copy()
-    new = model.transform.features(planted.rotations, planted.root)
     rows = frames if frames is not None else slice(None)
     for j in LEG_JOINTS:  # only the legs' local rotations changed: every other number stays bit-exact
-        cols = slice(4 + 6 * j, 10 + 6 * j)
-        out[rows, cols] = new[rows, cols]
+        out[rows, 4 + 6 * j:10 + 6 * j] = matrix_to_6d(planted.rotations[rows, j])
     return out
 
 

@@ -379,7 +379,11 @@ def phase_of(cfg: EMSConfig, step: int) -> str:
     ``text_steps`` are joint steps."""
     if step < cfg.autoencoder_steps:
         return "autoencoder"
-    return "text" if step >= cfg.steps - cfg.text_steps and cfg.method != "teach" else "ems"
+    return "text" if step >= cfg.steps - _text_steps(cfg) else "ems"
+
+
+def _text_steps(cfg: EMSConfig) -> int:
+    return 0 if cfg.method == "teach" else cfg.text_steps
 
 
 def learning_rate(cfg: EMSConfig, step: int) -> float:
@@ -388,8 +392,8 @@ def learning_rate(cfg: EMSConfig, step: int) -> float:
     get their own such schedule."""
     phase = phase_of(cfg, step)
     start, end, lr = {"autoencoder": (0, cfg.autoencoder_steps, cfg.autoencoder_lr or cfg.lr),
-                      "ems": (cfg.autoencoder_steps, cfg.steps - (cfg.text_steps if cfg.method != "teach" else 0), cfg.lr),
-                      "text": (cfg.steps - cfg.text_steps, cfg.steps, cfg.text_lr or cfg.lr)}[phase]
+                      "ems": (cfg.autoencoder_steps, cfg.steps - _text_steps(cfg), cfg.lr),
+                      "text": (cfg.steps - _text_steps(cfg), cfg.steps, cfg.text_lr or cfg.lr)}[phase]
     step, span = step - start, max(1, end - start)
     warm = min(cfg.warmup_steps, max(1, span // 4))
     if step < warm:
