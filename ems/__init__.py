@@ -12,7 +12,9 @@ Where things are (the layout follows the paper):
 * ``ems.text``        descriptions from labels, prompt engineering and temporal segmentation (3.1)
 * ``ems.data``        BVH, the Bandai-Namco datasets, the preparation cache, multi-action sequences,
                       HumanML3D / KIT-ML and BABEL + AMASS loaders
-* ``ems.views``       stick-figure videos and timelines; ``ems.export``: .npz / .bvh files
+* ``ems.model``       the two-stage VAE (``ems.EMS``: N_avae + N_cvae), ``ems.losses``, ``ems.motion_cache``,
+                      ``ems.train``, ``ems.generate``, ``ems.evaluate``
+* ``ems.views``       stick-figure videos, timelines, animated GLB; ``ems.export``: .npz / .bvh files
 """
 from .errors import EmsError
 from .features import FEATURE_SIZE, MODEL_FPS, FeatureTransform
@@ -20,5 +22,13 @@ from .motion import Motion, Segment
 from .skeleton import JOINT_NAMES, Skeleton
 
 __version__ = "0.1.0"
-__all__ = ["EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment",
+__all__ = ["EMS", "EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment",
            "JOINT_NAMES", "Skeleton", "__version__"]
+
+
+def __getattr__(name):  # ``ems.EMS`` imports torch only when asked for
+    if name == "EMS":
+        from .model.ems import EMS
+
+        return EMS
+    raise AttributeError(f"module 'ems' has no attribute {name!r}")

@@ -1,0 +1,284 @@
+"""Animated glTF (GLB) of a motion: a license-free capsule mannequin skinned to the skeleton.
+
+The browser plays the file itself (Gradio's ``gr.Model3D``, Blender, any glTF viewer), so a
+motion costs one small file instead of a rendered video. What is in it (glTF 2.0):
+
+* one node per joint of the SMPL-22 skeleton, at its rest offset; the animation drives each
+  joint's local rotation and the pelvis's translation, one key per frame (LINEAR, i.e. slerp);
+* a mannequin mesh built here from capsules, one per bone, each rigidly skinned to the joint
+  it hangs from (ball-jointed like a wooden artist's mannequin; nothing licensed is shipped).
+  The body's left limbs are blue and its right limbs orange, so "the left hand" can be
+  checked at a glance;
+* a checkered floor under the path, and, above the body, a label of the atomic action that
+  is playing (one textured quad per action, shown only during its segment: STEP scale keys).
+
+Rest frames are aligned with the world (as in SMPL), so a joint's inverse bind matrix is a
+translation and its animated rotation is exactly ``Motion.quaternions``.
+"""
+from __future__ import annotations
+
+import io
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import EmsError
+from ..skeleton import JOINT_NAMES, joint
+
+#: capsule radius (m) of the bone ending at each joint (the bone hangs from that joint's parent)
+BONE_RADIUS = {"left_hip": 0.085, "right_hip": 0.085, "spine1": 0.11, "spine2": 0.115, "spine3": 0.125,
+               "left_knee": 0.068, "right_knee": 0.068, "left_ankle": 0.052, "right_ankle": 0.052,
+               "left_foot": 0.042, "right_foot": 0.042, "neck": 0.055, "left_collar": 0.06,
+               "right_collar": 0.06, "head": 0.05, "left_shoulder": 0.055, "right_shoulder": 0.055,
+               "left_elbow": 0.048, "right_elbow": 0.048, "left_wrist": 0.04, "right_wrist": 0.04}
+WOOD, LEFT_BLUE, RIGHT_ORANGE = (0.55, 0.36, 0.2), (0.06, 0.18, 0.65), (0.8, 0.26, 0.04)  # linear RGB
+MAX_LABELS = 64  # one atlas row each; longer timelines get no labels
+_F32, _U16, _U32 = 5126, 5123, 5125
+
+
+def _capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices, normals and triangles of a capsule of radius ``r`` from point a to point b."""
+    lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 * 2 + 1)
+    lon = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    la, lo = np.meshgrid(lat, lon, indexing="ij")
+    nrm = np.stack([np.cos(la) * np.cos(lo), np.sin(la), np.cos(la) * np.sin(lo)], -1).reshape(-1, 3)
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    y = axis / length if length > 1e-9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(y, [0.0, 0.0, 1.0] if abs(y[2]) < 0.9 else [1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    frame = np.stack([x, y, np.cross(x, y)], 1)  # columns: the capsule's x, y (the bone), z
+    nrm = nrm @ frame.T
+    upper = (la.reshape(-1) > 0)[:, None]  # the upper hemisphere sits at b, the lower at a
+    pos = np.where(upper, b, a) + r * nrm
+    rows, cols = len(lat), len(lon)
+    i, j = np.meshgrid(np.arange(rows - 1), np.arange(cols), indexing="ij")
+    v0, v1 = i * cols + j, i * cols + (j + 1) % cols
+    v2, v3 = v0 + cols, v1 + cols
+    tri = np.concatenate([np.stack([v0, v2, v1], -1).reshape(-1, 3), np.stack([v1, v2, v3], -1).reshape(-1, 3)])
+    return pos, nrm, tri
+
+
+def mannequin(rest: np.ndarray, parents: np.ndarray, names=JOINT_NAMES):
+    """The body in its rest pose: positions, normals, colours, joint of each vertex, triangles."""
+    parts = []
+    for j in range(1, len(names)):
+        p = parents[j]
+        parts.append((rest[p], rest[j], BONE_RADIUS.get(names[j], 0.05), p, names[j]))
+    head = joint("head")
+    parts.append((rest[head] + [0, 0.02, 0.01], rest[head] + [0, 0.12, 0.02], 0.1, head, "head"))
+    for side in ("left", "right"):  # hands continue the forearm
+        w, e = joint(f"{side}_wrist"), joint(f"{side}_elbow")
+        d = rest[w] - rest[e]
+        parts.append((rest[w], rest[w] + 0.09 * d / np.linalg.norm(d), 0.045, w, f"{side}_hand"))
+    pos, nrm, col, jnt, tri, base = [], [], [], [], [], 0
+    for a, b, r, attached, name in parts:
+        v, n, t = _capsule(np.asarray(a, float), np.asarray(b, float), r)
+        colour = LEFT_BLUE if name.startswith("left_") else RIGHT_ORANGE if name.startswith("right_") else WOOD
+        if name.endswith(("_hip", "_collar")):
+            colour = WOOD  # the pelvis and the shoulder girdle stay wooden
+        pos.append(v), nrm.append(n), tri.append(t + base)
+        col.append(np.tile(colour, (len(v), 1))), jnt.append(np.full(len(v), attached))
+        base += len(v)
+    return (np.concatenate(pos), np.concatenate(nrm), np.concatenate(col), np.concatenate(jnt),
+            np.concatenate(tri))
+
+
+def _floor(xz_min: np.ndarray, xz_max: np.ndarray, tile: float = 0.5):
+    lo = np.floor((xz_min - 1.0) / tile) * tile
+    hi = np.ceil((xz_max + 1.0) / tile) * tile
+    xs, zs = np.arange(lo[0], hi[0], tile), np.arange(lo[1], hi[1], tile)
+    pos, col, tri = [], [], []
+    for a, x in enumerate(xs):
+        for c, z in enumerate(zs):
+            k = len(pos)
+            pos += [[x, 0, z], [x + tile, 0, z], [x + tile, 0, z + tile], [x, 0, z + tile]]
+            col += [[0.62] * 3 if (a + c) % 2 else [0.36] * 3] * 4
+            tri += [[k, k + 2, k + 1], [k, k + 3, k + 2]]
+    return np.array(pos), np.array(col), np.array(tri)
+
+
+def _label_atlas(texts: list[str], w: int = 640, h: int = 64) -> bytes:
+    from PIL import Image, ImageDraw, ImageFont
+
+    img = Image.new("RGBA", (w, h * len(texts)), (255, 255, 255, 0))
+    draw = ImageDraw.Draw(img)
+    font = ImageFont.load_default(size=34)
+    for k, t in enumerate(texts):
+        t = t if len(t) <= 40 else t[:39] + "…"
+        draw.rounded_rectangle([2, k * h + 4, w - 2, k * h + h - 4], 12, fill=(255, 255, 255, 215))
+        draw.text((w / 2, k * h + h / 2), t, fill=(20, 20, 20, 255), font=font, anchor="mm")
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    return buf.getvalue()
+
+
+class _Builder:
+    """The binary buffer and the accessor / bufferView lists of a glTF file."""
+
+    def __init__(self):
+        self.blob, self.views, self.accessors = bytearray(), [], []
+
+    def view(self, data: bytes, target: int | None = None) -> int:
+        self.blob += b"\0" * (-len(self.blob) % 4)
+        v = {"buffer": 0, "byteOffset": len(self.blob), "byteLength": len(data)}
+        if target:
+            v["target"] = target
+        self.blob += data
+        self.views.append(v)
+        return len(self.views) - 1
+
+    def accessor(self, array: np.ndarray, kind: str, target: int | None = None, bounds: bool = False) -> int:
+        ctype = {np.float32: _F32, np.uint16: _U16, np.uint32: _U32}[array.dtype.type]
+        a = {"bufferView": self.view(np.ascontiguousarray(array).tobytes(), target), "componentType": ctype,
+             "count": int(len(array)), "type": kind}
+        if bounds:
+            flat = array.reshape(len(array), -1)
+            a["min"], a["max"] = flat.min(0).tolist(), flat.max(0).tolist()
+        self.accessors.append(a)
+        return len(self.accessors) - 1
+
+
+def motion_to_glb(motion, *, labels: bool = True, floor: bool = True) -> bytes:
+    """The motion as an animated, skinned GLB (bytes); see the module docstring."""
+    skel = motion.skeleton
+    parents, names, n_j = skel.parents, skel.names, len(skel.names)
+    rest = skel.rest_joints()  # the bind pose: the T-pose, pelvis at the origin
+    quats = motion.quaternions.astype(np.float32)[:, :, [1, 2, 3, 0]]  # glTF wants (x, y, z, w)
+    root = motion.root.astype(np.float32)
+    times = (np.arange(motion.num_frames) / motion.fps).astype(np.float32)
+    b = _Builder()
+    # joints: node j is joint j; rest translation = offset in the parent's (world-aligned) frame
+    nodes = []
+    for j in range(n_j):
+        node = {"name": names[j], "translation": (rest[j] if j == 0 else skel.offsets[j]).tolist()}
+        kids = [c for c in range(n_j) if parents[c] == j]
+        if kids:
+            node["children"] = kids
+        nodes.append(node)
+    pos, nrm, col, jnt, tri = mannequin(rest, parents, names)
+    ibm = np.tile(np.eye(4, dtype=np.float32), (n_j, 1, 1))
+    ibm[:, 3, :3] = -rest  # column-major translation(-rest)
+    weights = np.zeros((len(pos), 4), np.float32)
+    weights[:, 0] = 1
+    joints4 = np.zeros((len(pos), 4), np.uint16)
+    joints4[:, 0] = jnt
+    prim = {"attributes": {"POSITION": b.accessor(pos.astype(np.float32), "VEC3", 34962, bounds=True),
+                           "NORMAL": b.accessor(nrm.astype(np.float32), "VEC3", 34962),
+                           "COLOR_0": b.accessor(col.astype(np.float32), "VEC3", 34962),
+                           "JOINTS_0": b.accessor(joints4, "VEC4", 34962),
+                           "WEIGHTS_0": b.accessor(weights, "VEC4", 34962)},
+            "indices": b.accessor(tri.reshape(-1).astype(np.uint32), "SCALAR", 34963), "material": 0}
+    meshes = [{"name": "mannequin", "primitives": [prim]}]
+    materials = [{"name": "body", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0,
+                                                          "roughnessFactor": 0.7}}]
+    skins = [{"joints": list(range(n_j)), "skeleton": 0,
+              "inverseBindMatrices": b.accessor(ibm.reshape(n_j, 16), "MAT4")}]
+    nodes.append({"name": "body", "mesh": 0, "skin": 0})
+    scene = [0, n_j]
+    t_in = b.accessor(times, "SCALAR", bounds=True)
+    samplers = [{"input": t_in, "output": b.accessor(root, "VEC3"), "interpolation": "LINEAR"}]
+    channels = [{"sampler": 0, "target": {"node": 0, "path": "translation"}}]
+    for j in range(n_j):
+        samplers.append({"input": t_in, "output": b.accessor(np.ascontiguousarray(quats[:, j]), "VEC4"),
+                         "interpolation": "LINEAR"})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": "rotation"}})
+    if floor:
+        fp, fc, ft = _floor(root[:, [0, 2]].min(0), root[:, [0, 2]].max(0))
+        meshes.append({"name": "floor", "primitives": [{
+            "attributes": {"POSITION": b.accessor(fp.astype(np.float32), "VEC3", 34962, bounds=True),
+                           "NORMAL": b.accessor(np.tile(np.float32([0, 1, 0]), (len(fp), 1)), "VEC3", 34962),
+                           "COLOR_0": b.accessor(fc.astype(np.float32), "VEC3", 34962)},
+            "indices": b.accessor(ft.reshape(-1).astype(np.uint32), "SCALAR", 34963), "material": 0}]})
+        nodes.append({"name": "floor", "mesh": len(meshes) - 1})
+        scene.append(len(nodes) - 1)
+    gltf = {"asset": {"version": "2.0", "generator": "ems"}, "scene": 0}
+    segs = list(motion.segments)
+    if labels and 0 < len(segs) <= MAX_LABELS:
+        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, times)
+    gltf |= {"scenes": [{"nodes": scene}], "nodes": nodes, "meshes": meshes, "materials": materials,
+             "skins": skins, "animations": [{"name": motion.name or "motion", "samplers": samplers,
+                                             "channels": channels}],
+             "accessors": b.accessors, "bufferViews": b.views, "buffers": [{"byteLength": len(b.blob)}]}
+    return _pack(gltf, bytes(b.blob))
+
+
+def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, times):
+    """A label above the body per atomic action, visible during its segment only."""
+    n = len(segs)
+    image = b.view(_label_atlas([s.text for s in segs]))
+    gltf["images"] = [{"bufferView": image, "mimeType": "image/png"}]
+    gltf["samplers"] = [{"magFilter": 9729, "minFilter": 9729}]
+    gltf["textures"] = [{"source": 0, "sampler": 0}]
+    gltf["extensionsUsed"] = ["KHR_materials_unlit"]
+    materials.append({"name": "label", "alphaMode": "BLEND", "doubleSided": False,
+                      "extensions": {"KHR_materials_unlit": {}},
+                      "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}})
+    w, h = 2.0, 0.2
+    front = np.float32([[-w / 2, 0, 0], [w / 2, 0, 0], [w / 2, h, 0], [-w / 2, h, 0]])
+    follow = len(nodes)  # follows the pelvis over the ground at a fixed height
+    nodes.append({"name": "labels", "children": []})
+    scene.append(follow)
+    track = np.c_[root[:, 0], np.full(len(root), 1.95, np.float32), root[:, 2]].astype(np.float32)
+    samplers.append({"input": b.accessor(times, "SCALAR", bounds=True), "output": b.accessor(track, "VEC3"),
+                     "interpolation": "LINEAR"})
+    channels.append({"sampler": len(samplers) - 1, "target": {"node": follow, "path": "translation"}})
+    starts = np.float32([max(0.0, s.start) for s in segs])
+    starts[0] = 0.0
+    key_t = b.accessor(starts, "SCALAR", bounds=True)
+    for k, s in enumerate(segs):
+        v0, v1 = 1 - (k + 1) / n, 1 - k / n  # this label's row of the atlas
+        uv = np.float32([[0, v1], [1, v1], [1, v0], [0, v0]])
+        back = front[[1, 0, 3, 2]]  # the same label seen from behind, readable
+        prim = {"attributes": {"POSITION": b.accessor(np.r_[front, back], "VEC3", 34962, bounds=True),
+                               "TEXCOORD_0": b.accessor(np.r_[uv, uv], "VEC2", 34962)},
+                "indices": b.accessor(np.uint32([0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7]), "SCALAR", 34963),
+                "material": len(materials) - 1}
+        meshes.append({"name": f"label {k}", "primitives": [prim]})
+        nodes.append({"name": f"action {k}: {s.text}"[:120], "mesh": len(meshes) - 1, "scale": [0, 0, 0]})
+        nodes[follow]["children"].append(len(nodes) - 1)
+        scale = np.zeros((n, 3), np.float32)
+        scale[k] = 1
+        samplers.append({"input": key_t, "output": b.accessor(scale, "VEC3"), "interpolation": "STEP"})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": "scale"}})
+
+
+def _pack(gltf: dict, blob: bytes) -> bytes:
+    """The GLB container: a 12-byte header, a JSON chunk and a BIN chunk, each 4-byte aligned."""
+    js = json.dumps(gltf, separators=(",", ":")).encode()
+    js += b" " * (-len(js) % 4)
+    blob += b"\0" * (-len(blob) % 4)
+    total = 12 + 8 + len(js) + 8 + len(blob)
+    return (struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", len(js), b"JSON") + js
+            + struct.pack("<I4s", len(blob), b"BIN\0") + blob)
+
+
+def read_glb(data: bytes) -> tuple[dict, bytes]:
+    """The JSON and binary chunks of a GLB (for tests and tools); raises EmsError if malformed."""
+    if len(data) < 20 or data[:4] != b"glTF":
+        raise EmsError("not a GLB file (no 'glTF' header)")
+    _, version, total = struct.unpack_from("<4sII", data, 0)
+    if version != 2 or total != len(data):
+        raise EmsError(f"GLB header says version {version}, {total} bytes; the file has {len(data)}")
+    n, kind = struct.unpack_from("<I4s", data, 12)
+    if kind != b"JSON":
+        raise EmsError("GLB's first chunk is not JSON")
+    gltf = json.loads(data[20:20 + n])
+    blob = b""
+    if 20 + n < len(data):
+        m, kind = struct.unpack_from("<I4s", data, 20 + n)
+        blob = data[28 + n:28 + n + m]
+    return gltf, blob
+
+
+def save_glb(path, motion, **kw) -> Path:
+    """Write :func:`motion_to_glb` to ``path`` atomically."""
+    from ..io import atomic_write_bytes
+
+    path = Path(path)
+    if path.suffix.lower() != ".glb":
+        raise EmsError(f"{path}: a GLB file name must end in .glb")
+    atomic_write_bytes(path, motion_to_glb(motion, **kw))
+    return path

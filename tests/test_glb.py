@@ -1,0 +1,133 @@
+"""The animated GLB: container layout, joint animation equal to the motion's joints, skinning, labels."""
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from ems.errors import EmsError
+from ems.motion import Motion
+from ems.rotations import quat_to_matrix, rot_y
+from ems.skeleton import NUM_JOINTS, joint
+from ems.views.glb import motion_to_glb, read_glb, save_glb
+
+
+def _array(gltf, blob, k):
+    a = gltf["accessors"][k]
+    v = gltf["bufferViews"][a["bufferView"]]
+    dtype = {5126: np.float32, 5123: np.uint16, 5125: np.uint32}[a["componentType"]]
+    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}[a["type"]]
+    out = np.frombuffer(blob, dtype, a["count"] * width, v["byteOffset"])
+    return out.reshape(a["count"], width) if width > 1 else out
+
+
+def _posed_nodes(gltf, blob, frame):
+    """World matrices of the joint nodes at one animation key, computed from the file alone."""
+    trs = {i: {"t": np.array(n.get("translation", [0, 0, 0]), float), "r": np.array([0, 0, 0, 1.0])}
+           for i, n in enumerate(gltf["nodes"])}
+    anim = gltf["animations"][0]
+    for ch in anim["channels"]:
+        s = anim["samplers"][ch["sampler"]]
+        path = ch["target"]["path"]
+        if path in ("translation", "rotation") and s["interpolation"] == "LINEAR":
+            trs[ch["target"]["node"]][path[0]] = _array(gltf, blob, s["output"])[frame].astype(float)
+    world = {}
+
+    def visit(i, parent):
+        m = np.eye(4)
+        x, y, z, w = trs[i]["r"]
+        m[:3, :3] = quat_to_matrix(np.array([w, x, y, z]))
+        m[:3, 3] = trs[i]["t"]
+        world[i] = parent @ m
+        for c in gltf["nodes"][i].get("children", []):
+            visit(c, world[i])
+
+    visit(0, np.eye(4))
+    return world
+
+
+@pytest.fixture(scope="module")
+def turning_motion():
+    """A T-pose that walks 2 m along +z while turning 90 degrees and lifting its left arm."""
+    f = 30
+    rot = np.tile(np.eye(3), (f, NUM_JOINTS, 1, 1))
+    rot[:, 0] = rot_y(np.linspace(0, np.pi / 2, f))
+    lift = np.linspace(0, np.pi / 2, f)
+    c, s = np.cos(lift), np.sin(lift)
+    rot[:, joint("left_shoulder")] = np.stack([np.stack([c, -s, 0 * c], -1), np.stack([s, c, 0 * c], -1),
+                                               np.stack([0 * c, 0 * c, 1 + 0 * c], -1)], 1)
+    root = np.c_[np.zeros(f), np.full(f, 0.95), np.linspace(0, 2, f)]
+    return Motion(rot, root, fps=10.0, segments=[("walks", 0.0, 1.5), ("raises the left arm", 1.5, 3.0)])
+
+
+def test_container_layout_and_bad_files(turning_motion, tmp_path):
+    data = motion_to_glb(turning_motion)
+    magic, version, total = struct.unpack_from("<4sII", data)
+    assert (magic, version, total) == (b"glTF", 2, len(data)) and len(data) % 4 == 0
+    gltf, blob = read_glb(data)
+    assert gltf["asset"]["version"] == "2.0" and gltf["buffers"][0]["byteLength"] == len(blob)
+    for v in gltf["bufferViews"]:
+        assert v["byteOffset"] % 4 == 0 and v["byteOffset"] + v["byteLength"] <= len(blob)
+    with pytest.raises(EmsError, match="not a GLB"):
+        read_glb(b"PK\x03\x04" + data[4:])
+    with pytest.raises(EmsError, match="bytes"):
+        read_glb(data[:-4])
+    with pytest.raises(EmsError, match=".glb"):
+        save_glb(tmp_path / "x.gltf", turning_motion)
+    assert save_glb(tmp_path / "x.glb", turning_motion).read_bytes() == data
+
+
+def test_animated_joints_are_the_motions_joints(turning_motion):
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    for frame in (0, 14, 29):
+        world = _posed_nodes(gltf, blob, frame)
+        got = np.array([world[j][:3, 3] for j in range(NUM_JOINTS)])
+        np.testing.assert_allclose(got, turning_motion.joints[frame], atol=1e-5)
+    times = _array(gltf, blob, gltf["animations"][0]["samplers"][0]["input"])
+    np.testing.assert_allclose(times[[0, -1]], [0.0, 2.9], atol=1e-6)
+
+
+def test_skinned_body_follows_its_bones(turning_motion):
+    """Every vertex, skinned as a viewer does (world x inverse bind), stays on the capsule of its
+    bone: near the joints it hangs from, whatever the pose; the left arm's vertices are blue."""
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    body = next(n for n in gltf["nodes"] if n.get("name") == "body")
+    prim = gltf["meshes"][body["mesh"]]["primitives"][0]["attributes"]
+    pos, jnt = _array(gltf, blob, prim["POSITION"]), _array(gltf, blob, prim["JOINTS_0"])[:, 0]
+    wts = _array(gltf, blob, prim["WEIGHTS_0"])
+    np.testing.assert_allclose(wts.sum(1), 1.0)
+    ibm = _array(gltf, blob, gltf["skins"][body["skin"]]["inverseBindMatrices"]).reshape(-1, 4, 4).transpose(0, 2, 1)
+    frame = 29
+    world = _posed_nodes(gltf, blob, frame)
+    skin = np.stack([world[j] @ ibm[j] for j in range(NUM_JOINTS)])
+    posed = np.einsum("vab,vb->va", skin[jnt], np.c_[pos, np.ones(len(pos))])[:, :3]
+    joints = turning_motion.joints[frame]
+    # a vertex hangs from joint j: it lies within its bone's length + radius of that joint
+    reach = np.linalg.norm(turning_motion.skeleton.offsets, axis=1).max() + 0.13
+    assert (np.linalg.norm(posed - joints[jnt], axis=1) < reach).all()
+    left_arm = jnt == joint("left_shoulder")
+    assert left_arm.any()
+    # the lifted left upper arm points up: its vertices sit above the shoulder
+    assert posed[left_arm, 1].mean() > joints[joint("left_shoulder"), 1] + 0.05
+    colours = _array(gltf, blob, prim["COLOR_0"])
+    assert (colours[left_arm, 2] > colours[left_arm, 0]).all()  # blue
+    right_arm = jnt == joint("right_shoulder")
+    assert (colours[right_arm, 0] > colours[right_arm, 2]).all()  # orange
+
+
+def test_one_label_per_action_shown_during_its_segment(turning_motion):
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    names = [n["name"] for n in gltf["nodes"]]
+    labels = [i for i, n in enumerate(names) if n.startswith("action ")]
+    assert [names[i] for i in labels] == ["action 0: walks", "action 1: raises the left arm"]
+    anim = gltf["animations"][0]
+    for k, node in enumerate(labels):
+        ch = next(c for c in anim["channels"] if c["target"] == {"node": node, "path": "scale"})
+        s = anim["samplers"][ch["sampler"]]
+        assert s["interpolation"] == "STEP"
+        np.testing.assert_allclose(_array(gltf, blob, s["input"]), [0.0, 1.5])
+        np.testing.assert_allclose(_array(gltf, blob, s["output"])[:, 0], np.eye(2)[k])
+    png = gltf["bufferViews"][gltf["images"][0]["bufferView"]]
+    assert blob[png["byteOffset"]:png["byteOffset"] + 8] == b"\x89PNG\r\n\x1a\n"
+    assert "images" not in read_glb(motion_to_glb(turning_motion, labels=False))[0]
+    json.dumps(gltf)  # plain JSON throughout
