@@ -10,6 +10,7 @@
     ems generate      --edit prev.npz --index 2 --action "turns left:2" --out FILE
     ems train         --config small --data-dir DIR --out runs/small   |   ems train --resume runs/small
     ems train-prior   --config small --data-dir DIR --out runs/prior
+    ems demo          [--host 127.0.0.1] [--port 7860] [--share] [--checkpoint DIR]
 
 The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
 line saying what was wrong and what to do, and exit with status 2.
@@ -70,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--no-plant-feet", dest="plant_feet", action="store_false",
                      help="keep the decoder's raw output (no foot contact cleanup, see ems.contact)")
     gen.add_argument("--fps", type=float, default=30.0, help="frame rate of .bvh/.mp4/.gif output (default 30)")
-    gen.add_argument("--out", required=True, help="output: .npz, .bvh, .bvh.gz, .mp4 or .gif")
+    gen.add_argument("--out", required=True, help="output: .npz, .bvh, .bvh.gz, .glb (animated 3D body), .mp4 or .gif")
     from .train import add_arguments
 
     tr = sub.add_parser("train", help="train EMS (see ems.train)")
@@ -94,6 +95,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the sampled motions (diversity)")
     ev.add_argument("--recognizer", help="recogniser folder (default: the shipped checkpoints_stub/recognizer)")
     ev.add_argument("--json", metavar="FILE", help="write every number here (.json)")
+    from .demo.app import add_arguments as add_demo_arguments
+
+    demo = sub.add_parser("demo", help="the browser demo: compose atomic actions, compare with the full description")
+    add_demo_arguments(demo)
     return parser
 
 
@@ -147,6 +152,10 @@ def write_motion(motion, out: Path, fps: float, caption: str = "") -> None:
         motion.to_npz(out)
     elif name.endswith((".bvh", ".bvh.gz")):
         motion.to_bvh(out, fps=fps)
+    elif name.endswith(".glb"):
+        from .views.glb import save_glb
+
+        save_glb(out, motion)
     else:
         motion.resample(fps).render(out, caption=caption)
 
@@ -155,7 +164,7 @@ def cmd_generate(args) -> int:
     from .export import MOTION_SUFFIXES, load_motion
     from .io import check_output_path
 
-    out = check_output_path(args.out, MOTION_SUFFIXES + (".mp4", ".gif"))
+    out = check_output_path(args.out, MOTION_SUFFIXES + (".glb", ".mp4", ".gif"))
     if not (0 < args.fps <= 240):
         raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
     if args.full is not None and args.seconds is None:
@@ -343,10 +352,20 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_demo(args) -> int:
+    from .demo.app import build_app, launch
+
+    app = build_app(checkpoint=args.checkpoint)
+    print(f"ems demo: serving on http://{args.host}:{args.port} (Ctrl+C stops it)", flush=True)
+    launch(app, args.host, args.port, args.share)
+    return 0
+
+
 COMMANDS = {("data", "info"): cmd_info, ("data", "prepare"): cmd_prepare,
             ("data", "preview"): cmd_preview, ("data", "export"): cmd_export,
             ("generate", None): cmd_generate, ("train", None): cmd_train, ("train-prior", None): cmd_train_prior,
-            ("train-recognizer", None): cmd_train_recognizer, ("evaluate", None): cmd_evaluate}
+            ("train-recognizer", None): cmd_train_recognizer, ("evaluate", None): cmd_evaluate,
+            ("demo", None): cmd_demo}
 
 
 def main(argv: list[str] | None = None) -> int:

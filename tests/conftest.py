@@ -71,3 +71,16 @@ def tiny(tiny_run):
 def _isolated_cache(monkeypatch, tmp_path_factory):
     # never touch the user's ~/.cache/ems from tests
     monkeypatch.setenv("EMS_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "ems-cache-default"))
+
+
+SHIPPED = REPO / "checkpoints_stub" / "ems-small"
+
+
+@pytest.fixture(scope="session")
+def shipped_model():
+    """The shipped `ems-small` checkpoint (what the README's commands and the demo use)."""
+    from ems.model.ems import EMS
+
+    if not (SHIPPED / "model.safetensors").is_file():
+        pytest.skip(f"no shipped checkpoint at {SHIPPED}")
+    return EMS.from_pretrained(SHIPPED)

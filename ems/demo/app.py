@@ -1,0 +1,316 @@
+"""The Gradio page: the timeline editor, Generate, the two animated 3D bodies side by side, a
+stick-figure video of both, downloads, and "regenerate this row".
+
+Every callback here only moves values between the page and the plain functions of
+:mod:`ems.demo.timeline` and :mod:`ems.demo.results`, and turns any error into the message box
+(never a traceback). Generation runs in Gradio's queue, one at a time (2 CPU cores).
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import tempfile
+import traceback
+from functools import partial
+from pathlib import Path
+
+from ..errors import EmsError
+from ..text.describe import STYLES
+from .results import (Result, error_markdown, generate_both, regenerate_row, render_videos, status_markdown,
+                      timeline_plot)
+from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row,
+                       composed_preview, move_row, remove_row, rows_from_json, rows_from_values, timeline_json,
+                       values_from_rows)
+
+INTRO = """# EMS: compose a motion from atomic actions
+List what the person does and for how long, one row per atomic action, then **Generate**. Left: the
+factorized EMS motion (each action from its own text, refined and connected to its neighbours by the
+connection net). Right: what the same model makes of the whole description at once, as one paragraph
+(the paper's "Ours (full)"). The label above each body names the action playing; the body's left
+limbs are blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it
+was, which a full-description model cannot do. Model `ems-small` (trained on 2 CPU cores on the
+Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**)."""
+SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both", "both")]
+SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
+STYLE_CHOICES = [("as typed", "")] + [(s, s) for s in STYLES if s != "normal"] + [("normal (no style)", "normal")]
+MODES = ("sampled", "deterministic (z = μ)")
+
+
+def _example_rows(name: str) -> list[Row]:
+    if name not in EXAMPLES:
+        raise EmsError(f"Unknown example {name!r}.")
+    return [Row(*r) for r in EXAMPLES[name]]
+
+
+def saved_timeline(rows: list[Row]) -> str | None:
+    """A file holding the rows' timeline JSON (named by its content), or None if a row is invalid."""
+    try:
+        text = timeline_json(rows)
+    except EmsError:
+        return None
+    folder = Path(tempfile.gettempdir()) / "ems-demo" / "timelines"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"timeline-{hashlib.sha1(text.encode()).hexdigest()[:10]}.json"
+    if not path.is_file():
+        from ..io import atomic_write_bytes
+
+        atomic_write_bytes(path, text.encode())
+    return str(path)
+
+
+def guarded(n_outputs: int):
+    """Decorate a callback: an EmsError (or any other exception) becomes the message box, the
+    last output, and every other output is left as it was: never a traceback on the page."""
+    def wrap(fn):
+        @functools.wraps(fn)
+        def wrapped(*args):
+            try:
+                return fn(*args)
+            except EmsError as e:
+                message = error_markdown(e)
+            except Exception as e:  # a bug: say so plainly, keep the page alive
+                traceback.print_exc()
+                message = error_markdown(f"Something went wrong inside the demo ({type(e).__name__}: {e}). "
+                                         "Please report it with the timeline that caused it.")
+            import gradio as gr
+
+            return [gr.skip()] * (n_outputs - 1) + [message]
+        return wrapped
+    return wrap
+
+
+# ----------------------------------------------------------------------------- the callbacks
+# The editor's callbacks return [number of rows, MAX_ROWS x FIELDS values, MAX_ROWS row
+# visibilities, message]; the generation callbacks [factorized viewer, full viewer, factorized
+# files, full files, the Result kept in the session, message].
+EDITOR_OUTPUTS = 1 + MAX_ROWS * len(FIELDS) + MAX_ROWS + 1
+RESULT_OUTPUTS = 6
+
+
+def show(rows: list[Row], note: str = "") -> list:
+    import gradio as gr
+
+    return [len(rows), *values_from_rows(rows), *[gr.Row(visible=i < len(rows)) for i in range(MAX_ROWS)], note]
+
+
+@guarded(EDITOR_OUTPUTS)
+def on_add(n, *vals):
+    return show(*add_row(rows_from_values(n, vals)))
+
+
+@guarded(EDITOR_OUTPUTS)
+def on_remove(k, n, *vals):
+    return show(*remove_row(rows_from_values(n, vals), k))
+
+
+@guarded(EDITOR_OUTPUTS)
+def on_move(k, step, n, *vals):
+    return show(move_row(rows_from_values(n, vals), k, step))
+
+
+@guarded(EDITOR_OUTPUTS)
+def on_example(name):
+    return show(_example_rows(name))
+
+
+@guarded(EDITOR_OUTPUTS)
+def on_upload(data):
+    rows = rows_from_json(data)
+    return show(rows, f"Opened a timeline of {len(rows)} rows.")
+
+
+def on_refresh(n, *vals):
+    """Per row the text the model reads (or what is wrong), the timeline plot, the saved JSON."""
+    rows = rows_from_values(n, vals)
+    said = composed_preview(rows)
+    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows), saved_timeline(rows)]
+
+
+def viewer(res: Result, which: str):
+    """The 3D viewer's new value: the GLB, with the camera far enough to see the whole path."""
+    import gradio as gr
+
+    motion = res.factorized if which == "factorized" else res.full
+    xz = motion.root[:, [0, 2]]
+    extent = float((xz.max(0) - xz.min(0)).max())
+    return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 4.0 + 1.2 * extent))
+
+
+@guarded(RESULT_OUTPUTS)
+def on_generate(model, n, seed, mode, plant, *vals):
+    res = generate_both(model, rows_from_values(n, vals), seed, mode == MODES[1], bool(plant))
+    return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
+            status_markdown(res)]
+
+
+@guarded(RESULT_OUTPUTS)
+def on_regenerate(model, k, res, n, seed, plant, *vals):
+    """Row k again, with a new seed per edit (the same seed would give the same motion back)."""
+    import gradio as gr
+
+    edits = getattr(res, "edits", 0) + 1
+    edit_seed = (int(float(seed or 0)) + 1000 * edits) % 2**31
+    new, note = regenerate_row(model, res, rows_from_values(n, vals), k, edit_seed, bool(plant))
+    new.edits = edits
+    return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new,
+            status_markdown(new, f"{note} (seed {edit_seed})")]
+
+
+def on_videos(res):
+    """The stick-figure video of both, and each result's mp4 added to its downloads."""
+    import gradio as gr
+
+    if res is None:
+        return [gr.skip()] * 3
+    videos = render_videos(res)
+    return [videos["both"], res.files("factorized") + [videos["factorized"]], res.files("full") + [videos["full"]]]
+
+
+def api_generate(model, timeline: str, seed=0, deterministic=False):
+    """The API (``gradio_client``): a timeline JSON in; the two GLBs and the numbers out."""
+    import gradio as gr
+
+    try:
+        res = generate_both(model, rows_from_json(timeline), seed, bool(deterministic))
+    except EmsError as e:
+        raise gr.Error(str(e)) from None
+    info = {"texts": [t for t, _ in res.actions], "durations": [s for _, s in res.actions],
+            "description": res.description, "seconds": res.seconds,
+            "frames": {"factorized": res.factorized.num_frames, "full": res.full.num_frames},
+            "segments": [[s.text, s.start, s.end] for s in res.factorized.segments]}
+    return str(res.folder / "factorized.glb"), str(res.folder / "full.glb"), info
+
+
+def build(gr, model):
+    rows0 = _example_rows(DEFAULT_EXAMPLE)
+    with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
+        n_rows = gr.State(len(rows0))
+        last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
+        gr.Markdown(INTRO)
+        with gr.Row(equal_height=True):
+            example = gr.Dropdown(list(EXAMPLES), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
+            load_example = gr.Button("Load example", scale=1)
+            upload = gr.UploadButton("Open timeline (.json)", file_types=[".json"], type="binary", scale=1,
+                                     elem_id="open-timeline")
+            save = gr.DownloadButton("Save timeline (.json)", value=saved_timeline(rows0), scale=1,
+                                     elem_id="save-timeline")
+        containers, values, composed, regen, row_buttons = [], [], [], [], []
+        vals0 = values_from_rows(rows0)
+        for i in range(MAX_ROWS):
+            v = vals0[i * len(FIELDS):(i + 1) * len(FIELDS)]
+            with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
+                text = gr.Textbox(v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200, max_lines=1,
+                                  elem_id=f"row-{i}-text")
+                secs = gr.Textbox(str(v[1]), label="seconds", scale=1, min_width=70, max_lines=1,
+                                  elem_id=f"row-{i}-seconds")
+                side = gr.Dropdown(SIDE_CHOICES, value=v[2], label="side", elem_id=f"row-{i}-side", scale=1, min_width=110)
+                speed = gr.Dropdown(SPEED_CHOICES, value=v[3], label="speed", elem_id=f"row-{i}-speed", scale=1, min_width=110)
+                style = gr.Dropdown(STYLE_CHOICES, value=v[4], label="style", elem_id=f"row-{i}-style", scale=1, min_width=130)
+                said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=2,
+                                  elem_id=f"row-{i}-composed")
+                with gr.Column(scale=0, min_width=96):
+                    with gr.Row():
+                        up = gr.Button("↑", size="sm", min_width=28)
+                        down = gr.Button("↓", size="sm", min_width=28)
+                    with gr.Row():
+                        rm = gr.Button("✕", size="sm", min_width=28, elem_id=f"row-{i}-remove")
+                        again = gr.Button("↻", size="sm", min_width=28, elem_id=f"row-{i}-regenerate")
+            containers.append(box)
+            values += [text, secs, side, speed, style]
+            composed.append(said)
+            regen.append(again)
+            row_buttons.append((up, down, rm))
+        with gr.Row():
+            add = gr.Button("+ Add row", elem_id="add-row")
+        plot = gr.Plot(timeline_plot(rows0), label="timeline", elem_id="timeline")
+        with gr.Row(equal_height=True):
+            seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
+            mode = gr.Radio(list(MODES), value=MODES[0], label="latent", elem_id="mode")
+            plant = gr.Checkbox(True, label="foot contact cleanup (ems.contact)")
+            go = gr.Button("Generate", variant="primary", elem_id="generate")
+        message = gr.Markdown(elem_id="message")
+        with gr.Row():
+            with gr.Column():
+                gr.Markdown("### EMS, factorized")
+                fact3d = gr.Model3D(label="factorized (animated)", height=420, elem_id="factorized-3d",
+                                    clear_color=(0.96, 0.96, 0.98, 1.0))
+                fact_files = gr.File(label="downloads: factorized", file_count="multiple", elem_id="factorized-files")
+            with gr.Column():
+                gr.Markdown("### The whole description at once")
+                full3d = gr.Model3D(label="full description (animated)", height=420, elem_id="full-3d",
+                                    clear_color=(0.96, 0.96, 0.98, 1.0))
+                full_files = gr.File(label="downloads: full description", file_count="multiple",
+                                     elem_id="full-files")
+        video = gr.Video(label="stick figures, side by side (with the timeline)", autoplay=True, elem_id="video")
+        with gr.Column(visible=False):  # the API for gradio_client: POST /generate_timeline
+            api_in = [gr.Textbox(), gr.Number(0, precision=0), gr.Checkbox(False)]
+            api_out = [gr.File(), gr.File(), gr.JSON()]
+            api_go = gr.Button()
+
+        # ---- the timeline editor
+        editor = [n_rows, *values, *containers, message]
+        rows_in = [n_rows, *values]
+        refreshed = [*composed, plot, save]
+        for i, (up, down, rm) in enumerate(row_buttons):
+            for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
+                               (rm, partial(on_remove, i))):
+                button.click(fn, rows_in, editor).then(on_refresh, rows_in, refreshed)
+        add.click(on_add, rows_in, editor).then(on_refresh, rows_in, refreshed)
+        load_example.click(on_example, [example], editor).then(on_refresh, rows_in, refreshed)
+        upload.upload(on_upload, [upload], editor).then(on_refresh, rows_in, refreshed)
+        for comp in values:
+            comp.change(on_refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden")
+
+        # ---- generation: both 3D results first, then the videos
+        results = [fact3d, full3d, fact_files, full_files, last, message]
+        videos = [video, fact_files, full_files]
+        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values], results, api_name="generate",
+                 concurrency_id="model").then(on_videos, [last], videos, concurrency_id="model")
+        for i, again in enumerate(regen):
+            again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values], results,
+                        concurrency_id="model").then(on_videos, [last], videos, concurrency_id="model")
+        api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
+                     concurrency_id="model")
+        app.load(on_refresh, rows_in, refreshed)
+    return app
+
+
+def load_demo_model(checkpoint=None):
+    """The checkpoint (default: $EMS_CHECKPOINT or the shipped ``ems-small``), warmed up."""
+    from ..cli import load_model
+
+    model = load_model(checkpoint)
+    model.generate([("walks forward", 1.0)], seed=0)  # text encoder and first allocations
+    return model
+
+
+def build_app(model=None, checkpoint=None):
+    """The Gradio Blocks app around ``model`` (an :class:`ems.EMS`), or the checkpoint folder."""
+    try:
+        import gradio as gr
+    except ImportError:
+        raise EmsError('the demo needs Gradio: pip install -c constraints.txt -e ".[demo]"') from None
+    return build(gr, model if model is not None else load_demo_model(checkpoint))
+
+
+def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, **kw):
+    """Serve the app through Gradio's queue: one generation at a time, at most 32 waiting."""
+    return app.queue(default_concurrency_limit=1, max_size=32).launch(
+        server_name=host, server_port=port, share=share, show_error=False, **kw)
+
+
+def add_arguments(ap) -> None:
+    ap.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
+    ap.add_argument("--port", type=int, default=7860, help="port (default 7860)")
+    ap.add_argument("--share", action="store_true", help="also make a public gradio.live link (needs network)")
+
+
+def main(argv=None) -> int:
+    import argparse
+
+    ap = argparse.ArgumentParser(prog="ems demo", description="The browser demo of EMS (Gradio).")
+    add_arguments(ap)
+    args = ap.parse_args(argv)
+    launch(build_app(checkpoint=args.checkpoint), args.host, args.port, args.share)
+    return 0

@@ -1,0 +1,173 @@
+"""What one click of the demo makes: factorized EMS and the full description of the same rows,
+their files (GLB, BVH, npz; mp4 after), one row regenerated alone, and the status message.
+Files go to a fresh folder per click under the system temporary folder, which Gradio serves.
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import EmsError
+from ..text import full_description
+from .timeline import MAX_ACTION_SECONDS, Row, check_row, check_rows
+
+@dataclass
+class Result:
+    """What one click made: the two motions and their files (a fresh folder per click)."""
+
+    factorized: object
+    full: object
+    actions: list
+    description: str
+    folder: Path
+    seconds: dict
+
+    def files(self, which: str) -> list[str]:
+        return [str(self.folder / f"{which}.{ext}") for ext in ("glb", "bvh", "npz")]
+
+
+def work_folder(root: Path | None = None) -> Path:
+    """A new folder for one click's files, under the system temporary folder (which Gradio
+    serves); folders older than an hour are removed."""
+    root = Path(root or tempfile.gettempdir()) / "ems-demo"
+    root.mkdir(parents=True, exist_ok=True)
+    for old in root.iterdir():
+        try:
+            if time.time() - old.stat().st_mtime > 3600:
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            pass
+    folder = root / uuid.uuid4().hex
+    folder.mkdir()
+    return folder
+
+
+def _write_files(motion, folder: Path, stem: str) -> None:
+    from ..views.glb import save_glb
+
+    save_glb(folder / f"{stem}.glb", motion)
+    motion.to_bvh(folder / f"{stem}.bvh")
+    motion.to_npz(folder / f"{stem}.npz")
+
+
+def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
+                  root: Path | None = None) -> Result:
+    """Factorized EMS and the full description, with their GLB / BVH / npz files."""
+    actions = check_rows(rows)
+    seed = _seed(seed)
+    description = full_description([t for t, _ in actions])
+    t0 = time.perf_counter()
+    fact = model.generate(actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
+    t1 = time.perf_counter()
+    full = model.generate_full(description, sum(s for _, s in actions), seed=seed, deterministic=deterministic,
+                               plant_feet=plant_feet)
+    t2 = time.perf_counter()
+    folder = work_folder(root)
+    _write_files(fact, folder, "factorized")
+    _write_files(full, folder, "full")
+    t3 = time.perf_counter()
+    return Result(fact, full, actions, description, folder,
+                  {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2})
+
+
+def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, plant_feet: bool = True,
+                   root: Path | None = None) -> tuple[Result, str]:
+    """Replace row ``k`` of the last factorized motion only (``model.regenerate``); the other
+    rows must be as they were generated. Returns the new result and what changed."""
+    if previous is None:
+        raise EmsError("Generate first; then a row can be regenerated on its own.")
+    actions = check_rows(rows)
+    old = previous.actions
+    if len(actions) != len(old) or any(a != b for i, (a, b) in enumerate(zip(actions, old)) if i != k):
+        raise EmsError(f"Rows other than row {k + 1} changed since the last Generate; click Generate to make "
+                       "the whole timeline again (regenerating a row keeps every other row as it was).")
+    text, seconds = actions[k]
+    seed = _seed(seed)
+    t0 = time.perf_counter()
+    fact = model.regenerate(previous.factorized, k, text=text, seconds=seconds, seed=seed, plant_feet=plant_feet)
+    t1 = time.perf_counter()
+    folder = work_folder(root)
+    _write_files(fact, folder, "factorized")
+    for ext in ("glb", "bvh", "npz"):  # the full-description side did not change
+        shutil.copy2(previous.folder / f"full.{ext}", folder / f"full.{ext}")
+    result = Result(fact, previous.full, actions, previous.description, folder,
+                    {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1})
+    return result, _what_changed(previous.factorized, fact, k, model.transform)
+
+
+def _what_changed(old, new, k: int, transform) -> str:
+    """Which frames of the model's features (what the edit guarantees) differ."""
+    import numpy as np
+
+    a, b = old.features(transform), new.features(transform)
+    if len(a) != len(b):
+        return (f"Row {k + 1} regenerated; its duration changed, so the later rows start "
+                f"{(len(b) - len(a)) / new.fps:+.2f} s later (their poses are unchanged).")
+    changed = np.flatnonzero(np.abs(a - b).max(1) > 0)
+    if not len(changed):
+        return f"Row {k + 1} regenerated: the same motion came out."
+    return (f"Row {k + 1} regenerated: frames {changed[0] / new.fps:.2f}-{(changed[-1] + 1) / new.fps:.2f} s "
+            f"changed (the row and its connections); every other frame is identical.")
+
+
+def _seed(seed) -> int:
+    try:
+        s = int(float(seed))
+    except (TypeError, ValueError):
+        raise EmsError(f"The seed must be a whole number, got {seed!r}.") from None
+    if not 0 <= s < 2**31:
+        raise EmsError(f"The seed must be between 0 and {2**31 - 1}, got {s}.")
+    return s
+
+
+def render_videos(result: Result, size: int = 300) -> dict[str, str]:
+    """Stick-figure mp4s: both side by side (the quick look) and one per result (downloads)."""
+    from ..views.motions import render_motions
+
+    out = {}
+    fact_caption = "EMS, factorized"
+    full_caption = "the whole description at once"
+    out["both"] = str(render_motions([result.factorized, result.full], result.folder / "both.mp4",
+                                     captions=[fact_caption, full_caption], size=size))
+    out["factorized"] = str(render_motions([result.factorized], result.folder / "factorized.mp4",
+                                           captions=[fact_caption], size=size))
+    out["full"] = str(render_motions([result.full], result.folder / "full.mp4", captions=[full_caption], size=size))
+    return out
+
+
+def timeline_plot(rows: list[Row]):
+    """The rows as a timeline (a matplotlib figure); invalid rows are drawn as typed."""
+    from ..views.render import plot_timeline
+
+    segs, t = [], 0.0
+    for k, r in enumerate(rows, 1):
+        try:
+            text, s = check_row(k, r)
+        except EmsError:
+            try:
+                s = min(max(float(r.seconds), 0.0), MAX_ACTION_SECONDS)
+            except (TypeError, ValueError):
+                s = 0.0
+            text = f"(row {k}: fix me) {r.text or ''}".strip()
+        segs.append((text, t, t + s))
+        t += s
+    return plot_timeline(segs, total=max(t, 1.0), title=f"{len(rows)} rows, {t:.1f} s")
+
+
+def status_markdown(result: Result, extra: str = "") -> str:
+    s = result.seconds
+    total = sum(s.values())
+    lines = [f"**Generated in {total:.2f} s** on this machine: factorized {1000 * s['factorized']:.0f} ms, "
+             f"full description {1000 * s['full']:.0f} ms, files {1000 * s['files']:.0f} ms."]
+    if extra:
+        lines.append(extra)
+    lines.append(f"Full description given to the model: *{result.description}*")
+    return "\n\n".join(lines)
+
+
+def error_markdown(e: Exception) -> str:
+    return f"⚠ **{e}**"

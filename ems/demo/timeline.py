@@ -1,0 +1,168 @@
+"""The demo's timeline: rows of (atomic action text, seconds) with optional controls (body side,
+speed, style) that compose into the text the model receives; the checks that give each bad row
+one clear message; moving, adding and removing rows; the timeline JSON of ``ems generate --json``.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+
+from ..errors import EmsError
+from ..generate import MAX_ACTION_SECONDS, MAX_FULL_SECONDS, MAX_TEXT_CHARS, MIN_ACTION_SECONDS
+from ..text.describe import compose
+
+MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
+MAX_TOTAL_SECONDS = MAX_FULL_SECONDS  # the full-description side decodes the whole timeline at once
+FIELDS = ("text", "seconds", "side", "speed", "style")  # the page's values per row, in order
+SPEED_CHOICES = ("slowly", "quickly")
+EXAMPLES = {  # in the training vocabulary (ems.text.describe.CONTENTS)
+    "Walk, wave, turn, walk back (like the paper's figure 1)": [
+        ("a person walks forward", 3, "", "", ""), ("waves", 3, "left", "", ""),
+        ("walks and turns left", 2, "", "", ""), ("walks forward", 4, "", "quickly", "")],
+    "Left hand, then right hand": [
+        ("raises the left hand", 2.5, "", "", ""), ("waves with the right hand", 3, "", "", ""),
+        ("raises both hands", 2.5, "", "", "")],
+    "Styles: a happy walk, a tired walk": [
+        ("walks forward", 3, "", "", "happy"), ("bows", 2, "", "", ""), ("walks forward", 3, "", "slowly", "tired")],
+    "Run, kick, punch": [
+        ("runs forward", 3, "", "", ""), ("kicks", 2, "right", "", ""), ("throws a punch", 2, "", "", "angry"),
+        ("walks backward", 3, "", "", "")],
+}
+DEFAULT_EXAMPLE = next(iter(EXAMPLES))
+
+
+@dataclass
+class Row:
+    """One atomic action as the page holds it: the typed text and the optional controls."""
+
+    text: str = ""
+    seconds: float | str | None = 3.0
+    side: str = ""    # "" = as typed, or left / right / both
+    speed: str = ""   # "" = as typed, or slowly / quickly
+    style: str = ""   # "" = as typed, or a style label of the training data
+
+    def composed(self) -> str:
+        """The text the model receives: the typed text with the controls attached."""
+        return compose(self.text, side=self.side or None, speed=self.speed or None, style=self.style or None)
+
+
+
+
+def rows_from_values(n: int, values) -> list[Row]:
+    """The first ``n`` rows from the page's flat list of values (``FIELDS`` per row)."""
+    values = list(values)
+    k = len(FIELDS)
+    return [Row(*values[i * k:(i + 1) * k]) for i in range(min(int(n), len(values) // k))]
+
+
+def values_from_rows(rows: list[Row]) -> list:
+    """The page's flat list of values for ``MAX_ROWS`` rows (empty rows after ``rows``)."""
+    out = []
+    for i in range(MAX_ROWS):
+        r = rows[i] if i < len(rows) else Row("", 3.0)
+        out += [r.text, r.seconds, r.side, r.speed, r.style]
+    return out
+
+
+def check_row(k: int, row: Row) -> tuple[str, float]:
+    """(composed text, seconds) of row ``k`` (1-based in messages), or one clear EmsError."""
+    text = " ".join(str(row.text or "").split())
+    if not text:
+        raise EmsError(f"Row {k}: the action text is empty. Type what the person does, e.g. 'walks forward'.")
+    if len(text) > MAX_TEXT_CHARS:
+        raise EmsError(f"Row {k}: the text is {len(text)} characters long; keep it under {MAX_TEXT_CHARS}.")
+    bad = sorted({c for c in text if not (c.isascii() and c.isprintable())})
+    if bad:
+        raise EmsError(f"Row {k}: the text has characters the model was not trained on ({' '.join(bad)}); "
+                       "describe the motion in plain English.")
+    try:
+        seconds = float(row.seconds)
+    except (TypeError, ValueError):
+        raise EmsError(f"Row {k}: the duration must be a number of seconds, got {row.seconds!r}.") from None
+    if not math.isfinite(seconds) or seconds <= 0:
+        raise EmsError(f"Row {k}: the duration must be a positive number of seconds, got {row.seconds!r}.")
+    if not MIN_ACTION_SECONDS <= seconds <= MAX_ACTION_SECONDS:
+        raise EmsError(f"Row {k}: {seconds:g} s is outside {MIN_ACTION_SECONDS:g}-{MAX_ACTION_SECONDS:g} s, "
+                       "the range of the training clips; split a long action into several rows.")
+    try:
+        composed = Row(text, seconds, row.side, row.speed, row.style).composed()
+    except EmsError as e:
+        raise EmsError(f"Row {k}: {e}") from None
+    return composed, seconds
+
+
+def check_rows(rows: list[Row]) -> list[tuple[str, float]]:
+    """The timeline the model receives, with every limit of the demo checked."""
+    if not rows:
+        raise EmsError("The timeline is empty: add a row and describe an action.")
+    if len(rows) > MAX_ROWS:
+        raise EmsError(f"{len(rows)} rows is more than this page's {MAX_ROWS}; use `ems generate --json` for longer timelines.")
+    actions = [check_row(k, r) for k, r in enumerate(rows, 1)]
+    total = sum(s for _, s in actions)
+    if total > MAX_TOTAL_SECONDS:
+        raise EmsError(f"The rows add up to {total:g} s; the limit is {MAX_TOTAL_SECONDS:g} s "
+                       "(the full-description model decodes the whole timeline at once).")
+    return actions
+
+
+def composed_preview(rows: list[Row]) -> list[str]:
+    """Per row: the composed text, or what is wrong with the row."""
+    out = []
+    for k, r in enumerate(rows, 1):
+        try:
+            out.append(check_row(k, r)[0] if str(r.text or "").strip() else "")
+        except EmsError as e:
+            out.append(f"⚠ {e}")
+    return out
+
+
+def add_row(rows: list[Row]) -> tuple[list[Row], str]:
+    if len(rows) >= MAX_ROWS:
+        return rows, f"⚠ This page holds at most {MAX_ROWS} rows; use `ems generate --json` for longer timelines."
+    return rows + [Row("", 3.0)], ""
+
+
+def remove_row(rows: list[Row], k: int) -> tuple[list[Row], str]:
+    if len(rows) <= 1:
+        return rows, "⚠ The timeline needs at least one row."
+    return rows[:k] + rows[k + 1:], ""
+
+
+def move_row(rows: list[Row], k: int, step: int) -> list[Row]:
+    j = k + step
+    if not 0 <= k < len(rows) or not 0 <= j < len(rows):
+        return rows
+    rows = list(rows)
+    rows[k], rows[j] = rows[j], rows[k]
+    return rows
+
+
+def timeline_json(rows: list[Row]) -> str:
+    """The timeline as ``ems generate --json`` reads it, plus the rows' controls."""
+    actions = check_rows(rows)
+    return json.dumps({"texts": [t for t, _ in actions], "durations": [s for _, s in actions],
+                       "rows": [asdict(r) for r in rows]}, indent=2)
+
+
+def rows_from_json(data: bytes | str) -> list[Row]:
+    """Rows from a timeline JSON (``{"texts": [...], "durations": [...]}``; ``rows`` if present)."""
+    try:
+        doc = json.loads(data)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise EmsError(f"The timeline file is not valid JSON ({e}). Expected {{\"texts\": [...], \"durations\": [...]}}.") from None
+    if isinstance(doc, dict) and isinstance(doc.get("rows"), list):
+        try:
+            rows = [Row(**{f: r.get(f, Row.__dataclass_fields__[f].default) for f in FIELDS}) for r in doc["rows"]]
+        except AttributeError:
+            raise EmsError("The timeline file's \"rows\" must be a list of objects.") from None
+    elif isinstance(doc, dict) and isinstance(doc.get("texts"), list) and isinstance(doc.get("durations"), list):
+        if len(doc["texts"]) != len(doc["durations"]):
+            raise EmsError(f"The timeline file has {len(doc['texts'])} texts but {len(doc['durations'])} durations.")
+        rows = [Row(t if isinstance(t, str) else "", d) for t, d in zip(doc["texts"], doc["durations"])]
+        if any(not isinstance(t, str) for t in doc["texts"]):
+            raise EmsError("Every entry of the timeline file's \"texts\" must be text.")
+    else:
+        raise EmsError('The timeline file must be a JSON object {"texts": [...], "durations": [...]}.')
+    check_rows(rows)
+    return rows

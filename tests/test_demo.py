@@ -1,0 +1,242 @@
+"""The demo's callbacks, without a browser: the timeline editor, every bad input's message,
+generation of both results with the shipped checkpoint, files, and regenerating one row."""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
+
+from ems.cli import read_timeline  # noqa: E402
+from ems.demo import app  # noqa: E402
+from ems.demo.results import generate_both, regenerate_row  # noqa: E402
+from ems.demo.timeline import (EXAMPLES, FIELDS, MAX_ROWS, Row, add_row, check_rows,  # noqa: E402
+                               composed_preview, move_row, remove_row, rows_from_json, rows_from_values,
+                               timeline_json, values_from_rows)
+from ems.errors import EmsError  # noqa: E402
+from ems.export import load_npz  # noqa: E402
+from ems.views.glb import read_glb  # noqa: E402
+
+FIG1 = [Row(*r) for r in EXAMPLES[next(iter(EXAMPLES))]]
+
+
+def _values(rows):
+    return values_from_rows(rows)
+
+
+def _message(out):
+    return out[-1]
+
+
+# ----------------------------------------------------------------------------- the editor
+
+
+def test_rows_round_trip_through_the_page_values():
+    vals = _values(FIG1)
+    assert len(vals) == MAX_ROWS * len(FIELDS)
+    assert rows_from_values(len(FIG1), vals) == FIG1
+    assert rows_from_values(2, vals) == FIG1[:2]
+
+
+def test_controls_compose_into_the_text_the_model_reads():
+    rows = [Row("waves", 3, "left"), Row("walks forward", 4, "", "quickly"), Row("walks forward", 3, "", "", "happy"),
+            Row("kicks", 2, "both"), Row("turns left", 2, "both"), Row("", 2)]
+    said = composed_preview(rows)
+    assert said[:4] == ["waves with the left hand", "walks forward quickly", "walks forward happily",
+                        "kicks with both feet"]
+    assert said[4].startswith("⚠ Row 5:") and "both" in said[4]
+    assert said[5] == ""  # an empty row is not yet an error in the preview
+
+
+@pytest.mark.parametrize("row, words", [
+    (Row("", 3), ["Row 1", "empty"]),
+    (Row("   ", 3), ["Row 1", "empty"]),
+    (Row("walks", 0), ["Row 1", "positive"]),
+    (Row("walks", -2), ["Row 1", "positive"]),
+    (Row("walks", "three"), ["Row 1", "number of seconds", "three"]),
+    (Row("walks", ""), ["Row 1", "number of seconds"]),
+    (Row("walks", None), ["Row 1", "number of seconds"]),
+    (Row("walks", "nan"), ["Row 1", "positive"]),
+    (Row("walks", "inf"), ["Row 1", "positive"]),
+    (Row("walks", 1e9), ["Row 1", "outside", "split"]),
+    (Row("walks", 0.1), ["Row 1", "outside"]),
+    (Row("w" * 301, 3), ["Row 1", "301 characters"]),
+    (Row("marche en avant, très vite", 3), ["Row 1", "è", "plain English"]),
+    (Row("walks 🚶", 3), ["Row 1", "plain English"]),
+])
+def test_each_bad_row_gets_one_clear_message(row, words):
+    with pytest.raises(EmsError) as e:
+        check_rows([row])
+    for w in words:
+        assert w in str(e.value)
+    out = app.on_generate(None, 1, 0, app.MODES[0], True, *_values([row]))
+    assert all(w in _message(out) for w in words) and _message(out).startswith("⚠")
+
+
+def test_timeline_limits():
+    with pytest.raises(EmsError, match="empty"):
+        check_rows([])
+    with pytest.raises(EmsError, match=f"more than this page's {MAX_ROWS}"):
+        check_rows([Row("walks", 1)] * (MAX_ROWS + 1))
+    with pytest.raises(EmsError, match="add up to 63 s"):
+        check_rows([Row("walks", 9)] * 7)
+    assert len(check_rows([Row("walks", 10)] * 6)) == 6  # exactly at the 60 s limit
+
+
+def test_add_remove_and_move_rows():
+    rows, note = add_row(FIG1)
+    assert len(rows) == 5 and rows[-1].text == "" and note == ""
+    full = [Row(f"walks {i}", 1) for i in range(MAX_ROWS)]
+    same, note = add_row(full)
+    assert same == full and f"at most {MAX_ROWS}" in note
+    rows, _ = remove_row(FIG1, 1)
+    assert [r.text for r in rows] == [FIG1[0].text, FIG1[2].text, FIG1[3].text]
+    assert remove_row(FIG1[:1], 0) == (FIG1[:1], "⚠ The timeline needs at least one row.")
+    moved = move_row(FIG1, 1, -1)
+    assert moved[0] == FIG1[1] and moved[1] == FIG1[0] and moved[2:] == FIG1[2:]
+    assert move_row(FIG1, 0, -1) == FIG1 and move_row(FIG1, 3, +1) == FIG1  # at the ends: nothing moves
+
+
+def test_editor_callbacks_return_the_whole_page():
+    out = app.on_move(1, +1, len(FIG1), *_values(FIG1))
+    assert len(out) == app.EDITOR_OUTPUTS and out[0] == 4
+    assert rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]) == move_row(FIG1, 1, +1)
+    visible = [r.visible for r in out[1 + MAX_ROWS * len(FIELDS):-1]]
+    assert visible == [True] * 4 + [False] * (MAX_ROWS - 4)
+    assert app.on_add(len(FIG1), *_values(FIG1))[0] == 5
+    assert app.on_remove(0, len(FIG1), *_values(FIG1))[0] == 3
+    for name in EXAMPLES:
+        out = app.on_example(name)
+        check_rows(rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]))  # every example is valid
+    out = app.on_example("no such example")
+    assert "Unknown example" in _message(out) and len(out) == app.EDITOR_OUTPUTS
+    said_plot_save = app.on_refresh(len(FIG1), *_values(FIG1))
+    assert said_plot_save[1] == "waves with the left hand" and said_plot_save[MAX_ROWS] is not None
+    assert json.loads(open(said_plot_save[-1]).read())["texts"][1] == "waves with the left hand"
+    assert app.on_refresh(1, *_values([Row("walks", -1)]))[-1] is None  # no timeline file for a bad row
+
+
+def test_timeline_json_round_trip_and_the_cli_reads_it(tmp_path):
+    text = timeline_json(FIG1)
+    assert rows_from_json(text) == FIG1
+    assert rows_from_json(text.encode()) == FIG1
+    (tmp_path / "t.json").write_text(text)
+    assert read_timeline(tmp_path / "t.json") == [(r, s) for r, s in check_rows(FIG1)]
+    plain = json.dumps({"texts": ["walks forward", "waves with the left hand"], "durations": [3, 2]})
+    assert rows_from_json(plain) == [Row("walks forward", 3), Row("waves with the left hand", 2)]
+
+
+@pytest.mark.parametrize("data, words", [
+    (b"{not json", "not valid JSON"),
+    (b"\xff\xfe\x00", "not valid JSON"),
+    (b"[1, 2]", "must be a JSON object"),
+    (b'{"texts": ["walks"], "durations": [1, 2]}', "1 texts but 2 durations"),
+    (b'{"texts": [3], "durations": [1]}', "must be text"),
+    (b'{"texts": ["walks"], "durations": [-1]}', "positive"),
+    (b'{"rows": [1, 2]}', "list of objects"),
+    (b'{"texts": [], "durations": []}', "empty"),
+])
+def test_malformed_timeline_files_get_a_message(data, words):
+    with pytest.raises(EmsError, match=words):
+        rows_from_json(data)
+    assert words in _message(app.on_upload(data))
+
+
+# ----------------------------------------------------------------------------- generation
+
+
+@pytest.fixture(scope="module")
+def fig1_result(shipped_model, tmp_path_factory):
+    return generate_both(shipped_model, FIG1, seed=0, root=tmp_path_factory.mktemp("demo"))
+
+
+def test_generate_both_makes_both_motions_and_their_files(fig1_result):
+    res = fig1_result
+    fact, full = res.factorized, res.full
+    assert [s.text for s in fact.segments] == [t for t, _ in check_rows(FIG1)]
+    np.testing.assert_allclose([s.end for s in fact.segments], [3.0, 6.0, 8.0, 12.0], atol=0.5 / fact.fps)
+    assert abs(fact.duration - 12.0) < 0.1 and abs(full.duration - 12.0) < 0.1
+    assert res.description.startswith("The person firstly walks forward, then waves with the left hand")
+    for which, motion in (("factorized", fact), ("full", full)):
+        glb, bvh, npz = res.files(which)
+        gltf, _ = read_glb(open(glb, "rb").read())
+        assert gltf["animations"][0]["channels"]
+        assert open(bvh).read(9) == "HIERARCHY"
+        np.testing.assert_allclose(load_npz(npz).joints, motion.joints, atol=1e-5)
+    assert set(res.seconds) == {"factorized", "full", "files"}
+
+
+def test_the_left_wave_raises_the_left_wrist(fig1_result):
+    """What the page shows does what the row says: during 'waves with the left hand' the left
+    wrist is higher than the right one."""
+    from ems.skeleton import joint
+
+    fact = fig1_result.factorized
+    fps = fact.fps
+    wave = slice(int(3.5 * fps), int(5.5 * fps))
+    j = fact.joints[wave]
+    assert (j[:, joint("left_wrist"), 1] - j[:, joint("right_wrist"), 1]).mean() > 0.2
+
+
+def test_generate_callback_deterministic_repeats(shipped_model):
+    a = app.on_generate(shipped_model, len(FIG1), 5, app.MODES[1], True, *_values(FIG1))
+    b = app.on_generate(shipped_model, len(FIG1), 5, app.MODES[1], True, *_values(FIG1))
+    assert len(a) == app.RESULT_OUTPUTS and "Generated in" in _message(a)
+    np.testing.assert_array_equal(a[4].factorized.joints, b[4].factorized.joints)
+    assert a[0].value["path"].endswith("factorized.glb") if isinstance(a[0].value, dict) else \
+        str(a[0].value).endswith("factorized.glb")
+    bad = app.on_generate(shipped_model, 1, "x", app.MODES[0], True, *_values(FIG1))
+    assert "seed must be a whole number" in _message(bad)
+
+
+def test_regenerate_changes_only_that_row(shipped_model, fig1_result, tmp_path):
+    res = fig1_result
+    new_res, note = regenerate_row(shipped_model, res, FIG1, 2, seed=7, root=tmp_path)
+    new = new_res.factorized
+    a, b = res.factorized.features(shipped_model.transform), new.features(shipped_model.transform)
+    assert a.shape == b.shape
+    changed = np.flatnonzero(np.abs(a - b).max(1) > 0)
+    fps, P = new.fps, shipped_model.cfg.window
+    start, end = round(6.0 * fps), round(8.0 * fps)
+    assert changed.min() >= start - P and changed.max() < end + P and len(changed) > 0
+    np.testing.assert_array_equal(new.joints[: start - P], res.factorized.joints[: start - P])
+    assert "Row 3 regenerated" in note and "every other frame is identical" in note
+    assert new_res.full is res.full  # the full-description side is not touched
+    # another row edited since Generate: refused, with a way out
+    edited = list(FIG1)
+    edited[0] = Row("runs forward", 3)
+    with pytest.raises(EmsError, match="Rows other than row 3 changed"):
+        regenerate_row(shipped_model, res, edited, 2)
+    with pytest.raises(EmsError, match="Generate first"):
+        regenerate_row(shipped_model, None, FIG1, 2)
+    # the row itself may change: a new text and duration
+    changed_row = list(FIG1)
+    changed_row[2] = Row("walks and turns right", 2.5)
+    new_res, note = regenerate_row(shipped_model, res, changed_row, 2, seed=7, root=tmp_path)
+    assert new_res.factorized.segments[2].text == "walks and turns right" and "later" in note
+    out = app.on_regenerate(shipped_model, 2, res, len(FIG1), 0, True, *_values(FIG1))
+    assert "Row 3 regenerated" in _message(out) and "(seed 1000)" in _message(out)
+    out = app.on_regenerate(shipped_model, 2, None, len(FIG1), 0, True, *_values(FIG1))
+    assert "Generate first" in _message(out)
+
+
+def test_videos_callback_adds_the_mp4s(fig1_result):
+    video, fact_files, full_files = app.on_videos(fig1_result)
+    assert video.endswith("both.mp4") and open(video, "rb").read(12)[4:8] == b"ftyp"
+    assert fact_files[-1].endswith("factorized.mp4") and full_files[-1].endswith("full.mp4")
+    assert len(fact_files) == 4 and len(full_files) == 4
+
+
+def test_api_generate_and_its_errors(shipped_model):
+    import gradio as gr
+
+    fact, full, info = app.api_generate(shipped_model, timeline_json(FIG1), 0, True)
+    assert fact.endswith("factorized.glb") and full.endswith("full.glb")
+    assert info["durations"] == [3.0, 3.0, 2.0, 4.0] and info["frames"]["factorized"] == 150
+    with pytest.raises(gr.Error, match="not valid JSON"):
+        app.api_generate(shipped_model, "{", 0, True)
+
+
+def test_an_unexpected_failure_is_a_message_not_a_traceback(capsys):
+    out = app.on_generate("not a model", len(FIG1), 0, app.MODES[0], True, *_values(FIG1))
+    assert _message(out).startswith("⚠") and "Something went wrong inside the demo" in _message(out)

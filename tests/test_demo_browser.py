@@ -1,0 +1,116 @@
+"""The demo served for real: its API through gradio_client, and the page in headless Chromium
+(Debian's /usr/bin/chromium driven by Playwright; no browser download). The browser test saves
+screenshots to test-artifacts/ at the repository root."""
+import json
+import os
+import shutil
+import socket
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
+
+from ems.demo import build_app, launch  # noqa: E402
+from ems.demo.timeline import EXAMPLES, Row, timeline_json  # noqa: E402
+from ems.views.glb import read_glb  # noqa: E402
+
+ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+CHROMIUM = os.environ.get("EMS_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                 "--no-first-run", "--disable-quic"]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def served(shipped_model):
+    app = build_app(shipped_model)
+    port = _free_port()
+    launch(app, port=port, prevent_thread_lock=True, quiet=True)
+    yield f"http://127.0.0.1:{port}/"
+    app.close()
+
+
+def test_the_app_binds_to_localhost_by_default(served):
+    assert served.startswith("http://127.0.0.1:")
+
+
+def test_gradio_client_generates_a_timeline(served, tmp_path):
+    from gradio_client import Client
+
+    client = Client(served, verbose=False, download_files=str(tmp_path))
+    rows = [Row(*r) for r in EXAMPLES[next(iter(EXAMPLES))]]
+    fact, full, info = client.predict(timeline_json(rows), 0, True, api_name="/generate_timeline")
+    for path in (fact, full):
+        gltf, blob = read_glb(Path(path).read_bytes())
+        assert gltf["skins"] and gltf["animations"][0]["channels"] and blob
+    assert info["texts"][1] == "waves with the left hand" and info["durations"] == [3.0, 3.0, 2.0, 4.0]
+    assert [s[0] for s in info["segments"]] == info["texts"]
+    with pytest.raises(Exception, match="duration must be a positive"):
+        client.predict(json.dumps({"texts": ["walks"], "durations": [-1]}), 0, True, api_name="/generate_timeline")
+
+
+@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
+                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+def test_the_page_in_a_browser(served):
+    playwright = pytest.importorskip("playwright.sync_api", reason="pip install playwright")
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1400, "height": 1800})
+        glbs = []
+        page.on("response", lambda r: glbs.append(r.url) if r.url.endswith(".glb") and r.ok else None)
+        page.goto(served)
+        page.wait_for_selector("#generate", timeout=60_000)
+        # edit the timeline: row 2 waves with the right hand for 2.5 s; add a fifth row
+        page.click("#row-1-side input")
+        page.locator("[role=option][aria-label='right']:visible").first.click()
+        page.fill("#row-1-seconds textarea, #row-1-seconds input", "2.5")
+        page.click("#add-row")
+        page.wait_for_selector("#row-4", state="visible")
+        page.fill("#row-4-text textarea, #row-4-text input", "bows")
+        page.fill("#row-4-seconds textarea, #row-4-seconds input", "2")
+        page.wait_for_function(
+            "() => [...document.querySelectorAll('#row-1-composed textarea, #row-1-composed input')]"
+            ".some(e => e.value === 'waves with the right hand')", timeout=30_000)
+        page.click("#generate")
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
+                               timeout=120_000)
+        # both 3D viewers fetched their GLB and drew it
+        deadline = time.time() + 60
+        while time.time() < deadline and not ({"factorized.glb", "full.glb"} <= {u.rsplit("/", 1)[-1] for u in glbs}):
+            page.wait_for_timeout(250)
+        assert {"factorized.glb", "full.glb"} <= {u.rsplit("/", 1)[-1] for u in glbs}, glbs
+        page.wait_for_selector("#factorized-3d canvas", timeout=30_000)
+        page.wait_for_selector("#full-3d canvas", timeout=30_000)
+        message = page.inner_text("#message")
+        assert "then waves with the right hand" in message and "finally, bows" in message  # the edited timeline
+        # downloads: GLB, BVH and npz of each result, then the mp4s once the videos are made
+        page.wait_for_function("() => document.querySelector('#factorized-files')?.innerText.replace(/\\s/g, '').includes('.mp4')",
+                               timeout=120_000)
+        for box, stem in (("#factorized-files", "factorized"), ("#full-files", "full")):
+            text = "".join(page.inner_text(box).split())  # the page breaks "factorized" / ".glb"
+            for ext in ("glb", "bvh", "npz", "mp4"):
+                assert f"{stem}.{ext}" in text, text
+        link = page.locator("#factorized-files a[href*='factorized.bvh']").first.get_attribute("href")
+        body = page.request.get(link if link.startswith("http") else served.rstrip("/") + link).body()
+        assert body.startswith(b"HIERARCHY")
+        page.wait_for_timeout(1500)  # let the bodies walk a little
+        page.screenshot(path=str(ARTIFACTS / "demo.png"), full_page=True)
+        # a bad row: a visible message, no traceback, the results stay
+        page.fill("#row-0-seconds textarea, #row-0-seconds input", "-1")
+        page.click("#generate")
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Row 1')",
+                               timeout=60_000)
+        message = page.inner_text("#message")
+        assert "Row 1: the duration must be a positive number of seconds" in message
+        assert "Traceback" not in page.content()
+        page.screenshot(path=str(ARTIFACTS / "demo-error.png"), full_page=False)
+        browser.close()
