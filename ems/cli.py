@@ -353,8 +353,9 @@ def cmd_export(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from .demo.app import build_app, launch
+    from .demo.app import build_app, launch, use_smpl
 
+    use_smpl(args.smpl)
     app = build_app(checkpoint=args.checkpoint)
     print(f"ems demo: serving on http://{args.host}:{args.port} (Ctrl+C stops it)", flush=True)
     launch(app, args.host, args.port, args.share)

@@ -131,3 +131,65 @@ def test_one_label_per_action_shown_during_its_segment(turning_motion):
     assert blob[png["byteOffset"]:png["byteOffset"] + 8] == b"\x89PNG\r\n\x1a\n"
     assert "images" not in read_glb(motion_to_glb(turning_motion, labels=False))[0]
     json.dumps(gltf)  # plain JSON throughout
+
+
+def _fake_smpl(path, n_joints=24):
+    """A format-faithful SMPL model file: the mannequin's capsules as the template, one-hot skin
+    weights (the hands on SMPL's hand joints 22 / 23), a joint regressor that reads each joint
+    off a vertex placed on it, and SMPL's kinematic tree; as .npz, as SMPL-H / SMPL-X also ship."""
+    from ems.skeleton import DEFAULT_SKELETON, PARENTS
+    from ems.views.body import _capsule_parts
+
+    rest = DEFAULT_SKELETON.rest_joints() + [0.0, 0.25, 0.0]  # SMPL's pelvis is not at the origin
+    pos, _, _, jnt, tri = _capsule_parts(rest, PARENTS)
+    jnt = jnt.copy()
+    jnt[jnt == joint("left_wrist")] = 22
+    jnt[jnt == joint("right_wrist")] = 23
+    v = np.r_[pos, rest, rest[[20, 21]]]
+    weights = np.zeros((len(v), n_joints))
+    weights[np.arange(len(pos)), jnt] = 1
+    weights[len(pos) + np.arange(22), np.arange(22)] = 1
+    weights[len(pos) + 22, 20] = weights[len(pos) + 23, 21] = 1
+    jr = np.zeros((n_joints, len(v)))
+    jr[np.arange(24), len(pos) + np.arange(24)] = 1
+    kintree = np.stack([np.r_[2**32 - 1, PARENTS[1:], 20, 21], np.arange(24)]).astype(np.uint32)
+    np.savez(path, v_template=v, f=tri, weights=weights, J_regressor=jr, kintree_table=kintree)
+    return rest
+
+
+def test_an_smpl_model_file_dresses_the_motion(turning_motion, tmp_path, monkeypatch):
+    from ems.views.body import smpl_body
+
+    rest = _fake_smpl(tmp_path / "SMPL_FAKE.npz")
+    body = smpl_body(tmp_path / "SMPL_FAKE.npz")
+    np.testing.assert_allclose(body.rest, rest - rest[0], atol=1e-6)
+    assert body.joints.max() < NUM_JOINTS  # the hand joints handed their skin to the wrists
+    hand = body.joints[:, 0] == joint("left_wrist")
+    assert hand.sum() > 20 and (body.colours[hand, 2] > body.colours[hand, 0]).all()
+    monkeypatch.setenv("EMS_SMPL_MODEL", str(tmp_path / "SMPL_FAKE.npz"))
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    assert gltf["meshes"][0]["name"] == "smpl (SMPL_FAKE)"
+    world = _posed_nodes(gltf, blob, 29)
+    got = np.array([world[j][:3, 3] for j in range(NUM_JOINTS)])
+    np.testing.assert_allclose(got, turning_motion.joints[29], atol=1e-5)  # same bones: same joints
+
+
+def test_smpl_files_that_are_not_usable(tmp_path, monkeypatch):
+    from ems.views.body import smpl_body
+
+    (tmp_path / "model.pkl").write_bytes(b"\x80\x04not unpickled")
+    with pytest.raises(EmsError, match="pickles, which ems never loads"):
+        smpl_body(tmp_path / "model.pkl")
+    with pytest.raises(EmsError, match="no such SMPL model file"):
+        smpl_body(tmp_path / "missing.npz")
+    np.savez(tmp_path / "other.npz", v_template=np.zeros((3, 3)))
+    with pytest.raises(EmsError, match="no f, weights, J_regressor, kintree_table array"):
+        smpl_body(tmp_path / "other.npz")
+    (tmp_path / "junk.npz").write_bytes(b"junk")
+    with pytest.raises(EmsError, match="not a readable SMPL model"):
+        smpl_body(tmp_path / "junk.npz")
+    monkeypatch.setenv("EMS_SMPL_MODEL", str(tmp_path / "gone.npz"))
+    from ems.views.body import default_body
+
+    with pytest.raises(EmsError, match="unset it to use the mannequin"):
+        default_body(None)

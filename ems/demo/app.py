@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import tempfile
 import traceback
 from functools import partial
@@ -133,7 +134,7 @@ def viewer(res: Result, which: str):
     motion = res.factorized if which == "factorized" else res.full
     xz = motion.root[:, [0, 2]]
     extent = float((xz.max(0) - xz.min(0)).max())
-    return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 4.0 + 1.2 * extent))
+    return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 3.0 + 0.9 * extent))
 
 
 @guarded(RESULT_OUTPUTS)
@@ -241,7 +242,8 @@ def build(gr, model):
                                     clear_color=(0.96, 0.96, 0.98, 1.0))
                 full_files = gr.File(label="downloads: full description", file_count="multiple",
                                      elem_id="full-files")
-        video = gr.Video(label="stick figures, side by side (with the timeline)", autoplay=True, elem_id="video")
+        video = gr.Video(label="stick figures, side by side (with the timeline)", autoplay=True, height=380,
+                         elem_id="video")
         with gr.Column(visible=False):  # the API for gradio_client: POST /generate_timeline
             api_in = [gr.Textbox(), gr.Number(0, precision=0), gr.Checkbox(False)]
             api_out = [gr.File(), gr.File(), gr.JSON()]
@@ -299,11 +301,22 @@ def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, 
         server_name=host, server_port=port, share=share, show_error=False, **kw)
 
 
+def use_smpl(path) -> None:
+    """Dress the 3D results in the SMPL body of this model file (checked now, not at the first click)."""
+    if path:
+        from ..views.body import smpl_body
+
+        smpl_body(path)
+        os.environ["EMS_SMPL_MODEL"] = str(Path(path).resolve())
+
+
 def add_arguments(ap) -> None:
     ap.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=7860, help="port (default 7860)")
     ap.add_argument("--share", action="store_true", help="also make a public gradio.live link (needs network)")
+    ap.add_argument("--smpl", metavar="MODEL.npz", help="show an SMPL / SMPL-H / SMPL-X body instead of the "
+                    "mannequin (a model .npz you have; sets EMS_SMPL_MODEL)")
 
 
 def main(argv=None) -> int:
@@ -312,5 +325,6 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="ems demo", description="The browser demo of EMS (Gradio).")
     add_arguments(ap)
     args = ap.parse_args(argv)
+    use_smpl(args.smpl)
     launch(build_app(checkpoint=args.checkpoint), args.host, args.port, args.share)
     return 0

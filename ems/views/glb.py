@@ -5,10 +5,10 @@ motion costs one small file instead of a rendered video. What is in it (glTF 2.0
 
 * one node per joint of the SMPL-22 skeleton, at its rest offset; the animation drives each
   joint's local rotation and the pelvis's translation, one key per frame (LINEAR, i.e. slerp);
-* a mannequin mesh built here from capsules, one per bone, each rigidly skinned to the joint
-  it hangs from (ball-jointed like a wooden artist's mannequin; nothing licensed is shipped).
-  The body's left limbs are blue and its right limbs orange, so "the left hand" can be
-  checked at a glance;
+* the body (:mod:`ems.views.body`): by default a mannequin built from capsules, one per bone,
+  each rigidly skinned to the joint it hangs from (nothing licensed is shipped); an SMPL /
+  SMPL-H / SMPL-X mesh when the user has the model file. Its left limbs are blue and its right
+  limbs orange, so "the left hand" can be checked at a glance;
 * a checkered floor under the path, and, above the body, a label of the atomic action that
   is playing (one textured quad per action, shown only during its segment: STEP scale keys).
 
@@ -25,65 +25,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EmsError
-from ..skeleton import JOINT_NAMES, joint
+from .body import Body, default_body, pelvis_height
 
-#: capsule radius (m) of the bone ending at each joint (the bone hangs from that joint's parent)
-BONE_RADIUS = {"left_hip": 0.085, "right_hip": 0.085, "spine1": 0.11, "spine2": 0.115, "spine3": 0.125,
-               "left_knee": 0.068, "right_knee": 0.068, "left_ankle": 0.052, "right_ankle": 0.052,
-               "left_foot": 0.042, "right_foot": 0.042, "neck": 0.055, "left_collar": 0.06,
-               "right_collar": 0.06, "head": 0.05, "left_shoulder": 0.055, "right_shoulder": 0.055,
-               "left_elbow": 0.048, "right_elbow": 0.048, "left_wrist": 0.04, "right_wrist": 0.04}
-WOOD, LEFT_BLUE, RIGHT_ORANGE = (0.55, 0.36, 0.2), (0.06, 0.18, 0.65), (0.8, 0.26, 0.04)  # linear RGB
 MAX_LABELS = 64  # one atlas row each; longer timelines get no labels
 _F32, _U16, _U32 = 5126, 5123, 5125
-
-
-def _capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Vertices, normals and triangles of a capsule of radius ``r`` from point a to point b."""
-    lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 * 2 + 1)
-    lon = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    la, lo = np.meshgrid(lat, lon, indexing="ij")
-    nrm = np.stack([np.cos(la) * np.cos(lo), np.sin(la), np.cos(la) * np.sin(lo)], -1).reshape(-1, 3)
-    axis = b - a
-    length = float(np.linalg.norm(axis))
-    y = axis / length if length > 1e-9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(y, [0.0, 0.0, 1.0] if abs(y[2]) < 0.9 else [1.0, 0.0, 0.0])
-    x /= np.linalg.norm(x)
-    frame = np.stack([x, y, np.cross(x, y)], 1)  # columns: the capsule's x, y (the bone), z
-    nrm = nrm @ frame.T
-    upper = (la.reshape(-1) > 0)[:, None]  # the upper hemisphere sits at b, the lower at a
-    pos = np.where(upper, b, a) + r * nrm
-    rows, cols = len(lat), len(lon)
-    i, j = np.meshgrid(np.arange(rows - 1), np.arange(cols), indexing="ij")
-    v0, v1 = i * cols + j, i * cols + (j + 1) % cols
-    v2, v3 = v0 + cols, v1 + cols
-    tri = np.concatenate([np.stack([v0, v2, v1], -1).reshape(-1, 3), np.stack([v1, v2, v3], -1).reshape(-1, 3)])
-    return pos, nrm, tri
-
-
-def mannequin(rest: np.ndarray, parents: np.ndarray, names=JOINT_NAMES):
-    """The body in its rest pose: positions, normals, colours, joint of each vertex, triangles."""
-    parts = []
-    for j in range(1, len(names)):
-        p = parents[j]
-        parts.append((rest[p], rest[j], BONE_RADIUS.get(names[j], 0.05), p, names[j]))
-    head = joint("head")
-    parts.append((rest[head] + [0, 0.02, 0.01], rest[head] + [0, 0.12, 0.02], 0.1, head, "head"))
-    for side in ("left", "right"):  # hands continue the forearm
-        w, e = joint(f"{side}_wrist"), joint(f"{side}_elbow")
-        d = rest[w] - rest[e]
-        parts.append((rest[w], rest[w] + 0.09 * d / np.linalg.norm(d), 0.045, w, f"{side}_hand"))
-    pos, nrm, col, jnt, tri, base = [], [], [], [], [], 0
-    for a, b, r, attached, name in parts:
-        v, n, t = _capsule(np.asarray(a, float), np.asarray(b, float), r)
-        colour = LEFT_BLUE if name.startswith("left_") else RIGHT_ORANGE if name.startswith("right_") else WOOD
-        if name.endswith(("_hip", "_collar")):
-            colour = WOOD  # the pelvis and the shoulder girdle stay wooden
-        pos.append(v), nrm.append(n), tri.append(t + base)
-        col.append(np.tile(colour, (len(v), 1))), jnt.append(np.full(len(v), attached))
-        base += len(v)
-    return (np.concatenate(pos), np.concatenate(nrm), np.concatenate(col), np.concatenate(jnt),
-            np.concatenate(tri))
 
 
 def _floor(xz_min: np.ndarray, xz_max: np.ndarray, tile: float = 0.5):
@@ -141,37 +86,37 @@ class _Builder:
         return len(self.accessors) - 1
 
 
-def motion_to_glb(motion, *, labels: bool = True, floor: bool = True) -> bytes:
-    """The motion as an animated, skinned GLB (bytes); see the module docstring."""
+def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floor: bool = True) -> bytes:
+    """The motion as an animated, skinned GLB (bytes); see the module docstring. ``body``: the
+    mesh (default: the SMPL body if ``EMS_SMPL_MODEL`` names a model file, else the capsule
+    mannequin on the motion's skeleton; see :mod:`ems.views.body`)."""
     skel = motion.skeleton
+    body = body or default_body(skel)
     parents, names, n_j = skel.parents, skel.names, len(skel.names)
-    rest = skel.rest_joints()  # the bind pose: the T-pose, pelvis at the origin
+    rest = body.rest  # the bind pose: the T-pose, pelvis at the origin
+    offsets = rest - rest[np.maximum(parents, 0)]
     quats = motion.quaternions.astype(np.float32)[:, :, [1, 2, 3, 0]]  # glTF wants (x, y, z, w)
-    root = motion.root.astype(np.float32)
+    # another body's legs are longer or shorter: its pelvis goes up or down by the difference
+    root = (motion.root + [0.0, body.pelvis_height - pelvis_height(skel.rest_joints()), 0.0]).astype(np.float32)
     times = (np.arange(motion.num_frames) / motion.fps).astype(np.float32)
     b = _Builder()
     # joints: node j is joint j; rest translation = offset in the parent's (world-aligned) frame
     nodes = []
     for j in range(n_j):
-        node = {"name": names[j], "translation": (rest[j] if j == 0 else skel.offsets[j]).tolist()}
+        node = {"name": names[j], "translation": (rest[j] if j == 0 else offsets[j]).tolist()}
         kids = [c for c in range(n_j) if parents[c] == j]
         if kids:
             node["children"] = kids
         nodes.append(node)
-    pos, nrm, col, jnt, tri = mannequin(rest, parents, names)
     ibm = np.tile(np.eye(4, dtype=np.float32), (n_j, 1, 1))
     ibm[:, 3, :3] = -rest  # column-major translation(-rest)
-    weights = np.zeros((len(pos), 4), np.float32)
-    weights[:, 0] = 1
-    joints4 = np.zeros((len(pos), 4), np.uint16)
-    joints4[:, 0] = jnt
-    prim = {"attributes": {"POSITION": b.accessor(pos.astype(np.float32), "VEC3", 34962, bounds=True),
-                           "NORMAL": b.accessor(nrm.astype(np.float32), "VEC3", 34962),
-                           "COLOR_0": b.accessor(col.astype(np.float32), "VEC3", 34962),
-                           "JOINTS_0": b.accessor(joints4, "VEC4", 34962),
-                           "WEIGHTS_0": b.accessor(weights, "VEC4", 34962)},
-            "indices": b.accessor(tri.reshape(-1).astype(np.uint32), "SCALAR", 34963), "material": 0}
-    meshes = [{"name": "mannequin", "primitives": [prim]}]
+    prim = {"attributes": {"POSITION": b.accessor(body.positions, "VEC3", 34962, bounds=True),
+                           "NORMAL": b.accessor(body.normals, "VEC3", 34962),
+                           "COLOR_0": b.accessor(body.colours, "VEC3", 34962),
+                           "JOINTS_0": b.accessor(body.joints, "VEC4", 34962),
+                           "WEIGHTS_0": b.accessor(body.weights, "VEC4", 34962)},
+            "indices": b.accessor(body.faces.reshape(-1), "SCALAR", 34963), "material": 0}
+    meshes = [{"name": body.name, "primitives": [prim]}]
     materials = [{"name": "body", "pbrMetallicRoughness": {"baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0.0,
                                                           "roughnessFactor": 0.7}}]
     skins = [{"joints": list(range(n_j)), "skeleton": 0,
