@@ -80,7 +80,9 @@ def check_actions(actions) -> list[tuple[str, float]]:
     return out
 
 
-def _latent(model, mu, logvar, seed, deterministic, salt: int = 0):
+def sample_latent(model, mu, logvar, seed, deterministic, salt: int = 0):
+    """The reparameterisation z = mu + sigma * eps, with eps drawn from ``seed`` and ``salt``
+    (0: text latents, 1: connection latents); z = mu if ``deterministic``."""
     if deterministic:
         return mu
     g = torch.Generator(device="cpu").manual_seed(int(seed or 0) * 1_000_003 + salt)
@@ -107,11 +109,11 @@ def _connect(model, rows, seed, deterministic, salt: int = 1):
     for k, j in enumerate(joined):
         x[k, :len(j)] = j
     mu, logvar = model.encode_connection(x, lengths_to_valid(lengths))
-    C = model.decode(_latent(model, mu, logvar, seed, deterministic, salt), lengths)
+    C = model.decode(sample_latent(model, mu, logvar, seed, deterministic, salt), lengths)
     return [C[k, :int(lengths[k])] for k in range(len(joined))], pads
 
 
-def _assemble(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
+def assemble_windows(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
     """Cross-fade connection outputs C^i (P_prev + D_i + P_next frames each) into one sequence
     of sum(D_i) frames: around each boundary the two windows overlap by P_prev + P_next frames."""
     total = sum(durations)
@@ -147,18 +149,18 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     if model.cfg.method != "ems":  # a baseline of tables 1, 2 and 4 (ems.baselines)
         from .baselines import GENERATORS
 
-        feats = GENERATORS[model.cfg.method](model, texts, durations, seed, deterministic, _latent)
+        feats = GENERATORS[model.cfg.method](model, texts, durations, seed, deterministic, sample_latent)
         return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
     mu, logvar = model.encode_text(contexts)
     lengths = torch.tensor(durations, device=model.device)
-    out = model.decode(_latent(model, mu, logvar, seed, deterministic), lengths)
+    out = model.decode(sample_latent(model, mu, logvar, seed, deterministic), lengths)
     T = [out[k, :d] for k, d in enumerate(durations)]
     P = model.cfg.window
     none = T[0][:0]
     rows = [(T[i - 1][-P:] if i and P else none, T[i], T[i + 1][:P] if i + 1 < len(T) and P else none)
             for i in range(len(T))]
     C, pads = _connect(model, rows, seed, deterministic)
-    feats = _assemble([c.cpu().numpy() for c in C], pads, durations)
+    feats = assemble_windows([c.cpu().numpy() for c in C], pads, durations)
     return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
 
 
@@ -205,7 +207,7 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
     model.eval()
     mu, logvar = model.encode_text([("", text, "")])
     D = _frames(model, seconds)
-    out = model.decode(_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
+    out = model.decode(sample_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
     return _motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet)
 
 
@@ -241,7 +243,7 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     ctx = (prompts[index - 1] if index else "", prompts[index], prompts[index + 1] if index + 1 < len(prompts) else "")
     mu, logvar = model.encode_text([ctx])
     D = _frames(model, new_seconds)
-    T = model.decode(_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))[0]
+    T = model.decode(sample_latent(model, mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))[0]
     P = model.cfg.window
     old_t = torch.as_tensor(old, dtype=T.dtype, device=T.device)
     prev = old_t[max(0, a - P):a]

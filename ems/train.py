@@ -79,7 +79,7 @@ def connection_inputs(batch, text_out, cache: MotionCache | None, atom_len=None)
     return x, lengths
 
 
-def _noise_sampler(batch):
+def noise_sampler(batch):
     """Reparameterisation noise fixed per sample of the *global* batch (seeded by the step), so
     that N DDP processes draw exactly the noise one process would."""
     seed = int(batch.get("seed", 0))
@@ -97,7 +97,7 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
                    cache: MotionCache | None = None):
     """All loss terms for one batch; returns (total, terms, text-path output)."""
     dev = model.device
-    sample = _noise_sampler(batch)
+    sample = noise_sampler(batch)
     fw = feature_weights(cfg.loss.root).to(dev)
     masked_smooth_l1 = lambda p, t, v: _l1(p, t, v, fw)
     rows = batch.get("rows", list(range(batch["n_atoms"])))
@@ -190,7 +190,7 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     x, lengths = batch[key][0][:, :crop].to(dev), batch[key][1].clamp(max=crop).to(dev)
     rows = batch.get(rows_key) or list(range(len(x)))
     valid = lengths_to_valid(lengths)
-    sample = _noise_sampler(batch)
+    sample = noise_sampler(batch)
     motion = model.encode_motion(x, valid)
     zero = x.new_zeros(())
     terms = {"rec_text": zero, "rec_motion": zero, "full": zero, "rec_synthetic": zero,
@@ -248,7 +248,7 @@ class TrainingStep(torch.nn.Module):
             from .baselines import teach_losses, temos_losses
 
             losses = temos_losses if self.cfg.method == "temos" else teach_losses
-            return losses(self.model, batch, self.cfg, _noise_sampler(batch))
+            return losses(self.model, batch, self.cfg, noise_sampler(batch))
         return compute_losses(self.model, batch, self.cfg, self.prior, cache)
 
 

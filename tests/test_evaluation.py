@@ -76,12 +76,12 @@ def test_baselines_generate_the_timeline_and_refuse_local_editing(baseline_runs,
 
 def test_text_context_joins_atoms_by_averaging_only_near_boundaries(baseline_runs):
     from ems.baselines import generate_text_context
-    from ems.generate import _latent
+    from ems.generate import sample_latent
     from ems.text import prompt_heads
 
     model = EMS.from_pretrained(baseline_runs["text-context"] / "checkpoint")
     texts, durations = [t for t, _ in ACTIONS], [38, 25, 25]
-    feats = generate_text_context(model, texts, durations, 0, True, _latent)
+    feats = generate_text_context(model, texts, durations, 0, True, sample_latent)
     prompts = prompt_heads(texts)
     ctx = [("", prompts[0], prompts[1]), (prompts[0], prompts[1], prompts[2]), (prompts[1], prompts[2], "")]
     with torch.no_grad():
