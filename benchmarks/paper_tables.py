@@ -135,6 +135,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data-dir", default=str(HERE.parent.parent / "shared" / "data" / "bandai-namco"))
     ap.add_argument("--cache-dir")
     ap.add_argument("--seeds", type=int, default=3, help="seeds of the headline rows (default 3)")
+    ap.add_argument("--first-seed", type=int, default=0,
+                    help="seeds start here (default 0); a repeat with fresh seeds checks the intervals")
     ap.add_argument("--rows", nargs="*", default=list(ROWS), help="a subset of the rows")
     ap.add_argument("--readme", action="store_true", help="write the table into the README")
     args = ap.parse_args(argv)
@@ -169,7 +171,8 @@ def main(argv=None) -> int:
                "recognizer": recognizer.meta}
     real_train = None
     for row in args.rows:
-        seeds = range(args.seeds) if row in HEADLINE else range(1)
+        s0 = args.first_seed
+        seeds = range(s0, s0 + args.seeds) if row in HEADLINE else range(s0, s0 + 1)
         for seed in seeds:
             ckpt = run_row(row, seed, args.budget, args.data_dir, args.cache_dir, prior_dir)
             done = ckpt.parent / "evaluation.json"
@@ -200,8 +203,12 @@ def main(argv=None) -> int:
     results["machine"] = torch.cuda.get_device_name() if torch.cuda.is_available() else f"{os.cpu_count()} CPU cores"
     results["this_invocation_seconds"] = round(time.perf_counter() - started, 1)
     command = f"python benchmarks/paper_tables.py --budget {args.budget}"
+    if args.first_seed:
+        command += f" --first-seed {args.first_seed}"
+    results["seeds"] = [args.first_seed, args.first_seed + args.seeds - 1]
     table = markdown(results, args.budget, wall, command)
-    out = HERE / "results" / f"paper_tables_{args.budget}"
+    suffix = f"_from_seed{args.first_seed}" if args.first_seed else ""
+    out = HERE / "results" / f"paper_tables_{args.budget}{suffix}"
     atomic_write_bytes(out.with_suffix(".json"), json.dumps(results, indent=2).encode())
     atomic_write_bytes(out.with_suffix(".md"), (table + "\n").encode())
     print(table)
