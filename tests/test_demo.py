@@ -220,8 +220,9 @@ def test_regenerate_changes_only_that_row(shipped_model, fig1_result, tmp_path):
     assert "Generate first" in _message(out)
 
 
-def test_videos_callback_adds_the_mp4s(fig1_result):
-    video, fact_files, full_files = app.on_videos(fig1_result)
+def test_video_callbacks_make_the_quick_look_then_the_mp4_downloads(fig1_result):
+    video = app.on_preview(fig1_result)
+    fact_files, full_files = app.on_video_files(fig1_result)
     assert video.endswith("both.mp4") and open(video, "rb").read(12)[4:8] == b"ftyp"
     assert fact_files[-1].endswith("factorized.mp4") and full_files[-1].endswith("full.mp4")
     assert len(fact_files) == 4 and len(full_files) == 4

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ..errors import EmsError
 from ..text.describe import STYLES
-from .results import (Result, error_markdown, generate_both, regenerate_row, render_videos, status_markdown,
+from .results import (Result, error_markdown, generate_both, regenerate_row, render_video, status_markdown,
                       timeline_plot)
 from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row,
                        composed_preview, move_row, remove_row, rows_from_json, rows_from_values, timeline_json,
@@ -157,14 +157,20 @@ def on_regenerate(model, k, res, n, seed, plant, *vals):
             status_markdown(new, f"{note} (seed {edit_seed})")]
 
 
-def on_videos(res):
-    """The stick-figure video of both, and each result's mp4 added to its downloads."""
+def on_preview(res):
+    """The stick-figure video of both, side by side with the timeline (the quick look)."""
+    import gradio as gr
+
+    return gr.skip() if res is None else render_video(res, "both")
+
+
+def on_video_files(res):
+    """Each result's mp4 added to its downloads (after the quick look)."""
     import gradio as gr
 
     if res is None:
-        return [gr.skip()] * 3
-    videos = render_videos(res)
-    return [videos["both"], res.files("factorized") + [videos["factorized"]], res.files("full") + [videos["full"]]]
+        return [gr.skip()] * 2
+    return [res.files("factorized") + [render_video(res, "factorized")], res.files("full") + [render_video(res, "full")]]
 
 
 def api_generate(model, timeline: str, seed=0, deterministic=False):
@@ -265,12 +271,14 @@ def build(gr, model):
 
         # ---- generation: both 3D results first, then the videos
         results = [fact3d, full3d, fact_files, full_files, last, message]
-        videos = [video, fact_files, full_files]
+        downloads = [fact_files, full_files]
         go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values], results, api_name="generate",
-                 concurrency_id="model").then(on_videos, [last], videos, concurrency_id="model")
+                 concurrency_id="model").then(on_preview, [last], [video], concurrency_id="render") \
+            .then(on_video_files, [last], downloads, concurrency_id="render")
         for i, again in enumerate(regen):
             again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values], results,
-                        concurrency_id="model").then(on_videos, [last], videos, concurrency_id="model")
+                        concurrency_id="model").then(on_preview, [last], [video], concurrency_id="render") \
+                .then(on_video_files, [last], downloads, concurrency_id="render")
         api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
                      concurrency_id="model")
         app.load(on_refresh, rows_in, refreshed)

@@ -92,8 +92,9 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
     t1 = time.perf_counter()
     folder = work_folder(root)
     _write_files(fact, folder, "factorized")
-    for ext in ("glb", "bvh", "npz"):  # the full-description side did not change
-        shutil.copy2(previous.folder / f"full.{ext}", folder / f"full.{ext}")
+    for ext in ("glb", "bvh", "npz", "mp4"):  # the full-description side did not change
+        if (previous.folder / f"full.{ext}").is_file():
+            shutil.copy2(previous.folder / f"full.{ext}", folder / f"full.{ext}")
     result = Result(fact, previous.full, actions, previous.description, folder,
                     {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1})
     return result, _what_changed(previous.factorized, fact, k, model.transform)
@@ -124,19 +125,19 @@ def _seed(seed) -> int:
     return s
 
 
-def render_videos(result: Result, size: int = 300) -> dict[str, str]:
-    """Stick-figure mp4s: both side by side (the quick look) and one per result (downloads)."""
+CAPTIONS = {"factorized": "EMS, factorized", "full": "the whole description at once"}
+
+
+def render_video(result: Result, which: str, size: int = 300) -> str:
+    """A stick-figure mp4 of ``which``: "both" side by side (the quick look), or "factorized" /
+    "full" alone (the downloads). Made once per result folder."""
     from ..views.motions import render_motions
 
-    out = {}
-    fact_caption = "EMS, factorized"
-    full_caption = "the whole description at once"
-    out["both"] = str(render_motions([result.factorized, result.full], result.folder / "both.mp4",
-                                     captions=[fact_caption, full_caption], size=size))
-    out["factorized"] = str(render_motions([result.factorized], result.folder / "factorized.mp4",
-                                           captions=[fact_caption], size=size))
-    out["full"] = str(render_motions([result.full], result.folder / "full.mp4", captions=[full_caption], size=size))
-    return out
+    path = result.folder / f"{which}.mp4"
+    if not path.is_file():
+        names = ["factorized", "full"] if which == "both" else [which]
+        render_motions([getattr(result, n) for n in names], path, captions=[CAPTIONS[n] for n in names], size=size)
+    return str(path)
 
 
 def timeline_plot(rows: list[Row]):
