@@ -3,7 +3,7 @@
 No pretrained motion evaluator can be downloaded here, so the project trains its own: a
 one-layer bidirectional GRU over the model's per-frame features (:mod:`ems.features`, with
 the recogniser's own normalisation) that names the *content* label of a clip (``walk``,
-``wave-left-hand``, ...; 26 labels in Bandai-Namco 1 + 2). It trains on random 2-6 s crops of
+``wave-left-hand``, ...; 24 labels in this copy of Bandai-Namco 1 + 2). It trains on random 2-6 s crops of
 real train clips and reports
 its own accuracy on real test clips, the ceiling that generated motion is measured against.
 Its penultimate layer (mean-pooled GRU states through one linear layer, ``FEATURE_DIM``
