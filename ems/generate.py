@@ -55,7 +55,8 @@ def check_seconds(seconds, what: str, low: float = MIN_ACTION_SECONDS, high: flo
     if not math.isfinite(s) or s <= 0:
         raise EmsError(f"{what}: the duration must be a positive number of seconds, got {seconds!r}")
     if not low <= s <= high:
-        raise EmsError(f"{what}: {s:g} s is outside the supported range {low:g}-{high:g} s")
+        hint = "; split a longer action into several" if s > high else ""
+        raise EmsError(f"{what}: {s:g} s is outside the supported range {low:g}-{high:g} s{hint}")
     return s
 
 

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from ..errors import EmsError
 from ..text import full_description
-from .timeline import MAX_ACTION_SECONDS, Row, check_row, check_rows
+from ..generate import MAX_ACTION_SECONDS
+from .timeline import Row, check_row, check_rows
 
 @dataclass
 class Result:

@@ -5,11 +5,10 @@ one clear message; moving, adding and removing rows; the timeline JSON of ``ems 
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import asdict, dataclass
 
 from ..errors import EmsError
-from ..generate import MAX_ACTION_SECONDS, MAX_FULL_SECONDS, MAX_TEXT_CHARS, MIN_ACTION_SECONDS
+from ..generate import MAX_FULL_SECONDS, check_seconds, check_text
 from ..text.describe import compose
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
@@ -67,24 +66,13 @@ def values_from_rows(rows: list[Row]) -> list:
 
 def check_row(k: int, row: Row) -> tuple[str, float]:
     """(composed text, seconds) of row ``k`` (1-based in messages), or one clear EmsError."""
-    text = " ".join(str(row.text or "").split())
-    if not text:
-        raise EmsError(f"Row {k}: the action text is empty. Type what the person does, e.g. 'walks forward'.")
-    if len(text) > MAX_TEXT_CHARS:
-        raise EmsError(f"Row {k}: the text is {len(text)} characters long; keep it under {MAX_TEXT_CHARS}.")
+    what = f"Row {k}"
+    text = check_text(row.text if row.text is not None else "", what)
     bad = sorted({c for c in text if not (c.isascii() and c.isprintable())})
     if bad:
         raise EmsError(f"Row {k}: the text has characters the model was not trained on ({' '.join(bad)}); "
                        "describe the motion in plain English.")
-    try:
-        seconds = float(row.seconds)
-    except (TypeError, ValueError):
-        raise EmsError(f"Row {k}: the duration must be a number of seconds, got {row.seconds!r}.") from None
-    if not math.isfinite(seconds) or seconds <= 0:
-        raise EmsError(f"Row {k}: the duration must be a positive number of seconds, got {row.seconds!r}.")
-    if not MIN_ACTION_SECONDS <= seconds <= MAX_ACTION_SECONDS:
-        raise EmsError(f"Row {k}: {seconds:g} s is outside {MIN_ACTION_SECONDS:g}-{MAX_ACTION_SECONDS:g} s, "
-                       "the range of the training clips; split a long action into several rows.")
+    seconds = check_seconds(row.seconds, what)
     try:
         composed = Row(text, seconds, row.side, row.speed, row.style).composed()
     except EmsError as e:

@@ -103,8 +103,9 @@ def pelvis_height(rest: np.ndarray) -> float:
     return float(rest[0, 1] - rest[[joint("left_foot"), joint("right_foot")], 1].min())
 
 
+@functools.lru_cache(maxsize=8)
 def mannequin(skeleton) -> Body:
-    """The capsule mannequin on ``skeleton``'s bones."""
+    """The capsule mannequin on ``skeleton``'s bones (built once per skeleton)."""
     rest = skeleton.rest_joints()
     pos, nrm, col, jnt, tri = _capsule_parts(rest, skeleton.parents, skeleton.names)
     joints4 = np.zeros((len(pos), 4), np.uint16)

@@ -142,7 +142,7 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     gltf = {"asset": {"version": "2.0", "generator": "ems"}, "scene": 0}
     segs = list(motion.segments)
     if labels and 0 < len(segs) <= MAX_LABELS:
-        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, times)
+        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, t_in)
     gltf |= {"scenes": [{"nodes": scene}], "nodes": nodes, "meshes": meshes, "materials": materials,
              "skins": skins, "animations": [{"name": motion.name or "motion", "samplers": samplers,
                                              "channels": channels}],
@@ -150,7 +150,7 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     return _pack(gltf, bytes(b.blob))
 
 
-def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, times):
+def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, t_in):
     """A label above the body per atomic action, visible during its segment only."""
     n = len(segs)
     image = b.view(_label_atlas([s.text for s in segs]))
@@ -167,7 +167,7 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, se
     nodes.append({"name": "labels", "children": []})
     scene.append(follow)
     track = np.c_[root[:, 0], np.full(len(root), 1.95, np.float32), root[:, 2]].astype(np.float32)
-    samplers.append({"input": b.accessor(times, "SCALAR", bounds=True), "output": b.accessor(track, "VEC3"),
+    samplers.append({"input": t_in, "output": b.accessor(track, "VEC3"),
                      "interpolation": "LINEAR"})
     channels.append({"sampler": len(samplers) - 1, "target": {"node": follow, "path": "translation"}})
     starts = np.float32([max(0.0, s.start) for s in segs])
