@@ -2,12 +2,16 @@
 
     python benchmarks/model_quality.py --checkpoint checkpoints_stub/ems-small --data-dir ../shared/data/bandai-namco
 
-writes benchmarks/results/model_quality.json (and, with --card, the numbers into the model card).
+writes benchmarks/results/model_quality.json and, beside it, fidelity.png (wrist and foot traces,
+generated against real); ``--checkpoint-picture`` also puts the picture into the checkpoint folder
+as fidelity.png, where the model card shows it (benchmarks/write_model_card.py). A quick smoke
+run: ``--seeds 2 --sequences 2 --long-sequences 1 --out /tmp/q/model_quality.json``.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import time
 from pathlib import Path
 
@@ -15,8 +19,44 @@ import torch
 
 from ems.data.bandai import BandaiNamco
 from ems.data.sequences import SequenceBuilder
-from ems.evaluate import control_checks, fidelity, sequence_errors
+from ems.evaluate import autoencoder_fidelity, control_checks, fidelity, real_fidelity_clips, sequence_errors
 from ems.model.ems import EMS
+from ems.motion import Motion
+from ems.skeleton import joint
+from ems.text.describe import describe
+from ems.views.traces import TracePanel, plot_traces
+
+
+def real_examples(dataset, prepared, content: str, count: int) -> list[Motion]:
+    """``count`` real test clips of a label, the "normal" style first (the canonical text's style)."""
+    normal = [n for n in dataset.names(split="test", content=content) if dataset.clips[n].style == "normal"]
+    others = [n for n in dataset.names(split="test", content=content) if n not in normal]
+    return [prepared.motion(n) for n in (normal + others)[:count]]
+
+
+SECONDS = 5.0  # of every generated motion and real clip in the fidelity measures (the issue's "5 s waves")
+PICTURE_SEEDS, PICTURE_CLIPS = 3, 3  # generated and real motions in the picture
+
+
+def fidelity_picture(model, dataset, prepared, path, name: str, seeds: int = PICTURE_SEEDS,
+                     clips: int = PICTURE_CLIPS, seconds: float = SECONDS) -> Path:
+    """The model card's picture: over ``seconds``, the waving left wrist's side-to-side position
+    (body frame) for "a person waves with the left hand", and each foot's (toe's) height for
+    "a person walks forward"; ``seeds`` generated motions (sampled z, as generated) against
+    ``clips`` real test clips of the same labels."""
+    frames = int(round(seconds * model.transform.fps))
+    gen = lambda label: [model.generate([(describe(label), seconds)], seed=k) for k in range(seeds)]
+    real = lambda label: [m.crop(0, frames) for m in real_examples(dataset, prepared, label, clips)]
+    waves, real_waves = gen("wave-left-hand"), real("wave-left-hand")
+    walks, real_walks = gen("walk"), real("walk")
+    wrist, feet = joint("left_wrist"), {"left": joint("left_foot"), "right": joint("right_foot")}
+    panels = [TracePanel('"waves with the left hand": left wrist, side to side', "body-frame x (m)",
+                         [m.local_joints[:, wrist, 0] for m in waves], [m.local_joints[:, wrist, 0] for m in real_waves])]
+    panels += [TracePanel(f'"walks forward": {side} foot (toe) height', "height (m)",
+                          [m.joints[:, j, 1] for m in walks], [m.joints[:, j, 1] for m in real_walks])
+               for side, j in feet.items()]
+    return plot_traces(panels, path, model.transform.fps,
+                       title=f"{name}: generated (seeds 0-{seeds - 1}, as generated) against real test clips")
 
 
 def main() -> None:
@@ -24,24 +64,38 @@ def main() -> None:
     ap.add_argument("--checkpoint", required=True)
     ap.add_argument("--data-dir")
     ap.add_argument("--sequences", type=int, default=50)
+    ap.add_argument("--long-sequences", type=int, help="long sequences (default: max(5, sequences / 5))")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "model_quality.json"))
+    ap.add_argument("--checkpoint-picture", action="store_true",
+                    help="also write the picture into the checkpoint folder as fidelity.png (for the model card)")
     args = ap.parse_args()
     torch.manual_seed(0)
     model = EMS.from_pretrained(args.checkpoint)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     prepared.transform = model.transform
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
     t = time.perf_counter()
+    long = args.long_sequences or max(5, args.sequences // 5)
     result = {"checkpoint": str(args.checkpoint), "seeds": args.seeds}
     result["test"] = sequence_errors(model, SequenceBuilder(ds, prepared, "test"), args.sequences)
-    result["long"] = sequence_errors(model, SequenceBuilder(ds, prepared, "long"), max(5, args.sequences // 5))
+    result["long"] = sequence_errors(model, SequenceBuilder(ds, prepared, "long"), long)
     result["controls"] = control_checks(model, args.seeds)
-    result["fidelity"] = fidelity(model, ds, prepared, args.seeds)  # as generated (feet planted, ems.contact)
-    result["fidelity_raw"] = fidelity(model, ds, prepared, args.seeds, plant_feet=False)  # the decoder's own output
+    # as generated (feet planted, ems.contact) and the decoder's own output
+    result["fidelity"] = fidelity(model, ds, prepared, args.seeds, seconds=SECONDS)
+    result["fidelity_raw"] = fidelity(model, ds, prepared, args.seeds, plant_feet=False, seconds=SECONDS)
+    result["fidelity_seconds"] = SECONDS
+    result["fidelity_real_clips"] = {g: len(c) for g, c in real_fidelity_clips(ds, prepared, SECONDS).items()}
+    result["autoencoder"] = autoencoder_fidelity(model, ds, prepared, SECONDS)  # M_enc -> M_dec at z = mu, raw
+    picture = fidelity_picture(model, ds, prepared, out.parent / "fidelity.png", Path(args.checkpoint).name,
+                               PICTURE_SEEDS, PICTURE_CLIPS)
+    result["picture"] = {"path": str(picture), "seeds": PICTURE_SEEDS, "clips": PICTURE_CLIPS}
+    if args.checkpoint_picture:
+        shutil.copyfile(picture, Path(args.checkpoint) / "fidelity.png")
     result["seconds"] = round(time.perf_counter() - t, 1)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=2))
+    out.write_text(json.dumps(result, indent=2))
     print(json.dumps(result, indent=2))
 
 

@@ -1,7 +1,10 @@
 """Write a checkpoint's model card (README.md) from the measured results, never by hand.
 
     python benchmarks/write_model_card.py --checkpoint checkpoints_stub/ems-small \
-        --quality benchmarks/results/model_quality.json --speed benchmarks/results/generation_speed.json
+        --quality benchmarks/results/model_quality.json --speed benchmarks/results/generation_speed.json \
+        --capture benchmarks/results/capture_test.json
+
+Run ``benchmarks/model_quality.py --checkpoint-picture`` first so that the card shows ``fidelity.png``.
 """
 from __future__ import annotations
 
@@ -12,17 +15,82 @@ from pathlib import Path
 from ems.io import atomic_write_bytes
 
 
-#: issue #3's fidelity bar: (lowest, highest) ratio generated / real, by the measure's name ending
-FIDELITY_BOUNDS = {"foot_swing_m": (0.8, None), "foot_skating_m_s": (None, 1.5), "speed_m_s": (0.8, 1.2),
-                   "oscillation_m": (0.8, None)}
+#: the fidelity issue's bars, by the measure's name ending: (lowest, highest) ratio generated / real, and
+#: whether the raw decoder output (no foot cleanup) must meet it too
+FIDELITY_BOUNDS = {"foot_swing_m": (0.8, 1.25, True), "height_range_m": (0.8, 1.25, True),
+                   "speed_m_s": (0.8, 1.25, True), "oscillation_m": (0.8, 1.25, True),
+                   "wrist_distance_m": (0.8, 1.25, True), "foot_skating_m_s": (None, 1.5, False)}
+#: bars on the generated value itself (not a ratio): "walks forward" keeps its facing within 10 degrees
+FIDELITY_LIMITS = {"facing_drift_deg": 10.0}
+#: the motion autoencoder (M_enc -> M_dec at z = mu) must reach 0.8 x real on waves and strides
+AUTOENCODER_BOUND = (0.8, ("oscillation_m", "wrist_distance_m", "foot_swing_m", "height_range_m", "speed_m_s"))
 
 
 def _goal(lo, hi) -> str:
     return f"{lo}–{hi}" if lo and hi else (f"≥ {lo}" if lo else f"≤ {hi}")
 
 
+def _outside(ratio, lo, hi) -> bool:
+    return ratio is not None and bool((lo and ratio < lo) or (hi and ratio > hi))
+
+
+def fidelity_rows(f: dict, raw: dict) -> tuple[list[str], list[str]]:
+    """The fidelity table's rows (as generated, raw, real, ratios, goal) and the goals missed."""
+    rows, missed = [], []
+    for key, v in f.items():
+        r = raw.get(key, {})
+        bound = next((b for end, b in FIDELITY_BOUNDS.items() if key.endswith(end)), None)
+        limit = next((x for end, x in FIDELITY_LIMITS.items() if key.endswith(end)), None)
+        goal = (_goal(*bound[:2]) + ("" if bound[2] else " (as generated)")) if bound else \
+            (f"≤ {limit:g}° (value)" if limit is not None else "")
+        if bound and (_outside(v["ratio"], *bound[:2]) or (bound[2] and _outside(r.get("ratio"), *bound[:2]))):
+            missed.append(key.replace("_", " "))
+        if limit is not None and max(v["generated"], r.get("generated", 0.0)) > limit:
+            missed.append(key.replace("_", " "))
+        rows.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {fmt(r.get('generated'))} | {v['real']:.3f} | "
+                    f"{fmt(v['ratio'], 2)} | {fmt(r.get('ratio'), 2)} | {goal} |")
+    return rows, missed
+
+
+def autoencoder_rows(a: dict) -> tuple[list[str], list[str]]:
+    """The autoencoder table's rows (decoded, real, ratio, goal) and the goals missed."""
+    lo, ends = AUTOENCODER_BOUND
+    rows, missed = [], []
+    for key, v in a.items():
+        bound = any(key.endswith(e) for e in ends)
+        if bound and _outside(v["ratio"], lo, None):
+            missed.append(key.replace("_", " "))
+        rows.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {v['real']:.3f} | {fmt(v['ratio'], 2)} | "
+                    f"{'≥ ' + str(lo) if bound else ''} |")
+    return rows, missed
+
+
 def fmt(x, digits=3):
     return "—" if x is None else f"{x:.{digits}f}"
+
+
+def capture_lines(cap: dict) -> list[str]:
+    """The capture test's section: per-label accuracy of the generated-vs-real classifier, and its control."""
+    goal = cap["goal_accuracy"]
+    lines = ["", f"Passes for capture (`python benchmarks/capture_test.py`, {cap['seeds']} seeds): a standardised "
+             f"logistic regression on per-joint speed and acceleration statistics of {cap['window_seconds']:g} s "
+             f"windows tells generated from real test windows of the same label (stratified k-fold cross-validated, "
+             f"k = {cap['folds']} or the windows per side if fewer; equal windows per side, {cap['repeats']} fresh "
+             "subsamples; chance 50 %).", "",
+             "| label | windows per side | accuracy | goal |", "|---|---|---|---|"]
+    for label, r in cap["labels"].items():
+        ok = "met" if r["accuracy"] <= goal else "NOT met"
+        lines.append(f"| {label} | {r['windows_per_side']} | {100 * r['accuracy']:.0f} % ({ok}) | ≤ {100 * goal:.0f} % |")
+    o, ctl = cap["overall"], cap["real_vs_real"]["overall"]
+    lines += [f"| **all** | {o['windows'] // 2} | {100 * o['accuracy']:.0f} % | ≤ {100 * goal:.0f} % |", "",
+              f"Control, real test against real val windows of the same labels: {100 * ctl['accuracy']:.0f} % "
+              f"({ctl['windows']} windows)."]
+    return lines
+
+
+def _clip_counts(q: dict) -> str:
+    counts = q.get("fidelity_real_clips")
+    return ", ".join(f"{n} {g.replace('_', ' ')}" for g, n in counts.items()) + " clips" if counts else "all of them"
 
 
 def main() -> None:
@@ -30,6 +98,7 @@ def main() -> None:
     ap.add_argument("--checkpoint", required=True)
     ap.add_argument("--quality", required=True)
     ap.add_argument("--speed")
+    ap.add_argument("--capture", help="benchmarks/capture_test.py's result (generated vs real classifier)")
     ap.add_argument("--command", default="ems train --config small --data-dir ../shared/data/bandai-namco --out runs/small")
     ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
     ap.add_argument("--note", action="append", default=[], help="a line added under Training (e.g. about the run)")
@@ -38,7 +107,7 @@ def main() -> None:
     meta = json.loads((ck / "config.json").read_text())
     q = json.loads(Path(args.quality).read_text())
     cfg, tr = meta["config"], meta.get("training", {})
-    c, f = q["controls"], q["fidelity"]
+    c = q["controls"]
     lines = [
         f"# EMS `{cfg['name']}` — model card", "",
         "Text-to-motion model of *Elaborative Motion Synthesis* (Qian et al., ICCV 2023), trained by this",
@@ -91,19 +160,34 @@ def main() -> None:
     s = c["speeds_m_s"]
     lines += ["", f"Mean speeds: walks {s['walks']:.2f} m/s, quickly {s['quickly']:.2f}, slowly {s['slowly']:.2f}, "
               f"runs {s['runs']:.2f}; turn left {c['turn_left_degrees']:+.0f}°, turn right {c['turn_right_degrees']:+.0f}°.",
-              "", "Fidelity against real test clips of the same label (ratio = generated / real). *As generated*: what",
+              "", f"Fidelity: {q['seeds']} generated motions of each label's canonical text (sampled z, "
+              f"{q.get('fidelity_seconds', 5.0):g} s each) against the first {q.get('fidelity_seconds', 5.0):g} s of the "
+              f"real test clips of the label ({_clip_counts(q)}); ratio = generated / real, of means over motions (of "
+              "medians for the facing drift). *As generated*: what",
               "`generate` returns, with planted feet pinned by the foot contact cleanup (`ems.contact`, on by default);",
-              "*raw*: the decoder's own output (`plant_feet=False`, `--no-plant-feet`).", "",
-              "| measure | generated | raw | real | ratio | raw ratio | target |", "|---|---|---|---|---|---|---|"]
-    raw = q.get("fidelity_raw", {})
-    for key, v in f.items():
-        goal = next((_goal(*b) for k, b in FIDELITY_BOUNDS.items() if key.endswith(k)), "")
-        r = raw.get(key, {})
-        lines.append(f"| {key.replace('_', ' ')} | {v['generated']:.3f} | {fmt(r.get('generated'))} | {v['real']:.3f} | "
-                     f"{fmt(v['ratio'], 2)} | {fmt(r.get('ratio'), 2)} | {goal} |")
-    missed = [k.replace("_", " ") for k, v in f.items() for end, (lo, hi) in FIDELITY_BOUNDS.items() if k.endswith(end)
-              and v["ratio"] is not None and ((lo and v["ratio"] < lo) or (hi and v["ratio"] > hi))]
-    lines += ["", "Fidelity targets not met (as generated): " + (", ".join(missed) if missed else "none") + "."]
+              "*raw*: the decoder's own output (`plant_feet=False`, `--no-plant-feet`). The measures (`ems.metrics`):",
+              "*oscillation*, the std of the wrist's body-frame position about its 1 s moving average, summed over axes;",
+              "*wrist distance*, the mean distance of the wrist from its own 1 s moving average (global positions);",
+              "*foot swing*, the std of the ankles' forward-backward position in the body frame; *foot / ankle height",
+              "range*, the 95th minus the 5th percentile of the toes' / ankles' height; *speed*, the pelvis's ground",
+              "speed; *foot skating*, the ground speed of the lower toe; *facing drift*, the absolute change of facing",
+              "between the first and the last second.", "",
+              "| measure | generated | raw | real | ratio | raw ratio | goal |", "|---|---|---|---|---|---|---|"]
+    rows, missed = fidelity_rows(q["fidelity"], q.get("fidelity_raw", {}))
+    lines += rows + ["", "Fidelity goals not met: " + (", ".join(missed) if missed else "none") + "."]
+    if (ck / "fidelity.png").is_file():
+        pic = q.get("picture", {})
+        lines += ["", f"Wrist and foot traces (`fidelity.png`): generated in orange (seeds 0-{pic.get('seeds', 3) - 1}, "
+                  f"as generated) against {pic.get('clips', 3)} real test clips in teal.", "",
+                  "![fidelity: wrist and foot traces, generated against real](fidelity.png)"]
+    if "autoencoder" in q:
+        rows, missed = autoencoder_rows(q["autoencoder"])
+        lines += ["", "The motion autoencoder's own reach, independent of text: the same real test clips encoded by "
+                  "M_enc and decoded by M_dec at z = mu (raw decoder output), against the clips themselves.", "",
+                  "| measure | decoded | real | ratio | goal |", "|---|---|---|---|---|", *rows,
+                  "", "Autoencoder goals not met: " + (", ".join(missed) if missed else "none") + "."]
+    if args.capture:
+        lines += capture_lines(json.loads(Path(args.capture).read_text()))
     if args.speed:
         sp = json.loads(Path(args.speed).read_text())
         lines += ["", f"## Speed (2 CPU cores, `python benchmarks/generation_speed.py --checkpoint {ck}`)", "",

@@ -4,8 +4,9 @@
   joints swapped, and "left" <-> "right" swapped in its texts. A mirrored left-hand wave is a
   right-hand wave (``benchmarks/mirror_check.py`` measures it on the real clips).
 * :func:`change_speed`: the motion played ``ratio`` times faster (``ratio > 1``: fewer frames
-  for the same content) and resampled to its frame rate; "quickly"/"fast" or "slowly" is added
-  to its texts by the direction of the change. The paper draws the ratio from [0.3, 3].
+  for the same content) and resampled to its frame rate; a fast or a slow word
+  (``ems.text.describe.FAST_WORDS`` / ``SLOW_WORDS``) is added to its texts by the direction
+  of the change. The paper draws the ratio from [0.3, 3].
 """
 from __future__ import annotations
 

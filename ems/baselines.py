@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from scipy.ndimage import uniform_filter1d
 
-from .losses import embedding_loss, feature_weights, kl_between, kl_to_standard_normal, latent_match, masked_smooth_l1
+from .losses import embedding_loss, kl_between, kl_to_standard_normal, latent_match, path_l1
 from .model.layers import lengths_to_valid
 from .text import full_description, prompt_heads
 
@@ -34,7 +34,7 @@ from .text import full_description, prompt_heads
 def temos_losses(model, batch, cfg, sample):
     """TEMOS-like: text and motion paths on whole sequences with their full description."""
     dev = model.device
-    fw = feature_weights(cfg.loss.root).to(dev)
+    l1 = path_l1(cfg.loss, model.transform, dev)
     fx, flen = (t.to(dev) for t in batch["full"])
     fvalid = lengths_to_valid(flen)
     rows = batch.get("full_rows", list(range(len(fx))))
@@ -42,7 +42,7 @@ def temos_losses(model, batch, cfg, sample):
     out = model.decode(torch.cat([sample(text, 5, rows), sample(motion, 6, rows)]), torch.cat([flen, flen]))
     B = len(fx)
     zero = fx.new_zeros(())
-    terms = {"rec_text": masked_smooth_l1(out[:B], fx, fvalid, fw), "rec_motion": masked_smooth_l1(out[B:], fx, fvalid, fw),
+    terms = {"rec_text": l1(out[:B], fx, fvalid), "rec_motion": l1(out[B:], fx, fvalid),
              "full": zero, "rec_synthetic": zero, "rec_connection": zero, "emb": embedding_loss(text, motion),
              "nat": zero, "con": zero, "match": latent_match(motion, text)}
     w = cfg.loss
@@ -68,7 +68,7 @@ def past_frames(batch, P: int):
 def teach_losses(model, batch, cfg, sample):
     """TEACH-like: text path conditioned on (W_{i-1}, W_i) and the previous action's last P frames."""
     dev = model.device
-    fw = feature_weights(cfg.loss.root).to(dev)
+    l1 = path_l1(cfg.loss, model.transform, dev)
     rows = batch.get("rows", list(range(batch["n_atoms"])))
     x, lengths = (t.to(dev) for t in batch["atoms"])
     valid = lengths_to_valid(lengths)
@@ -79,7 +79,7 @@ def teach_losses(model, batch, cfg, sample):
     out = model.decode(torch.cat([sample(text, 0, rows), sample(motion, 1, rows)]), torch.cat([lengths, lengths]))
     B = len(x)
     zero = x.new_zeros(())
-    terms = {"rec_text": masked_smooth_l1(out[:B], x, valid, fw), "rec_motion": masked_smooth_l1(out[B:], x, valid, fw),
+    terms = {"rec_text": l1(out[:B], x, valid), "rec_motion": l1(out[B:], x, valid),
              "full": zero, "rec_synthetic": zero, "rec_connection": zero,
              "emb": kl_to_standard_normal(*text) + kl_to_standard_normal(*motion) + kl_between(*text, *motion),
              "nat": zero, "con": zero, "match": latent_match(motion, text)}

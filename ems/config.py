@@ -46,6 +46,9 @@ class LossWeights:
     rec_synthetic: float = 1.0
     rec_connection: float = 1.0
     root: float = 1.0  # weight of the 4 root features in l_1 (1 = the paper's plain mean); see losses.feature_weights
+    velocity: float = 0.0  # l_1 also on frame-to-frame feature differences (0 = the paper); see losses.motion_l1
+    joints: float = 0.0  # l_1 also on body-frame joint positions and their differences (0 = the paper)
+    energy: float = 0.0  # l_1 also on each joint's mean speed and acceleration, phase-free (0 = the paper)
     match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 
 
@@ -58,6 +61,8 @@ class EMSConfig:
     ffn: int = 1024
     dropout: float = 0.1
     latent: int = 256
+    decoder_tokens: int = 1  # z as K memory tokens of M_dec (1 = TEMOS's single token); see layers.MotionDecoder
+    decoder_oscillators: int = 0  # N z-scaled sine/cosine pairs of time (0.25-4 Hz) in M_dec's queries (0 = the paper)
     text_encoder: str = "all-MiniLM-L6-v2"  # or any Hugging Face encoder, e.g. distilbert-base-uncased
     max_text_tokens: int = 128  # per text: atomic texts use ~15, full descriptions need the room
     text_context: str = "segments"  # "segments": W_{i-1}, W_i, W_{i+1} tagged; "join": one string; "none"
@@ -89,6 +94,7 @@ class EMSConfig:
     autoencoder_steps: int = 0  # the first N steps train only the motion autoencoder (M_enc, M_con, M_dec)
     autoencoder_crop_seconds: float = 6.0  # ... on the first seconds of each atom (cheaper steps)
     autoencoder_lr: float = 0.0  # its peak learning rate (0: lr)
+    autoencoder_random_crop: bool = False  # ... cropped at a random start instead (see train.crop_atoms)
     text_steps: int = 0  # the last N steps train only T_enc, by loss.match (see train.text_match_losses)
     text_lr: float = 0.0  # their peak learning rate (0: lr)
     warmup_steps: int = 500
@@ -143,7 +149,8 @@ PRESETS = {
                   lr=4e-4, steps=5300, autoencoder_steps=2500, autoencoder_lr=1e-3, text_steps=1500, text_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
-                  loss=dict(root=5.0, match=0.01, rec_text=0.0)),
+                  decoder_oscillators=16, autoencoder_random_crop=True,
+                  loss=dict(root=5.0, match=0.01, rec_text=0.0, velocity=1.0, joints=1.0, energy=2.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
                  steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),

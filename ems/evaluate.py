@@ -7,19 +7,24 @@
   the named hand rises more than the other; "quickly" / "runs" covers more ground per second
   than "slowly" / "walks"; "walks backward" moves against the initial facing; "turns left /
   right" turns that way.
-* :func:`fidelity`: generated motion against real test clips of the same label: foot swing,
-  hand-wave oscillation, foot skating and speed (the gliding-feet and frozen-wave failures a
+* :func:`fidelity`: generated motion against real test clips of the same label: foot swing and
+  height range, hand-wave oscillation and distance from its moving average, foot skating, speed
+  and the facing drift of "walks forward" (the gliding-feet and frozen-wave failures a
   regression-style VAE falls into, LESSONS.md).
+* :func:`autoencoder_fidelity`: the same measures for real test clips passed through the motion
+  autoencoder alone (M_enc -> M_dec at z = mu): how much of the real motion the decoder can reach.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .metrics import (ape_ave, displacement_along_facing, foot_skating, foot_swing, heading_change,
-                      planar_speed, wave_oscillation)
+from .metrics import (ape_ave, displacement_along_facing, facing_drift, foot_height_range, foot_skating, foot_swing,
+                      heading_change, planar_speed, wave_oscillation, wrist_wave_distance)
 from .skeleton import joint
+from .text.describe import describe
 
 LW, RW = joint("left_wrist"), joint("right_wrist")
+ANKLES = ("left_ankle", "right_ankle")
 
 
 def sequence_errors(model, builder, count: int = 50) -> dict:
@@ -75,28 +80,95 @@ def _real(dataset, prepared, content: str, style: str | None = None, split: str 
     return [prepared.motion(n).joints for n in names]
 
 
-def fidelity(model, dataset, prepared, seeds: int = 20, plant_feet: bool = True) -> dict:
-    """Generated versus real (test split, model frame rate) for walking, running and waving;
-    ``plant_feet=False`` measures the decoder's raw output (no :mod:`ems.contact` cleanup)."""
-    fps = model.transform.fps
-    gen = lambda text, s: [model.generate([(text, s)], seed=k, plant_feet=plant_feet).joints for k in range(seeds)]
-    out = {}
-    for label, text, content in (("walk", "a person walks forward", "walk"),
-                                 ("run", "a person runs forward", "run")):
-        g, r = gen(text, 6.0), _real(dataset, prepared, content)
-        for name, f in (("foot_swing_m", lambda j: foot_swing(j, fps)), ("foot_skating_m_s", lambda j: foot_skating(j, fps)),
-                        ("speed_m_s", lambda j: planar_speed(j, fps))):
-            out[f"{label}_{name}"] = {"generated": float(np.mean([f(j) for j in g])),
-                                      "real": float(np.mean([f(j) for j in r]))}
-    for side in ("left", "right"):
-        g = gen(f"a person waves with the {side} hand", 6.0)
-        r = _real(dataset, prepared, f"wave-{side}-hand")
-        w = f"{side}_wrist"
-        out[f"wave_{side}_oscillation_m"] = {"generated": float(np.mean([wave_oscillation(j, w, fps) for j in g])),
-                                            "real": float(np.mean([wave_oscillation(j, w, fps) for j in r]))}
-    for k, v in out.items():
-        v["ratio"] = v["generated"] / v["real"] if v["real"] else None
+#: fidelity groups: key prefix -> the content label of the real clips (and of the canonical text)
+FIDELITY_GROUPS = {"walk": "walk", "run": "run", "wave_left": "wave-left-hand", "wave_right": "wave-right-hand"}
+#: measures summarised by the median over motions (the others by the mean): one curving walk in
+#: ten should not hide that the others hold their course
+MEDIAN_MEASURES = ("facing_drift_deg",)
+
+
+def fidelity_measures(group: str, fps: float) -> dict:
+    """The measures of one fidelity group, name -> f(joints): for waves the hand's oscillation in
+    the body frame (:func:`wave_oscillation`) and as the issue measures it (:func:`wrist_wave_distance`);
+    for walks and runs the feet's forward-backward swing (:func:`foot_swing`), the toes' and ankles'
+    height range (:func:`foot_height_range`), foot skating and ground speed; for walks also the
+    drift of their facing (:func:`facing_drift`)."""
+    if group.startswith("wave_"):
+        wrist = f"{group.split('_')[1]}_wrist"
+        return {"oscillation_m": lambda j: wave_oscillation(j, wrist, fps),
+                "wrist_distance_m": lambda j: wrist_wave_distance(j, wrist, fps)}
+    out = {"foot_swing_m": lambda j: foot_swing(j, fps),
+           "foot_height_range_m": foot_height_range,
+           "ankle_height_range_m": lambda j: foot_height_range(j, ANKLES),
+           "foot_skating_m_s": lambda j: foot_skating(j, fps),
+           "speed_m_s": lambda j: planar_speed(j, fps)}
+    if group == "walk":
+        out["facing_drift_deg"] = lambda j: facing_drift(j, fps)
     return out
+
+
+def compare_to_real(generated: dict, real: dict, fps: float) -> dict:
+    """``{group: [joints, ...]}`` of generated and of real motions -> ``{group_measure: {generated,
+    real, ratio}}``: each side's mean over its motions (median for :data:`MEDIAN_MEASURES`) and
+    generated / real."""
+    out = {}
+    for group, motions in generated.items():
+        for name, f in fidelity_measures(group, fps).items():
+            summary = np.median if name in MEDIAN_MEASURES else np.mean
+            g, r = (float(summary([f(j) for j in side])) for side in (motions, real[group]))
+            out[f"{group}_{name}"] = {"generated": g, "real": r, "ratio": g / r if r else None}
+    return out
+
+
+def real_fidelity_clips(dataset, prepared, seconds: float = 5.0) -> dict:
+    """``{group: [joints, ...]}``: the first ``seconds`` of every real test clip of each group's label."""
+    frames = int(round(seconds * prepared.fps))
+    return {g: [j[:frames] for j in _real(dataset, prepared, label)] for g, label in FIDELITY_GROUPS.items()}
+
+
+def generated_fidelity_motions(model, seeds: int = 20, seconds: float = 5.0, plant_feet: bool = True) -> dict:
+    """``{group: [joints, ...]}``: ``seconds`` of each group's canonical text (:func:`describe`:
+    "a person walks forward", "a person waves with the left hand", ...), seeds 0 .. seeds - 1."""
+    return {g: [model.generate([(describe(label), seconds)], seed=k, plant_feet=plant_feet).joints
+                for k in range(seeds)] for g, label in FIDELITY_GROUPS.items()}
+
+
+def fidelity(model, dataset, prepared, seeds: int = 20, plant_feet: bool = True, seconds: float = 5.0) -> dict:
+    """Generated (sampled z, ``seeds`` seeds, ``seconds`` each) versus the first ``seconds`` of the
+    real test clips of the same label, all styles (model frame rate), for walking, running and waving with
+    either hand (:func:`fidelity_measures`); ``plant_feet=False`` measures the decoder's raw
+    output (no :mod:`ems.contact` cleanup)."""
+    return compare_to_real(generated_fidelity_motions(model, seeds, seconds, plant_feet),
+                           real_fidelity_clips(dataset, prepared, seconds), model.transform.fps)
+
+
+def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.ndarray:
+    """The motion autoencoder on one real clip: raw features (F, 136) -> M_enc -> M_dec at z = mu
+    (no text) -> joints (F, 22, 3). Frame 0's root motion is frame 1's, as for training atoms
+    (:mod:`ems.data.atoms`); ``plant_feet`` as :meth:`EMS.generate`."""
+    import torch
+
+    from .generate import _motion
+
+    raw = np.array(features, dtype=np.float64)
+    raw[0, 1:4] = raw[min(1, len(raw) - 1), 1:4]
+    x = torch.as_tensor(model.transform.normalize(raw), dtype=torch.float32, device=model.device)[None]
+    model.eval()
+    with torch.no_grad():
+        mu, _ = model.encode_motion(x, torch.ones(1, len(raw), dtype=torch.bool, device=model.device))
+        out = model.decode(mu, torch.tensor([len(raw)], device=model.device))[0].cpu().numpy()
+    return _motion(model, out, ["reconstruction"], [len(raw)], None, True, plant_feet).joints
+
+
+def autoencoder_fidelity(model, dataset, prepared, seconds: float = 5.0, plant_feet: bool = False) -> dict:
+    """The decoder's own reach, independent of text: the first ``seconds`` of every real test clip of
+    each fidelity group's label, encoded by M_enc and decoded at z = mu, against the same real
+    clips, measure by measure as :func:`fidelity` (raw decoder output unless ``plant_feet``)."""
+    frames = int(round(seconds * prepared.fps))
+    names = {g: dataset.names(split="test", content=label) for g, label in FIDELITY_GROUPS.items()}
+    decoded = {g: [reconstruct(model, prepared.clip_features(n)[:frames], plant_feet) for n in ns]
+               for g, ns in names.items()}
+    return compare_to_real(decoded, real_fidelity_clips(dataset, prepared, seconds), model.transform.fps)
 
 
 # ----------------------------------------------------------------------------- the paper's tables (issue 4)

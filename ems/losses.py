@@ -29,6 +29,81 @@ def feature_weights(root: float, size: int = 136) -> torch.Tensor:
     return w
 
 
+def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
+              feature_weights: torch.Tensor | None = None, velocity: float = 0.0, joints: float = 0.0,
+              energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
+    """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
+    ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
+    :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
+    :func:`energy_l1` (how fast each joint moves, whatever the phase); the last two need the
+    features' normalisation ``stats`` (mean, std). Not in the paper: a regression loss on
+    features alone lets a decoder trade a hand's 2 Hz swing or a stride's lift for a smooth
+    average at little cost (a wave is a few degrees of three joints' rotations, and a swing
+    half a cycle off costs more than no swing at all); differences and joint positions weigh
+    that motion, and the energy term rewards a swing of the right size even when its phase
+    is not the ground truth's (the model card has the measurements)."""
+    loss = masked_smooth_l1(prediction, target, valid, feature_weights)
+    if velocity:
+        pair = valid[:, 1:] & valid[:, :-1]
+        loss = loss + velocity * masked_smooth_l1(prediction[:, 1:] - prediction[:, :-1],
+                                                  target[:, 1:] - target[:, :-1], pair, feature_weights)
+    if joints or energy:
+        T = min(prediction.shape[1], target.shape[1], valid.shape[1])
+        jp, jt = body_joints(prediction[:, :T], stats) * 10.0, body_joints(target[:, :T], stats) * 10.0  # dm
+        if joints:
+            loss = loss + joints * joint_l1(jp, jt, valid[:, :T])
+        if energy:
+            loss = loss + energy * energy_l1(jp, jt, valid[:, :T])
+    return loss
+
+
+def path_l1(weights, transform=None, device=None):
+    """:func:`motion_l1` with a config's :class:`ems.config.LossWeights` (root, velocity,
+    joints) and the model's feature transform (its normalisation, for joint positions), as
+    ``f(prediction, target, valid)``: the one l_1 that every path's reconstruction uses."""
+    fw = feature_weights(weights.root).to(device)
+    stats = None
+    if weights.joints or weights.energy:
+        stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
+    return lambda p, t, v: motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats)
+
+
+def body_joints(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+    """Joint positions (B, T, 22, 3) in metres of normalised features, in the body frame: the
+    root at its height above the origin, its heading removed (the features' own frame)."""
+    from .rotations import sixd_to_matrix
+    from .skeleton import DEFAULT_SKELETON, NUM_JOINTS, forward_kinematics
+
+    mean, std = stats
+    f = normalized * std + mean
+    rots = sixd_to_matrix(f[..., 4:4 + 6 * NUM_JOINTS].reshape(*f.shape[:-1], NUM_JOINTS, 6))
+    root = torch.cat([torch.zeros_like(f[..., :1]), f[..., :1], torch.zeros_like(f[..., :1])], -1)
+    return forward_kinematics(rots, root, DEFAULT_SKELETON)
+
+
+def joint_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Smooth-L1 of joint positions (B, T, J, 3) and of their frame-to-frame differences,
+    averaged over joints and real frames (:func:`motion_l1` passes decimetres)."""
+    pos = F.smooth_l1_loss(jp, jt, reduction="none").mean((-1, -2))
+    vel = F.smooth_l1_loss(jp[:, 1:] - jp[:, :-1], jt[:, 1:] - jt[:, :-1], reduction="none").mean((-1, -2))
+    m, mv = valid.float(), (valid[:, 1:] & valid[:, :-1]).float()
+    return (pos * m).sum() / m.sum().clamp(min=1) + (vel * mv).sum() / mv.sum().clamp(min=1)
+
+
+def energy_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Phase-free motion energy: |mean speed - mean speed of the ground truth| and the same for
+    the acceleration's magnitude, per sequence and joint (positions (B, T, J, 3)), averaged.
+    A wave of the right size and rate costs nothing here whichever way its phase falls."""
+    total = jp.new_zeros(())
+    p, t, m = jp, jt, valid
+    for _ in range(2):  # speed, then acceleration
+        p, t, m = p[:, 1:] - p[:, :-1], t[:, 1:] - t[:, :-1], m[:, 1:] & m[:, :-1]
+        w = m.float()[..., None]
+        n = w.sum(1).clamp(min=1)
+        total = total + ((p.norm(dim=-1) * w).sum(1) / n - (t.norm(dim=-1) * w).sum(1) / n).abs().mean()
+    return total
+
+
 def reconstruction_loss(pairs, weights) -> torch.Tensor:
     """L_rec (eq. 4): weighted sum of l_1(ground truth, generated) over the paths: text, motion,
     synthetic text, synthetic motion, connection window. ``pairs``: name -> (pred, target, valid)."""

@@ -12,7 +12,9 @@ canonical heading, and the local pose turned into the body frame. Then, over a t
   (``sum (x - mean)^2 / (L - 1)``), averaged over sequences (and joints).
 
 Motion-quality measures used by the model card (:func:`foot_skating`, :func:`foot_swing`,
-:func:`wave_oscillation`, :func:`planar_speed`, :func:`heading_change`) work on any joints.
+:func:`wave_oscillation`, :func:`planar_speed`, :func:`heading_change`) work on any joints;
+:func:`wrist_wave_distance`, :func:`foot_height_range` and :func:`facing_drift` are the same
+physical quantities as the fidelity issue defines them (global positions, no body frame).
 """
 from __future__ import annotations
 
@@ -143,6 +145,30 @@ def wave_oscillation(joints: np.ndarray, wrist: str, fps: float) -> float:
     return float(np.linalg.norm(hf.std(0)))
 
 
+def wrist_wave_distance(joints: np.ndarray, wrist: str, fps: float, window: float = 1.0) -> float:
+    """Hand-wave amplitude (m), as the fidelity issue measures it: the mean over frames of the
+    distance of the wrist's global position from its own centred moving average over ``window``
+    seconds (an odd number of frames: ``window * fps`` rounded, plus one if even), over the frames whose whole
+    window lies inside the motion. A steady drift of the wrist (the body walking) is no wave: the
+    average follows it. A motion shorter than the window is measured from its mean position."""
+    p = np.asarray(joints, np.float64)[:, joint(wrist)]
+    n = int(round(window * fps)) | 1
+    if len(p) < n:
+        return float(np.linalg.norm(p - p.mean(0), axis=-1).mean())
+    c = np.cumsum(np.vstack([np.zeros((1, 3)), p]), axis=0)
+    average = (c[n:] - c[:-n]) / n  # row t: frames t .. t + n - 1, centred on t + n // 2
+    h = n // 2
+    return float(np.linalg.norm(p[h:len(p) - h] - average, axis=-1).mean())
+
+
+def foot_height_range(joints: np.ndarray, feet: tuple[str, ...] = ("left_foot", "right_foot")) -> float:
+    """How high the feet swing (m), as the fidelity issue measures it: the mean over both feet of
+    the 95th minus the 5th percentile of the foot's height over the motion. ``feet`` defaults to
+    the toe joints (SMPL's ``*_foot``); ``("left_ankle", "right_ankle")`` measures the ankles."""
+    y = np.asarray(joints, np.float64)[:, [joint(f) for f in feet], 1]
+    return float(np.mean(np.percentile(y, 95, axis=0) - np.percentile(y, 5, axis=0)))
+
+
 def planar_speed(joints: np.ndarray, fps: float) -> float:
     """Mean ground speed of the pelvis (m/s): its path length over the motion, measured every
     0.5 s (so that the stride's sway does not count, and a curved path counts fully)."""
@@ -166,6 +192,17 @@ def heading_change(joints: np.ndarray) -> float:
     h = facing(joints)
     k = max(1, len(h) // 8)
     return float(np.degrees(h[-k:].mean() - h[:k].mean()))
+
+
+def facing_drift(joints: np.ndarray, fps: float, ends: float = 1.0) -> float:
+    """Absolute change of facing over the motion (degrees): the mean :func:`facing` over its last
+    ``ends`` seconds minus that over its first ``ends`` seconds. Averaging over about a gait cycle
+    takes out the stride's sway of the hips and shoulders (5-10 degrees either way each step).
+    A turn anywhere between the two windows counts fully; a steady drift counts from the middle of
+    the first window to the middle of the last (4 of 5 s, with the default 1 s windows)."""
+    h = facing(joints)
+    k = max(1, min(len(h) // 2, int(round(ends * fps))))
+    return float(abs(np.degrees(h[-k:].mean() - h[:k].mean())))
 
 
 def displacement_along_facing(joints: np.ndarray) -> float:

@@ -31,8 +31,8 @@ import torch
 from .config import EMSConfig, preset
 from .errors import EmsError
 from .features import FeatureTransform
-from .losses import (contrastive_loss, embedding_loss, feature_weights, kl_to_standard_normal, latent_match,
-                     masked_smooth_l1, natural_loss)
+from .losses import (contrastive_loss, embedding_loss, kl_to_standard_normal, latent_match, masked_smooth_l1,
+                     natural_loss, path_l1)
 from .model.ems import EMS
 from .model.layers import lengths_to_valid
 from .model.prior import TransitionPrior
@@ -52,9 +52,6 @@ def frozen(module: torch.nn.Module):
     finally:
         for p, f in zip(module.parameters(), flags):
             p.requires_grad_(f)
-
-
-_l1 = masked_smooth_l1
 
 
 def connection_inputs(batch, text_out, cache: MotionCache | None, atom_len=None):
@@ -98,8 +95,7 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     """All loss terms for one batch; returns (total, terms, text-path output)."""
     dev = model.device
     sample = noise_sampler(batch)
-    fw = feature_weights(cfg.loss.root).to(dev)
-    masked_smooth_l1 = lambda p, t, v: _l1(p, t, v, fw)
+    l1 = path_l1(cfg.loss, model.transform, model.device)
     rows = batch.get("rows", list(range(batch["n_atoms"])))
     if batch.get("synthetic") is None:  # table 4's "w/o synthetic data": the atoms stand in, unused
         batch = {**batch, "synthetic": batch["atoms"], "synthetic_contexts": batch["contexts"]}
@@ -129,10 +125,10 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
     T, T_syn = dec_t[:B], dec_t[B:]
     zero = x.new_zeros(())
     terms = {
-        "rec_text": masked_smooth_l1(T, x, valid),
-        "rec_motion": masked_smooth_l1(M, x, valid),
+        "rec_text": l1(T, x, valid),
+        "rec_motion": l1(M, x, valid),
         "full": zero,
-        "rec_synthetic": 0.5 * (masked_smooth_l1(T_syn, sx, svalid) + masked_smooth_l1(M_syn, sx, svalid)),
+        "rec_synthetic": 0.5 * (l1(T_syn, sx, svalid) + l1(M_syn, sx, svalid)),
         "rec_connection": zero, "nat": zero,
     }
     if not cfg.synthetic:
@@ -151,7 +147,7 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         conn = model.encode_connection(cin, lengths_to_valid(clen))
         (gt_win, gt_len) = (t.to(dev) for t in batch["windows"])
         C = model.decode(sample(conn, 4, rows), gt_len)
-        terms["rec_connection"] = masked_smooth_l1(C, gt_win, lengths_to_valid(gt_len))
+        terms["rec_connection"] = l1(C, gt_win, lengths_to_valid(gt_len))
         terms["emb"] = embedding_loss(text, motion, conn) + terms["emb"]
         if prior is not None:
             terms["nat"] = natural_loss(prior, C, lengths_to_valid(gt_len))
@@ -164,7 +160,7 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
         M_full = model.decode(sample(fmotion, 6, frows), flen)
         zf = sample(ftext, 5, frows)
         T_full = decode_text(zf.detach() if cfg.loss.rec_text == 0 else zf, flen)
-        terms["full"] = masked_smooth_l1(T_full, fx, fvalid) + masked_smooth_l1(M_full, fx, fvalid)
+        terms["full"] = l1(T_full, fx, fvalid) + l1(M_full, fx, fvalid)
         terms["emb"] = terms["emb"] + embedding_loss(ftext, fmotion)
         terms["match"] = terms["match"] + latent_match(fmotion, ftext)
     terms["con"] = contrastive_loss(model.contrast, text[0][:n], stext[0], motion[0][:n], smotion[0]) \
@@ -184,11 +180,12 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     learns the same on the connection windows (whose gait phase is aligned as the atoms').
     Cheap steps: no text, no synthetic twins. Returns (total, terms, None)."""
     dev = model.device
-    fw = feature_weights(cfg.loss.root).to(dev)
+    l1 = path_l1(cfg.loss, model.transform, model.device)
     crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))
     key, rows_key = ("atoms", "rows") if batch.get("atoms") is not None else ("full", "full_rows")
-    x, lengths = batch[key][0][:, :crop].to(dev), batch[key][1].clamp(max=crop).to(dev)
-    rows = batch.get(rows_key) or list(range(len(x)))
+    rows = batch.get(rows_key) or list(range(len(batch[key][1])))
+    x, lengths = crop_atoms(*batch[key], crop, batch if cfg.autoencoder_random_crop else None, rows)
+    x, lengths = x.to(dev), lengths.to(dev)
     valid = lengths_to_valid(lengths)
     sample = noise_sampler(batch)
     motion = model.encode_motion(x, valid)
@@ -200,15 +197,33 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
         wvalid = lengths_to_valid(wlen)
         conn = model.encode_connection(wx, wvalid)
         out = model.decode(torch.cat([sample(motion, 1, rows), sample(conn, 4, rows)]), torch.cat([lengths, wlen]))
-        terms["rec_connection"] = _l1(out[len(x):], wx, wvalid, fw)
+        terms["rec_connection"] = l1(out[len(x):], wx, wvalid)
         terms["emb"] = terms["emb"] + kl_to_standard_normal(*conn)
         out = out[:len(x)]
     else:
         out = model.decode(sample(motion, 1, rows), lengths)
-    terms["rec_motion"] = _l1(out, x, valid, fw)
+    terms["rec_motion"] = l1(out, x, valid)
     w = cfg.loss
     total = w.rec * (w.rec_motion * terms["rec_motion"] + w.rec_connection * terms["rec_connection"])
     return total + w.emb * terms["emb"], terms, None
+
+
+def crop_atoms(x: torch.Tensor, lengths: torch.Tensor, crop: int, batch=None, rows=None):
+    """The first ``crop`` frames of each padded sequence, or, given the ``batch`` (its seed
+    and global rows), a window at a random start: every phase of a wave or a stride, not only
+    the first one, so the motion autoencoder learns to draw a cycle wherever it falls rather
+    than memorising each clip's opening (``autoencoder_random_crop``)."""
+    if batch is None:
+        return x[:, :crop], lengths.clamp(max=crop)
+    g = torch.Generator().manual_seed(int(batch.get("seed", 0)) * 16 + 9)
+    u = torch.rand(batch.get("global_rows", len(x)), generator=g)[rows]
+    starts = (u * (lengths - crop).clamp(min=0).add(1).float()).long()
+    out = torch.zeros(len(x), min(crop, x.shape[1]), x.shape[2], dtype=x.dtype)
+    for k, (s, L) in enumerate(zip(starts.tolist(), lengths.tolist())):
+        piece = x[k, s:min(L, s + crop)]
+        out[k, :len(piece)] = piece
+        out[k, 0, 1:4] = out[k, min(1, len(piece) - 1), 1:4]  # velocities of a cut start: as the next frame's
+    return out, lengths.clamp(max=crop)
 
 
 def text_match_losses(model: EMS, batch, cfg: EMSConfig):
@@ -552,7 +567,7 @@ def validate(model: EMS, batch, cfg: EMSConfig, prior=None) -> float:
     mu, _ = model.encode_text(batch["contexts"])
     out = model.decode(mu, lengths.to(model.device))
     model.train()
-    return float(_l1(out.cpu(), x, lengths_to_valid(lengths)))
+    return float(masked_smooth_l1(out.cpu(), x, lengths_to_valid(lengths)))
 
 
 # ----------------------------------------------------------------------------- command line

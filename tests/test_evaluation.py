@@ -146,3 +146,43 @@ def test_cli_evaluate_writes_json_and_rejects_bad_input(tiny_model_dir, bandai_d
     r = json.loads((tmp_path / "r.json").read_text())
     assert r["split"] == "test" and r["seed"] == 4 and r["sequences"] == 2 and len(r["checkpoint_sha256"]) == 64
     assert main(common + ["--split", "long"]) == 0
+
+
+# -- fidelity: generated and autoencoded motion against real test clips (the shipped checkpoint: no training)
+
+FIDELITY_KEYS = {f"{g}_{m}" for g in ("walk", "run") for m in ("foot_swing_m", "foot_height_range_m",
+                 "ankle_height_range_m", "foot_skating_m_s", "speed_m_s")} | {"walk_facing_drift_deg"} | \
+    {f"wave_{side}_{m}" for side in ("left", "right") for m in ("oscillation_m", "wrist_distance_m")}
+
+
+def test_fidelity_reports_every_measure_against_the_same_real_clips(shipped_model, dataset, prepared):
+    from ems.evaluate import autoencoder_fidelity, fidelity
+
+    prepared.transform = shipped_model.transform
+    planted = fidelity(shipped_model, dataset, prepared, seeds=2)
+    raw = fidelity(shipped_model, dataset, prepared, seeds=2, plant_feet=False)
+    decoded = autoencoder_fidelity(shipped_model, dataset, prepared)
+    for result in (planted, raw, decoded):
+        assert set(result) == FIDELITY_KEYS
+        for key, v in result.items():
+            assert np.isfinite(v["generated"]) and v["real"] > 0, key
+            assert v["ratio"] == pytest.approx(v["generated"] / v["real"]), key
+            assert v["real"] == planted[key]["real"], key  # one set of real clips (their first 5 s) for all
+    # the foot cleanup pins planted feet and leaves the path alone
+    assert planted["walk_foot_skating_m_s"]["generated"] < raw["walk_foot_skating_m_s"]["generated"]
+    assert planted["walk_speed_m_s"]["generated"] == pytest.approx(raw["walk_speed_m_s"]["generated"], rel=0.05)
+    assert planted["walk_facing_drift_deg"]["real"] < 10  # real forward walks hold their course
+    # the autoencoder reproduces the real clips' path: same ground speed, within a few percent
+    assert decoded["walk_speed_m_s"]["ratio"] == pytest.approx(1.0, abs=0.1)
+
+
+def test_reconstruct_decodes_a_real_clip_at_its_length(shipped_model, dataset, prepared):
+    from ems.evaluate import reconstruct
+
+    name = dataset.names(split="test", content="walk")[0]
+    features = prepared.clip_features(name)[:40]
+    before = features.copy()
+    joints = reconstruct(shipped_model, features)
+    assert joints.shape == (40, 22, 3) and np.isfinite(joints).all()
+    np.testing.assert_array_equal(features, before)  # frame 0's root motion is set on a copy
+    np.testing.assert_array_equal(reconstruct(shipped_model, features), joints)  # z = mu: deterministic

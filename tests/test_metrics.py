@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from ems.errors import EmsError
-from ems.metrics import (APEAVE, ape_ave, canonicalize, displacement_along_facing, foot_skating, heading_change,
-                         planar_speed, softmin, wave_oscillation)
-from ems.skeleton import DEFAULT_SKELETON
+from ems.metrics import (APEAVE, ape_ave, canonicalize, displacement_along_facing, facing_drift, foot_height_range,
+                         foot_skating, heading_change, planar_speed, softmin, wave_oscillation, wrist_wave_distance)
+from ems.skeleton import DEFAULT_SKELETON, joint
 
 
 def standing(frames: int) -> np.ndarray:
@@ -77,6 +77,54 @@ def test_quality_measures_on_real_clips(dataset):
     assert 60 < heading_change(turn.joints) < 130  # a left turn is positive
     assert wave_oscillation(wave.joints, "left_wrist", 30) > 2 * wave_oscillation(wave.joints, "right_wrist", 30)
     assert displacement_along_facing(back.joints) < -1.0 < displacement_along_facing(walk.joints)
+    # the fidelity issue's own measures
+    assert wrist_wave_distance(wave.joints, "left_wrist", 30) > 2 * wrist_wave_distance(wave.joints, "right_wrist", 30)
+    assert 0.08 < foot_height_range(walk.joints) < 0.3  # toes lift about a hand's breadth when walking
+    assert facing_drift(walk.joints, 30) < 10 < 60 < facing_drift(turn.joints, 30)
+
+
+# -- the fidelity issue's measures, on hand-computed cases
+
+def test_wrist_wave_distance_of_a_sine_on_a_walk():
+    fps, frames, amplitude = 9.0, 44, 0.2  # 1 s = 9 frames = 3 periods of a 3 Hz wave; 44 - 8 frames measured
+    j = standing(frames)
+    t = np.arange(frames) / fps
+    wrist = joint("left_wrist")
+    j[:, wrist, 0] += amplitude * np.sin(2 * np.pi * 3.0 * t) + 1.3 * t  # waving while walking sideways
+    # the centred 9-frame average is the walk alone; the wave's samples are 0, +-sqrt(3)/2 A, and the
+    # 36 measured frames are 12 whole periods: mean distance (0 + 2 * sqrt(3) / 2) / 3 * A = A / sqrt(3)
+    assert wrist_wave_distance(j, "left_wrist", fps) == pytest.approx(amplitude / np.sqrt(3))
+    assert wrist_wave_distance(j, "right_wrist", fps) == pytest.approx(0.0, abs=1e-12)
+    assert wrist_wave_distance(standing(4), "left_wrist", fps) == pytest.approx(0.0, abs=1e-12)  # under 1 s
+
+
+def test_foot_height_range_of_feet_bouncing_between_known_heights():
+    j = standing(100)
+    up = (np.arange(100) // 5) % 2 == 1  # 5 frames down, 5 up
+    j[:, joint("left_foot"), 1] = np.where(up, 0.30, 0.0)
+    j[:, joint("right_foot"), 1] = np.where(up, 0.15, 0.05)
+    # each foot's 5th percentile is its low height, its 95th its high one: ((0.30 - 0) + (0.15 - 0.05)) / 2
+    assert foot_height_range(j) == pytest.approx(0.2)
+    assert foot_height_range(j, ("left_foot",)) == pytest.approx(0.3)
+
+
+def turning(angles: np.ndarray) -> np.ndarray:
+    """A standing body turned about the vertical by ``angles`` (radians), frame by frame."""
+    rest = standing(1)[0]
+    c, s = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    return np.stack([c * rest[:, 0] + s * rest[:, 2], np.broadcast_to(rest[:, 1], (len(angles), len(rest))),
+                     -s * rest[:, 0] + c * rest[:, 2]], -1)
+
+
+def test_facing_drift_of_a_steady_turn_with_stride_sway_and_of_a_sudden_turn():
+    fps, frames = 10.0, 50  # 1 s end windows of 10 frames
+    t = np.arange(frames) / fps
+    sway = np.radians(8.0) * np.cos(2 * np.pi * t)  # one sway cycle a second: nothing over either window
+    # turning right at 20 deg/s: the windows' mean facings are 40 frames = 4 s apart -> 80 deg
+    assert facing_drift(turning(np.radians(-20.0) * t + sway), fps) == pytest.approx(80.0)
+    # a quarter turn in the middle counts fully
+    assert facing_drift(turning(np.where(t < 2.5, 0.0, np.radians(90.0)) + sway), fps) == pytest.approx(90.0)
+    assert facing_drift(standing(20), fps) == pytest.approx(0.0, abs=1e-9)
 
 
 # -- table 3 and transition metrics, on hand-computed cases

@@ -203,3 +203,19 @@ def test_failure_leaves_no_temp_file_and_keeps_old_file(tmp_path, wave, monkeypa
     with pytest.raises(RuntimeError, match="boom"):
         render_video(_cut(wave, 10), target, FPS, size=SIZE)
     assert [p.name for p in tmp_path.iterdir()] == [target.name] and target.read_bytes() == b"old"
+
+
+def test_trace_plot_of_generated_against_real(tmp_path):
+    from ems.views import TracePanel, plot_traces
+
+    t = np.arange(50) / 12.5
+    panels = [TracePanel("wrist", "x (m)", [0.1 * np.sin(4 * t)], [0.2 * np.sin(5 * t), 0.2 * np.cos(5 * t)]),
+              TracePanel("foot", "height (m)", [np.abs(np.sin(3 * t))], [])]
+    out = plot_traces(panels, tmp_path / "traces.png", 12.5, title="generated against real")
+    img = iio.imread(out)
+    assert img.ndim == 3 and img.shape[0] > img.shape[1] / 2  # two stacked panels
+    assert [p.name for p in tmp_path.iterdir()] == ["traces.png"]  # written atomically, nothing left behind
+    with pytest.raises(EmsError, match="at least one series"):
+        plot_traces([TracePanel("empty", "", [], [])], tmp_path / "empty.png", 12.5)
+    with pytest.raises(EmsError, match="must end in"):
+        plot_traces(panels, tmp_path / "traces.jpg", 12.5)

@@ -10,6 +10,7 @@ from ems.data.sequences import LONG_SECONDS, SequenceBuilder, parse_sequence_id
 from ems.errors import EmsError
 from ems.motion import Segment
 from ems.skeleton import joint
+from ems.text.describe import FAST_WORDS, SLOW_WORDS
 
 
 def test_every_clip_is_in_exactly_one_split(dataset):
@@ -109,7 +110,7 @@ def test_faster_means_fewer_frames_for_the_same_path(dataset):
     assert dist(fast) == pytest.approx(dist(m), rel=0.03)
     speed = lambda x: dist(x) / x.duration
     assert speed(fast) > 1.8 * speed(m) > 1.8 * 1.8 * speed(slow)
-    assert any(w in fast.segments[0].text for w in ("quickly", "fast")) and "slowly" in slow.segments[0].text
+    assert any(w in fast.segments[0].text for w in FAST_WORDS) and any(w in slow.segments[0].text for w in SLOW_WORDS)
     assert fast.segments[0].end == pytest.approx(3.5)
 
 

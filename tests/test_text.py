@@ -13,7 +13,7 @@ from ems.errors import EmsError
 from ems.text import (CONTENTS, STYLES, Label, add_speed, all_descriptions, atomic_text, compose,
                       describe, full_description, names_side, prompt_heads, segment_labels,
                       simultaneous, swap_sides, vocabulary)
-from ems.text.describe import _SPEED_RE
+from ems.text.describe import _SPEED_RE, FAST_WORDS, SLOW_WORDS
 
 BANDAI = Path(os.environ.get("EMS_BANDAI_NAMCO",
                              Path(__file__).resolve().parents[2] / "shared/data/bandai-namco"))
@@ -183,8 +183,16 @@ def test_every_clip_file_name_can_be_described():
     assert names and all(describe(content, style) for content, style in pairs)
 
 
-def test_each_content_has_three_to_six_paraphrases():
-    assert all(3 <= len(v) <= 6 for v in CONTENTS.values())
+def test_each_content_has_seven_to_ten_paraphrases():
+    assert all(7 <= len(v) <= 10 for v in CONTENTS.values())
+
+
+def test_paraphrases_are_unique_and_the_canonical_ones_unchanged():
+    assert all(len(set(v)) == len(v) for v in CONTENTS.values())
+    assert [CONTENTS[k][0] for k in ("walk", "run", "dash", "walk-back", "walk-turn-left",
+                                     "wave-left-hand", "raise-up-right-hand")] == [
+        "walks forward", "runs forward", "dashes forward", "walks backward",
+        "walks and turns left", "waves with the left hand", "raises the right hand"]
 
 
 def test_each_style_but_normal_has_several_phrases():
@@ -231,7 +239,8 @@ def test_unknown_style_is_an_error():
 
 def test_all_descriptions_are_unique_and_stable():
     texts = all_descriptions("wave-right-hand", "happy", subject="")
-    assert len(texts) == len(set(texts)) == 16 and texts == all_descriptions(
+    assert len(texts) == len(set(texts)) == len(CONTENTS["wave-right-hand"]) * len(STYLES["happy"])
+    assert texts == all_descriptions(
         "wave-right-hand", "happy", subject="")
 
 
@@ -270,6 +279,11 @@ def test_vocabulary_lists_every_control():
 
 # ----------------------------------------------------------------------------- mirroring (3.3)
 
+def test_swap_sides_mirrors_the_new_side_phrases():
+    assert swap_sides("waves a hand, the left one") == "waves a hand, the right one"
+    assert swap_sides("walks ahead while bearing right") == "walks ahead while bearing left"
+
+
 def test_swap_sides_of_the_papers_example():
     assert swap_sides("kicks the ball with left foot") == "kicks the ball with right foot"
 
@@ -302,12 +316,31 @@ def test_names_side():
 # ----------------------------------------------------------------------------- speed (3.3)
 
 def test_faster_motion_gets_a_fast_word():
-    assert all(add_speed("walks forward", 2.0, s).split()[-1] in ("quickly", "fast")
+    assert all(add_speed("walks forward", 2.0, s)[len("walks forward "):] in FAST_WORDS
                for s in range(10))
 
 
-def test_both_fast_words_occur():
-    assert {add_speed("walks", 2.0, s) for s in range(20)} == {"walks quickly", "walks fast"}
+def test_every_fast_and_slow_word_occurs():
+    assert {add_speed("walks", 2.0, s) for s in range(60)} == {f"walks {w}" for w in FAST_WORDS}
+    assert {add_speed("walks", 0.5, s) for s in range(60)} == {f"walks {w}" for w in SLOW_WORDS}
+
+
+def test_the_canonical_speed_words_come_without_rng():
+    assert (FAST_WORDS[0], SLOW_WORDS[0]) == ("quickly", "slowly")
+
+
+@pytest.mark.parametrize("phrase", [*FAST_WORDS, *SLOW_WORDS, "briskly", "hurriedly", "unhurriedly",
+                                    "at a leisurely pace", "at a brisk pace", "at a slow pace"])
+def test_speed_words_are_recognised_whole(phrase):
+    assert [m.group(0) for m in _SPEED_RE.finditer(f"walks {phrase} sadly")] == [phrase]
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_re_timing_twice_never_doubles_the_speed(seed):
+    once = add_speed("walks forward like an old person", 2.0, seed)
+    twice = add_speed(once, 0.5, seed + 1)
+    assert len(_SPEED_RE.findall(twice)) == 1 and twice.endswith("like an old person")
+    assert twice.replace(_SPEED_RE.search(twice).group(0), "").split() == "walks forward like an old person".split()
 
 
 def test_slower_motion_gets_slowly():
@@ -358,6 +391,9 @@ def test_absurd_speed_ratio_is_an_error(ratio):
     ("raises both hands", dict(side="left"), "raises the left hand"),
     ("kicks with left foot", dict(side="right"), "kicks with right foot"),
     ("runs quickly", dict(speed="slowly"), "runs slowly"),
+    ("walks briskly", dict(speed="slowly"), "walks slowly"),
+    ("walks at a leisurely pace", dict(speed="fast"), "walks fast"),
+    ("walks rapidly", dict(speed="quickly"), "walks quickly"),
     ("walks", dict(speed="fast", style="tired"), "walks fast and wearily"),
     ("walks sadly", dict(style="old"), "walks like an old person"),
     ("walks sadly", dict(style="normal"), "walks"),

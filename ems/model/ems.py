@@ -41,7 +41,8 @@ class EMS(nn.Module):
         self.motion_encoder = DistributionEncoder(FEATURE_SIZE, **arch)
         self.connection_encoder = DistributionEncoder(FEATURE_SIZE, **arch) \
             if cfg.separate_connection_encoder else self.motion_encoder
-        self.decoder = MotionDecoder(FEATURE_SIZE, **arch)
+        self.decoder = MotionDecoder(FEATURE_SIZE, **arch, memory_tokens=cfg.decoder_tokens,
+                                    oscillators=cfg.decoder_oscillators, fps=cfg.fps)
         self.contrast = nn.Sequential(nn.Linear(cfg.latent, cfg.latent), nn.GELU(), nn.Linear(cfg.latent, cfg.latent))
         if cfg.method == "teach":  # the TEACH-like baseline reads the previous action's last frames
             self.past = nn.Linear(FEATURE_SIZE, cfg.width)

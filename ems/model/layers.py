@@ -69,12 +69,33 @@ class DistributionEncoder(nn.Module):
 
 
 class MotionDecoder(nn.Module):
-    """``M_dec(z, D)``: latent (B, latent) and durations (B,) in frames -> (B, max D, out_dim)."""
+    """``M_dec(z, D)``: latent (B, latent) and durations (B,) in frames -> (B, max D, out_dim).
+
+    ``memory_tokens`` K: z becomes K tokens that every frame query attends to (the first is
+    also added to each query); K = 1 is TEMOS's single latent token.
+
+    ``oscillators`` N (not in the paper): N sine / cosine pairs of the time in seconds, at
+    frequencies spaced evenly in log from 0.25 to 4 Hz (``fps`` converts frames to seconds),
+    each pair scaled by two numbers computed from z and its frequency tuned by z within 10 %
+    (neighbouring oscillators are 20 % apart), are added to the queries. A wave swings at
+    1-2.5 Hz and a stride at 1-1.5 Hz: with these, z sets the amplitude and phase of a swing
+    directly (a sin + b cos), where the frame index's encodings alone (1 rad / frame at most,
+    2 Hz at 12.5 fps) make the decoder build it out of nonlinearities, and it learns a smooth
+    average instead."""
 
     def __init__(self, out_dim: int, width: int, layers: int, heads: int, ffn: int, dropout: float,
-                 latent: int):
+                 latent: int, memory_tokens: int = 1, oscillators: int = 0, fps: float = 12.5):
         super().__init__()
+        if oscillators:
+            hz = torch.logspace(math.log10(0.25), math.log10(4.0), oscillators)
+            self.register_buffer("omega", 2 * math.pi * hz / fps, persistent=False)  # rad / frame
+            self.oscillator_gain = nn.Linear(latent, 2 * oscillators)
+            self.oscillator_tune = nn.Linear(latent, oscillators)
+            self.oscillator_out = nn.Linear(2 * oscillators, width)
+        else:
+            self.omega = None
         self.z_in = nn.Linear(latent, width)
+        self.z_memory = nn.Linear(latent, (memory_tokens - 1) * width) if memory_tokens > 1 else None
         self.phase = nn.Linear(16, width)
         self.encoder = _encoder(width, layers, heads, ffn, dropout)
         self.norm = nn.LayerNorm(width)
@@ -88,7 +109,16 @@ class MotionDecoder(nn.Module):
         phase = (t[None].float() / lengths[:, None].clamp(min=1).float()).clamp(max=1.0)  # t / D
         zq = self.z_in(z)
         q = sinusoidal(t, self.width)[None] + self.phase(sinusoidal(phase * 50.0, 16)) + zq[:, None]
-        h = torch.cat([zq[:, None], q], 1)
-        keep = torch.cat([torch.ones(len(z), 1, dtype=torch.bool, device=z.device), valid], 1)
+        if self.omega is not None:
+            omega = self.omega * torch.exp(0.1 * torch.tanh(self.oscillator_tune(z)))  # (B, N), +-10 %
+            angle = t[None, :, None].float() * omega[:, None]
+            basis = torch.cat([torch.sin(angle), torch.cos(angle)], -1)  # (B, T, 2N)
+            q = q + self.oscillator_out(basis * self.oscillator_gain(z)[:, None])
+        memory = zq[:, None]
+        if self.z_memory is not None:
+            memory = torch.cat([memory, self.z_memory(z).view(len(z), -1, self.width)], 1)
+        K = memory.shape[1]
+        h = torch.cat([memory, q], 1)
+        keep = torch.cat([torch.ones(len(z), K, dtype=torch.bool, device=z.device), valid], 1)
         h = self.norm(self.encoder(h, src_key_padding_mask=~keep))
-        return self.out(h[:, 1:]) * valid[..., None]
+        return self.out(h[:, K:]) * valid[..., None]

@@ -26,6 +26,11 @@ Choices, checked against the motion data (forward kinematics of the clips):
   :func:`add_speed` / :func:`compose`, so that "slowly" always means what the clip does.
 - Templates of a left label and of its right twin are exact mirrors (``swap_sides``), so a
   mirrored sample's text is one the real data also uses.
+- Each label has 7-9 paraphrases (tenses, word orders, synonyms), and add_speed several fast and
+  slow words (``FAST_WORDS`` / ``SLOW_WORDS``), so that the text side learns phrasings rather
+  than strings. None of them uses a word of the held-out paraphrase set
+  (:mod:`ems.text.heldout`), which measures whether the controls hold for words people type
+  that training never showed.
 """
 from __future__ import annotations
 
@@ -43,59 +48,97 @@ __all__ = [
 ]
 
 # Verb phrases in the third person singular, without a subject. The first is the canonical one.
+# Words of the held-out paraphrase set (ems.text.heldout.HELDOUT_ONLY_WORDS: "strolls", "jogs",
+# "palm", "his", "briskly", ...) must never appear here; tests/test_heldout_paraphrases.py checks.
 CONTENTS: dict[str, tuple[str, ...]] = {
     # --- dataset-1 ---
-    "walk": ("walks forward", "walks", "walks straight ahead", "walks ahead"),
-    "run": ("runs forward", "runs", "runs straight ahead", "runs ahead"),
-    "dash": ("dashes forward", "sprints forward", "makes a dash forward", "sprints ahead"),
+    "walk": ("walks forward", "walks", "walks straight ahead", "walks ahead", "walks along",
+             "takes a walk forward", "is walking forward", "moves forward on foot",
+             "goes forward at a walk"),
+    "run": ("runs forward", "runs", "runs straight ahead", "runs ahead", "runs along",
+            "is running forward", "moves forward at a run", "goes for a run forward"),
+    "dash": ("dashes forward", "sprints forward", "makes a dash forward", "sprints ahead",
+             "rushes forward", "races forward", "is dashing forward", "charges straight ahead"),
     "walk-back": ("walks backward", "walks backwards", "steps backward", "walks in reverse",
-                  "moves backward while facing forward"),
+                  "moves backward while facing forward", "is walking backward",
+                  "takes steps backward", "walks backward without turning around",
+                  "goes backward on foot"),
     "walk-left": ("walks diagonally to the left", "walks forward and to the left",
-                  "walks toward the front left", "walks forward, drifting to the left"),
+                  "walks toward the front left", "walks forward, drifting to the left",
+                  "walks forward at an angle to the left", "is walking diagonally to the left",
+                  "heads diagonally forward to the left", "walks ahead while bearing left"),
     "walk-right": ("walks diagonally to the right", "walks forward and to the right",
-                   "walks toward the front right", "walks forward, drifting to the right"),
-    "bow": ("bows", "takes a bow", "bows at the waist", "bends forward in a bow"),
+                   "walks toward the front right", "walks forward, drifting to the right",
+                   "walks forward at an angle to the right", "is walking diagonally to the right",
+                   "heads diagonally forward to the right", "walks ahead while bearing right"),
+    "bow": ("bows", "takes a bow", "bows at the waist", "bends forward in a bow", "makes a bow",
+            "gives a bow", "is bowing", "bows the upper body forward"),
     "bye": ("waves goodbye", "says goodbye with a wave", "waves a hand to say goodbye",
-            "gives a goodbye wave"),
+            "gives a goodbye wave", "waves farewell", "bids farewell with a wave",
+            "is waving goodbye"),
     "guide": ("gestures to show the way", "guides someone with a hand gesture",
-              "shows someone the way", "points the way with an open hand"),
+              "shows someone the way", "points the way with an open hand",
+              "is showing someone the way", "directs someone with an open hand",
+              "indicates the direction with a hand"),
     "byebye": ("waves bye-bye", "waves bye-bye to someone", "says bye-bye with a wave",
-               "gives a bye-bye wave"),
+               "gives a bye-bye wave", "is waving bye-bye", "waves a hand bye-bye",
+               "does a bye-bye wave"),
     "respond": ("raises a hand to respond", "responds by raising a hand",
-                "answers with a raised hand", "puts a hand up in reply"),
+                "answers with a raised hand", "puts a hand up in reply",
+                "lifts a hand in response", "replies by raising a hand",
+                "is raising a hand to respond"),
     "call": ("calls out to someone", "calls someone over", "calls out",
-             "calls to someone with a gesture"),
-    "punch": ("throws a punch", "punches", "punches forward", "strikes with a punch"),
-    "kick": ("kicks", "throws a kick", "kicks forward", "does a kick"),
+             "calls to someone with a gesture", "is calling out to someone",
+             "beckons someone over", "signals someone to come over"),
+    "punch": ("throws a punch", "punches", "punches forward", "strikes with a punch",
+              "delivers a punch", "is punching", "punches the air"),
+    "kick": ("kicks", "throws a kick", "kicks forward", "does a kick", "delivers a kick",
+             "is kicking", "kicks the air", "kicks out"),
     "slash": ("slashes", "makes a slashing motion", "slashes as if with a sword",
-              "swings an imaginary blade"),
+              "swings an imaginary blade", "is slashing", "slashes the air",
+              "makes a sword slash"),
     "dance-long": ("dances", "performs a long dance", "dances for a while",
-                   "does a long dance routine"),
+                   "does a long dance routine", "is dancing", "dances at length",
+                   "keeps on dancing"),
     "dance-short": ("dances briefly", "performs a short dance", "does a short dance",
-                    "dances a short routine"),
+                    "dances a short routine", "does a brief dance", "dances for a moment",
+                    "performs a brief dance routine"),
     # --- dataset-2 (walk and run are shared with dataset-1) ---
     "walk-turn-left": ("walks and turns left", "turns left while walking",
                        "walks forward and turns to the left",
                        "makes a left turn while walking",
-                       "walks and makes a quarter turn to the left"),
+                       "walks and makes a quarter turn to the left",
+                       "walks, turning to the left", "is walking and turning left",
+                       "walks and changes direction to the left"),
     "walk-turn-right": ("walks and turns right", "turns right while walking",
                         "walks forward and turns to the right",
                         "makes a right turn while walking",
-                        "walks and makes a quarter turn to the right"),
+                        "walks and makes a quarter turn to the right",
+                        "walks, turning to the right", "is walking and turning right",
+                        "walks and changes direction to the right"),
     "wave-both-hands": ("waves with both hands", "waves both hands",
-                        "raises both hands and waves", "waves both hands in the air"),
+                        "raises both hands and waves", "waves both hands in the air",
+                        "is waving with both hands", "lifts both hands and waves them",
+                        "waves with both hands raised"),
     "wave-left-hand": ("waves with the left hand", "waves the left hand",
-                       "raises the left hand and waves", "waves the left hand in the air"),
+                       "raises the left hand and waves", "waves the left hand in the air",
+                       "waves a hand, the left one", "lifts the left hand and waves it",
+                       "is waving with the left hand", "waves with the left hand raised"),
     "wave-right-hand": ("waves with the right hand", "waves the right hand",
-                        "raises the right hand and waves", "waves the right hand in the air"),
+                        "raises the right hand and waves", "waves the right hand in the air",
+                        "waves a hand, the right one", "lifts the right hand and waves it",
+                        "is waving with the right hand", "waves with the right hand raised"),
     "raise-up-both-hands": ("raises both hands", "raises both hands up", "lifts both hands up",
-                            "puts both hands up", "raises both arms"),
+                            "puts both hands up", "raises both arms", "lifts both hands",
+                            "is raising both hands", "holds both hands up"),
     "raise-up-left-hand": ("raises the left hand", "raises the left hand up",
                            "lifts the left hand up", "puts the left hand up",
-                           "raises the left arm"),
+                           "raises the left arm", "lifts the left hand",
+                           "is raising the left hand", "holds the left hand up"),
     "raise-up-right-hand": ("raises the right hand", "raises the right hand up",
                             "lifts the right hand up", "puts the right hand up",
-                            "raises the right arm"),
+                            "raises the right arm", "lifts the right hand",
+                            "is raising the right hand", "holds the right hand up"),
 }
 
 # Adverbial phrases appended after the verb phrase. "normal" adds nothing.
@@ -134,15 +177,19 @@ STYLES: dict[str, tuple[str, ...]] = {
 
 SIDES: tuple[str, ...] = ("left", "right", "both")
 SPEEDS: tuple[str, ...] = ("slowly", "quickly", "fast")   # paper 3.3: "fast", "quickly", "slowly"
-FAST_WORDS: tuple[str, ...] = ("quickly", "fast")
-SLOW_WORDS: tuple[str, ...] = ("slowly",)
+# What add_speed writes for a re-timed clip (the first when no rng is given). The held-out set
+# (ems.text.heldout) says speed with other words: briskly, hurriedly, leisurely, unhurriedly,
+# "at a ... pace"; none of those may be added here.
+FAST_WORDS: tuple[str, ...] = ("quickly", "fast", "rapidly", "swiftly", "speedily")
+SLOW_WORDS: tuple[str, ...] = ("slowly", "at a slow speed", "at a low speed", "at a reduced speed")
 SUBJECTS: tuple[str, ...] = ("a person", "someone", "the person")
 
 _PREFIX_RE = re.compile(r"^dataset-\d+_")
-# Speed expressions that add_speed / compose replace; not only the three it writes.
+# Speed expressions that add_speed / compose replace: every word add_speed writes, and the
+# adverbs and "at a ... pace / speed" phrases people type (the held-out set's among them).
 _SPEED_RE = re.compile(
-    r"\b(?:slowly|quickly|fast|rapidly|swiftly|speedily|sluggishly"
-    r"|at an? (?:slow|fast|quick|rapid|high|low|leisurely) (?:pace|speed))\b",
+    r"\b(?:slowly|quickly|fast|rapidly|swiftly|speedily|sluggishly|briskly|hurriedly|unhurriedly"
+    r"|at an? (?:slow|fast|quick|rapid|high|low|reduced|brisk|leisurely) (?:pace|speed))\b",
     re.IGNORECASE,
 )
 # A side word: left/right(ward/wards), but not the idioms "right away", "right now", "all right".
@@ -332,9 +379,10 @@ def _set_speed(core: str, word: str) -> str:
 def add_speed(text: str, ratio: float, rng=None) -> str:
     """Say the speed of a re-timed clip (paper 3.3).
 
-    ``ratio`` is how many times faster the motion is played: ratio > 1 (fewer frames) adds
-    "quickly" or "fast" (chosen with ``rng``; "quickly" when rng is None), ratio < 1 adds
-    "slowly", ratio == 1 returns the text unchanged. A speed word already in the text is
+    ``ratio`` is how many times faster the motion is played: ratio > 1 (fewer frames) adds one
+    of ``FAST_WORDS`` ("quickly", "fast", "rapidly", ...), ratio < 1 one of ``SLOW_WORDS``
+    ("slowly", "at a slow speed", ...), chosen with ``rng`` (the first, "quickly" / "slowly",
+    when rng is None); ratio == 1 returns the text unchanged. A speed word already in the text is
     replaced, never contradicted; the word goes before a trailing style phrase
     ("waves quickly and happily").
     """
@@ -346,7 +394,7 @@ def add_speed(text: str, ratio: float, rng=None) -> str:
         raise EmsError(f"speed ratio must be a positive finite number, not {ratio}.")
     if ratio == 1:
         return text
-    word = _pick(FAST_WORDS, _as_rng(rng)) if ratio > 1 else "slowly"
+    word = _pick(FAST_WORDS if ratio > 1 else SLOW_WORDS, _as_rng(rng))
     core, style_phrase, punct = _split_trailing_style(text)
     return _join(_set_speed(core, word), style_phrase, punct)
 

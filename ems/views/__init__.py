@@ -1,6 +1,8 @@
-"""Viewing motions: fast stick-figure videos and stills with an atomic-action timeline."""
+"""Viewing motions: fast stick-figure videos and stills with an atomic-action timeline, and traces of
+generated against real motion over time."""
 from .motions import motion_panel, render_motions, still_of_motions
 from .render import Panel, current_segment, plot_timeline, render_frames, render_video, save_frame_png
+from .traces import TracePanel, plot_traces
 
 __all__ = ["Panel", "current_segment", "plot_timeline", "render_frames", "render_video", "save_frame_png",
-           "motion_panel", "render_motions", "still_of_motions"]
+           "motion_panel", "render_motions", "still_of_motions", "TracePanel", "plot_traces"]

@@ -1,0 +1,148 @@
+"""The reconstruction levers that are not in the paper (velocity and joint terms of l_1, random
+autoencoder crops, the decoder's oscillators and memory tokens), on small hand-made tensors."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from ems.config import LossWeights
+from ems.features import FEATURE_SIZE, FeatureTransform
+from ems.losses import body_joints, energy_l1, joint_l1, masked_smooth_l1, motion_l1, path_l1
+from ems.model.layers import MotionDecoder
+from ems.rotations import matrix_to_6d
+from ems.skeleton import DEFAULT_SKELETON, forward_kinematics
+from ems.train import crop_atoms
+
+
+def _identity_transform() -> FeatureTransform:
+    t = FeatureTransform()
+    t.mean, t.std = np.zeros(FEATURE_SIZE), np.ones(FEATURE_SIZE)
+    return t
+
+
+def _rest_features(T: int, height: float = 0.9) -> torch.Tensor:
+    f = torch.zeros(1, T, FEATURE_SIZE)
+    f[..., 0] = height
+    f[..., 4:] = torch.as_tensor(matrix_to_6d(np.eye(3)), dtype=torch.float32).repeat(22)
+    return f
+
+
+def test_velocity_term_sees_a_jitter_that_the_mean_error_hides():
+    # target 0; prediction +-0.1 alternating: per-frame error 0.1, frame differences 0.2
+    T = 6
+    target = torch.zeros(1, T, 1)
+    pred = torch.tensor([0.1 * (-1) ** t for t in range(T)]).view(1, T, 1)
+    valid = torch.ones(1, T, dtype=torch.bool)
+    plain = masked_smooth_l1(pred, target, valid)
+    assert float(plain) == pytest.approx(0.5 * 0.1 ** 2)
+    with_velocity = motion_l1(pred, target, valid, velocity=2.0)
+    assert float(with_velocity) == pytest.approx(0.5 * 0.1 ** 2 + 2.0 * 0.5 * 0.2 ** 2)
+    # a constant offset has no velocity error
+    assert float(motion_l1(target + 0.1, target, valid, velocity=2.0)) == pytest.approx(float(plain))
+
+
+def test_velocity_term_ignores_pairs_with_a_padded_frame():
+    target, pred = torch.zeros(1, 4, 1), torch.zeros(1, 4, 1)
+    pred[0, 3] = 5.0  # padded
+    valid = torch.tensor([[True, True, True, False]])
+    assert float(motion_l1(pred, target, valid, velocity=1.0)) == 0.0
+
+
+def test_body_joints_are_forward_kinematics_at_the_root_height():
+    stats = (torch.zeros(FEATURE_SIZE), torch.ones(FEATURE_SIZE))
+    j = body_joints(_rest_features(3), stats)[0]
+    rest = forward_kinematics(np.broadcast_to(np.eye(3), (22, 3, 3)), np.array([0.0, 0.9, 0.0]), DEFAULT_SKELETON)
+    np.testing.assert_allclose(j[0].numpy(), rest, atol=1e-5)
+
+
+def test_joint_term_is_in_decimetres():
+    # lift the whole body by 5 cm: every joint's height is 0.5 dm off, smooth-L1 0.5 * 0.5^2 on one
+    # of its 3 coordinates, no velocity error
+    stats = (torch.zeros(FEATURE_SIZE), torch.ones(FEATURE_SIZE))
+    target, valid = _rest_features(4), torch.ones(1, 4, dtype=torch.bool)
+    pred = target.clone()
+    pred[..., 0] += 0.05
+    dm = lambda f: body_joints(f, stats) * 10
+    assert float(joint_l1(dm(pred), dm(target), valid)) == pytest.approx(0.5 * 0.5 ** 2 / 3, rel=1e-4)
+    assert float(joint_l1(dm(target), dm(target), valid)) == pytest.approx(0.0, abs=1e-7)
+
+
+def test_energy_term_is_blind_to_phase_but_not_to_amplitude():
+    # one joint swinging along x: 1, -1, 1, -1 ...: speed 2 per frame, acceleration 4
+    T = 8
+    swing = torch.tensor([(-1.0) ** t for t in range(T)]).view(1, T, 1, 1) * torch.tensor([1.0, 0, 0])
+    valid = torch.ones(1, T, dtype=torch.bool)
+    assert float(energy_l1(-swing, swing, valid)) == pytest.approx(0.0, abs=1e-6)  # half a cycle off
+    still = torch.zeros_like(swing)
+    assert float(energy_l1(still, swing, valid)) == pytest.approx(2.0 + 4.0)
+    assert float(energy_l1(0.5 * swing, swing, valid)) == pytest.approx(1.0 + 2.0)
+
+
+def test_path_l1_uses_the_config_weights():
+    target, valid = _rest_features(4), torch.ones(1, 4, dtype=torch.bool)
+    pred = target.clone()
+    pred[..., 0] += 0.05
+    plain = float(path_l1(LossWeights(root=1.0))(pred, target, valid))
+    assert plain == pytest.approx(0.5 * 0.05 ** 2 / FEATURE_SIZE, rel=1e-4)
+    both = float(path_l1(LossWeights(root=1.0, joints=2.0), _identity_transform())(pred, target, valid))
+    assert both == pytest.approx(plain + 2.0 * 0.5 * 0.5 ** 2 / 3, rel=1e-4)
+    # a still offset moves no joint faster: the energy term adds nothing
+    still = float(path_l1(LossWeights(root=1.0, energy=3.0), _identity_transform())(pred, target, valid))
+    assert still == pytest.approx(plain, rel=1e-4)
+    with pytest.raises(AttributeError):  # joint positions need the transform's statistics
+        path_l1(LossWeights(joints=1.0))
+
+
+def test_random_crops_stay_inside_each_sequence_and_are_seeded():
+    x = torch.arange(20, dtype=torch.float32).view(1, 20, 1).repeat(3, 1, 4)
+    lengths = torch.tensor([20, 12, 5])
+    first, L = crop_atoms(x, lengths, 8)
+    assert first.shape == (3, 8, 4) and L.tolist() == [8, 8, 5] and first[0, :, 0].tolist() == list(range(8))
+    batch = {"seed": 3, "global_rows": 3}
+    a, La = crop_atoms(x, lengths, 8, batch, [0, 1, 2])
+    b, _ = crop_atoms(x, lengths, 8, batch, [0, 1, 2])
+    assert torch.equal(a, b) and La.tolist() == [8, 8, 5]
+    for k in range(3):
+        frames = a[k, 1:int(La[k]), 0]
+        assert torch.all(frames[1:] - frames[:-1] == 1)  # consecutive frames of the sequence
+        assert float(frames[-1]) < int(lengths[k])  # never past its end
+    starts = {int(crop_atoms(x, lengths, 8, {"seed": s, "global_rows": 3}, [0, 1, 2])[0][0, 1, 0]) - 1 for s in range(20)}
+    assert len(starts) > 3  # the start varies with the step's seed
+
+
+def test_random_crop_of_one_ddp_share_equals_the_same_rows_of_the_whole_batch():
+    x = torch.randn(4, 30, 2)
+    lengths = torch.tensor([30, 25, 20, 15])
+    batch = {"seed": 7, "global_rows": 4}
+    whole, _ = crop_atoms(x, lengths, 10, batch, [0, 1, 2, 3])
+    share, _ = crop_atoms(x[[1, 3]], lengths[[1, 3]], 10, batch, [1, 3])
+    assert torch.equal(share, whole[[1, 3]])
+
+
+def test_decoder_oscillators_let_z_set_the_phase_of_a_swing():
+    torch.manual_seed(0)
+    dec = MotionDecoder(1, 8, 1, 2, 16, 0.0, 4, oscillators=4, fps=12.5)
+    assert dec.omega.shape == (4,)
+    hz = dec.omega * 12.5 / (2 * math.pi)
+    assert float(hz[0]) == pytest.approx(0.25) and float(hz[-1]) == pytest.approx(4.0)
+    z = torch.randn(2, 4)
+    out = dec(z, torch.tensor([10, 10]))
+    assert out.shape == (2, 10, 1)
+    # the gains are functions of z: two latents give two different swings
+    gains = dec.oscillator_gain(z)
+    assert not torch.allclose(gains[0], gains[1])
+
+
+def test_decoder_memory_tokens_keep_the_output_shape_and_padding():
+    dec = MotionDecoder(3, 8, 1, 2, 16, 0.0, 4, memory_tokens=3)
+    out = dec(torch.randn(2, 4), torch.tensor([5, 2]))
+    assert out.shape == (2, 5, 3) and torch.all(out[1, 2:] == 0)
+
+
+def test_one_token_decoder_without_oscillators_has_the_published_parameters():
+    # a checkpoint made before these options loads unchanged
+    names = set(dict(MotionDecoder(3, 8, 1, 2, 16, 0.0, 4).named_parameters()))
+    assert not any(n.startswith(("z_memory", "oscillator")) for n in names)
