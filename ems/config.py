@@ -5,7 +5,7 @@
 
 ``paper``: section 4.3 sizes (width 256, 6 layers, FFN 1024, dropout 0.1, AdamW 1e-4, batch 64).
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
-``small``: what trains on 2 CPU cores in about 45 minutes (see the model card). Measured
+``small``: what trains on 2 CPU cores in under an hour (54 min for the shipped checkpoint, see its card). Measured
 choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
 for 5,300 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
 lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
@@ -18,7 +18,16 @@ motions' latents decodes, when sampled, to motions that step; and the 4 root num
 5x in l_1, or speed, "backward" and turns are 3 % of the loss and get ignored; and the last
 1,500 steps (``text_steps``, about 6 minutes) train T_enc alone by that match, because after the
 joint phase the text distributions still lag behind the motion latents ("walks backward" went
-from 5 % to 80 % of seeds in a 950-step trial).
+from 5 % to 80 % of seeds in a 950-step trial). And five levers so that the motion autoencoder
+can draw a wave and a full stride at all (``benchmarks/autoencoder_levers.py`` adds them one at
+a time to a fresh autoencoder; the README has the numbers): autoencoder crops at random
+starts (``autoencoder_random_crop``); l_1 also on frame-to-frame differences
+(``loss.velocity``), on body-frame joint positions (``loss.joints``) and on each joint's
+phase-free speed and acceleration (``loss.energy``, what makes waves wave); and z-driven
+oscillators in M_dec's queries (``decoder_oscillators``). ``decoder_tokens`` (z as several
+memory tokens) is there to try; ``small`` keeps one.
+``base``: ``small``'s recipe with three times the steps in each phase, twice the training
+sequences and prior steps (about 2.5 hours on 2 CPU cores, in pieces with ``--resume``).
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations
@@ -94,7 +103,7 @@ class EMSConfig:
     autoencoder_steps: int = 0  # the first N steps train only the motion autoencoder (M_enc, M_con, M_dec)
     autoencoder_crop_seconds: float = 6.0  # ... on the first seconds of each atom (cheaper steps)
     autoencoder_lr: float = 0.0  # its peak learning rate (0: lr)
-    autoencoder_random_crop: bool = False  # ... cropped at a random start instead (see train.crop_atoms)
+    autoencoder_random_crop: bool = False  # ... cropped at a random start instead (see train.crop_sequences)
     text_steps: int = 0  # the last N steps train only T_enc, by loss.match (see train.text_match_losses)
     text_lr: float = 0.0  # their peak learning rate (0: lr)
     warmup_steps: int = 500
@@ -138,6 +147,14 @@ class EMSConfig:
         if self.autoencoder_steps + self.text_steps > self.steps:
             raise EmsError(f"autoencoder_steps ({self.autoencoder_steps}) + text_steps ({self.text_steps}) "
                            f"exceed steps ({self.steps})")
+        if self.decoder_tokens < 1 or self.decoder_oscillators < 0:
+            raise EmsError(f"decoder_tokens must be >= 1 and decoder_oscillators >= 0, got "
+                           f"{self.decoder_tokens} and {self.decoder_oscillators}")
+        if self.autoencoder_crop_seconds <= 0:
+            raise EmsError(f"autoencoder_crop_seconds must be > 0, got {self.autoencoder_crop_seconds}")
+        negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
+        if negative:
+            raise EmsError(f"loss weights must be >= 0: {', '.join(negative)}")
         if self.method == "teach" and self.window < 1:
             raise EmsError("the TEACH-like baseline needs window (P) >= 1: it is conditioned on the last P frames")
         return self
@@ -155,6 +172,8 @@ PRESETS = {
                  steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),
 }
+PRESETS["base"] = {**PRESETS["small"], "name": "base", "steps": 15900, "autoencoder_steps": 7500, "text_steps": 4500,
+                   "train_sequences": 3000, "prior_steps": 3000}
 
 
 def preset(name: str, **overrides) -> EMSConfig:

@@ -59,10 +59,14 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
 
 def path_l1(weights, transform=None, device=None):
     """:func:`motion_l1` with a config's :class:`ems.config.LossWeights` (root, velocity,
-    joints) and the model's feature transform (its normalisation, for joint positions), as
-    ``f(prediction, target, valid)``: the one l_1 that every path's reconstruction uses."""
+    joints, energy) and the model's feature transform (its normalisation, for joint positions), as
+    ``f(prediction, target, valid)``: the l_1 of every path's reconstruction."""
     fw = feature_weights(weights.root).to(device)
     stats = None
+    if (weights.joints or weights.energy) and (transform is None or transform.mean is None):
+        from .errors import EmsError
+
+        raise EmsError("loss.joints and loss.energy need the feature transform's normalisation statistics")
     if weights.joints or weights.energy:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     return lambda p, t, v: motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats)

@@ -173,8 +173,9 @@ def compute_losses(model: EMS, batch, cfg: EMSConfig, prior: TransitionPrior | N
 
 
 def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
-    """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on the first seconds of the
-    atoms (whole sequences for the TEMOS-like baseline), no text. A decoder learns to step
+    """The warm-up phase (``autoencoder_steps``): M_enc -> M_dec on ``autoencoder_crop_seconds``
+    of the atoms (whole sequences for the TEMOS-like baseline), from their start or, with
+    ``autoencoder_random_crop``, from a random one (:func:`crop_sequences`), no text. A decoder learns to step
     only after several hundred such steps (a sudden drop of the loss); a text path trained
     before that pulls it to the average pose and the feet glide (LESSONS.md). M_con -> M_dec
     learns the same on the connection windows (whose gait phase is aligned as the atoms').
@@ -184,7 +185,8 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))
     key, rows_key = ("atoms", "rows") if batch.get("atoms") is not None else ("full", "full_rows")
     rows = batch.get(rows_key) or list(range(len(batch[key][1])))
-    x, lengths = crop_atoms(*batch[key], crop, batch if cfg.autoencoder_random_crop else None, rows)
+    seed = batch.get("seed", 0) if cfg.autoencoder_random_crop else None
+    x, lengths = crop_sequences(*batch[key], crop, seed, batch.get("global_rows"), rows)
     x, lengths = x.to(dev), lengths.to(dev)
     valid = lengths_to_valid(lengths)
     sample = noise_sampler(batch)
@@ -208,15 +210,18 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     return total + w.emb * terms["emb"], terms, None
 
 
-def crop_atoms(x: torch.Tensor, lengths: torch.Tensor, crop: int, batch=None, rows=None):
-    """The first ``crop`` frames of each padded sequence, or, given the ``batch`` (its seed
-    and global rows), a window at a random start: every phase of a wave or a stride, not only
-    the first one, so the motion autoencoder learns to draw a cycle wherever it falls rather
-    than memorising each clip's opening (``autoencoder_random_crop``)."""
-    if batch is None:
+def crop_sequences(x: torch.Tensor, lengths: torch.Tensor, crop: int, seed: int | None = None,
+                   global_rows: int | None = None, rows=None):
+    """The first ``crop`` frames of each padded sequence (B, T, D), or, given a ``seed``, a
+    window of ``crop`` frames at a random start: every phase of a wave or a stride, not only the
+    first one, so the motion autoencoder learns to draw a cycle wherever it falls rather than
+    memorising each clip's opening (``autoencoder_random_crop``). The starts are drawn for all
+    ``global_rows`` of the global batch and picked by ``rows``, so DDP shares crop as one process."""
+    if seed is None:
         return x[:, :crop], lengths.clamp(max=crop)
-    g = torch.Generator().manual_seed(int(batch.get("seed", 0)) * 16 + 9)
-    u = torch.rand(batch.get("global_rows", len(x)), generator=g)[rows]
+    rows = list(range(len(x))) if rows is None else rows
+    g = torch.Generator().manual_seed(int(seed) * 16 + 9)
+    u = torch.rand(global_rows or len(x), generator=g)[rows]
     starts = (u * (lengths - crop).clamp(min=0).add(1).float()).long()
     out = torch.zeros(len(x), min(crop, x.shape[1]), x.shape[2], dtype=x.dtype)
     for k, (s, L) in enumerate(zip(starts.tolist(), lengths.tolist())):
@@ -573,7 +578,7 @@ def validate(model: EMS, batch, cfg: EMSConfig, prior=None) -> float:
 # ----------------------------------------------------------------------------- command line
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default="small", help="preset: paper, small or tiny (default small)")
+    p.add_argument("--config", default="small", help="preset: paper, base, small or tiny (default small)")
     p.add_argument("--data-dir", help="the Bandai-Namco folder (default: $EMS_DATA_DIR)")
     p.add_argument("--cache-dir", help="where prepared clips are cached")
     p.add_argument("--out", help="run folder (default runs/CONFIG)")

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import torch
 
-from ems.config import LossWeights
+from ems.config import EMSConfig, LossWeights, preset
+from ems.errors import EmsError
 from ems.features import FEATURE_SIZE, FeatureTransform
 from ems.losses import body_joints, energy_l1, joint_l1, masked_smooth_l1, motion_l1, path_l1
 from ems.model.layers import MotionDecoder
 from ems.rotations import matrix_to_6d
 from ems.skeleton import DEFAULT_SKELETON, forward_kinematics
-from ems.train import crop_atoms
+from ems.train import crop_sequences
 
 
 def _identity_transform() -> FeatureTransform:
@@ -92,48 +93,49 @@ def test_path_l1_uses_the_config_weights():
     # a still offset moves no joint faster: the energy term adds nothing
     still = float(path_l1(LossWeights(root=1.0, energy=3.0), _identity_transform())(pred, target, valid))
     assert still == pytest.approx(plain, rel=1e-4)
-    with pytest.raises(AttributeError):  # joint positions need the transform's statistics
+    with pytest.raises(EmsError, match="normalisation"):  # joint positions need the transform's statistics
         path_l1(LossWeights(joints=1.0))
 
 
 def test_random_crops_stay_inside_each_sequence_and_are_seeded():
     x = torch.arange(20, dtype=torch.float32).view(1, 20, 1).repeat(3, 1, 4)
     lengths = torch.tensor([20, 12, 5])
-    first, L = crop_atoms(x, lengths, 8)
+    first, L = crop_sequences(x, lengths, 8)
     assert first.shape == (3, 8, 4) and L.tolist() == [8, 8, 5] and first[0, :, 0].tolist() == list(range(8))
-    batch = {"seed": 3, "global_rows": 3}
-    a, La = crop_atoms(x, lengths, 8, batch, [0, 1, 2])
-    b, _ = crop_atoms(x, lengths, 8, batch, [0, 1, 2])
+    a, La = crop_sequences(x, lengths, 8, seed=3)
+    b, _ = crop_sequences(x, lengths, 8, seed=3)
     assert torch.equal(a, b) and La.tolist() == [8, 8, 5]
     for k in range(3):
         frames = a[k, 1:int(La[k]), 0]
         assert torch.all(frames[1:] - frames[:-1] == 1)  # consecutive frames of the sequence
         assert float(frames[-1]) < int(lengths[k])  # never past its end
-    starts = {int(crop_atoms(x, lengths, 8, {"seed": s, "global_rows": 3}, [0, 1, 2])[0][0, 1, 0]) - 1 for s in range(20)}
-    assert len(starts) > 3  # the start varies with the step's seed
+    starts = {int(crop_sequences(x, lengths, 8, seed=s)[0][0, 1, 0]) - 1 for s in range(200)}
+    assert starts == set(range(20 - 8 + 1))  # every start from 0 to length - crop, with the step's seed
 
 
 def test_random_crop_of_one_ddp_share_equals_the_same_rows_of_the_whole_batch():
     x = torch.randn(4, 30, 2)
     lengths = torch.tensor([30, 25, 20, 15])
-    batch = {"seed": 7, "global_rows": 4}
-    whole, _ = crop_atoms(x, lengths, 10, batch, [0, 1, 2, 3])
-    share, _ = crop_atoms(x[[1, 3]], lengths[[1, 3]], 10, batch, [1, 3])
+    whole, _ = crop_sequences(x, lengths, 10, seed=7)
+    share, _ = crop_sequences(x[[1, 3]], lengths[[1, 3]], 10, seed=7, global_rows=4, rows=[1, 3])
     assert torch.equal(share, whole[[1, 3]])
 
 
-def test_decoder_oscillators_let_z_set_the_phase_of_a_swing():
+def test_decoder_oscillators_add_a_swing_set_by_z_to_the_queries():
     torch.manual_seed(0)
-    dec = MotionDecoder(1, 8, 1, 2, 16, 0.0, 4, oscillators=4, fps=12.5)
-    assert dec.omega.shape == (4,)
+    dec = MotionDecoder(1, 8, 1, 2, 16, 0.0, 4, oscillators=4, fps=12.5).eval()
     hz = dec.omega * 12.5 / (2 * math.pi)
     assert float(hz[0]) == pytest.approx(0.25) and float(hz[-1]) == pytest.approx(4.0)
-    z = torch.randn(2, 4)
-    out = dec(z, torch.tensor([10, 10]))
-    assert out.shape == (2, 10, 1)
-    # the gains are functions of z: two latents give two different swings
-    gains = dec.oscillator_gain(z)
-    assert not torch.allclose(gains[0], gains[1])
+    z, lengths = torch.randn(2, 4), torch.tensor([10, 10])
+    with torch.no_grad():
+        with_swing = dec(z, lengths)
+        torch.nn.init.zeros_(dec.oscillator_out.weight)
+        torch.nn.init.zeros_(dec.oscillator_out.bias)
+        silent = dec(z, lengths)
+        dec.omega = None  # the same decoder without oscillators
+        plain = dec(z, lengths)
+    assert torch.equal(silent, plain)  # the oscillators enter only through their output layer
+    assert not torch.allclose(with_swing, plain)
 
 
 def test_decoder_memory_tokens_keep_the_output_shape_and_padding():
@@ -142,7 +144,27 @@ def test_decoder_memory_tokens_keep_the_output_shape_and_padding():
     assert out.shape == (2, 5, 3) and torch.all(out[1, 2:] == 0)
 
 
-def test_one_token_decoder_without_oscillators_has_the_published_parameters():
-    # a checkpoint made before these options loads unchanged
-    names = set(dict(MotionDecoder(3, 8, 1, 2, 16, 0.0, 4).named_parameters()))
-    assert not any(n.startswith(("z_memory", "oscillator")) for n in names)
+def test_a_checkpoint_saved_before_these_options_loads(tmp_path):
+    from ems.model.ems import EMS
+
+    cfg = preset("tiny")
+    old = {k: v for k, v in cfg.to_dict().items() if k not in ("decoder_tokens", "decoder_oscillators",
+                                                                 "autoencoder_random_crop")}
+    old["loss"] = {k: v for k, v in old["loss"].items() if k not in ("velocity", "joints", "energy")}
+    model = EMS(EMSConfig.from_dict(old), _identity_transform(), text_dim=8)
+    model.save_pretrained(tmp_path)
+    loaded = EMS.from_pretrained(tmp_path)
+    assert loaded.cfg.decoder_oscillators == 0 and loaded.cfg.loss.energy == 0.0
+    assert set(loaded.state_dict()) == set(model.state_dict())
+
+
+@pytest.mark.parametrize("field, value", [("decoder_tokens", 0), ("decoder_oscillators", -1),
+                                          ("autoencoder_crop_seconds", 0.0)])
+def test_bad_lever_settings_are_refused(field, value):
+    with pytest.raises(EmsError, match=field):
+        preset("tiny", **{field: value})
+
+
+def test_negative_loss_weights_are_refused():
+    with pytest.raises(EmsError, match="energy"):
+        preset("tiny", loss=dict(energy=-1.0))

@@ -77,7 +77,7 @@ class MotionDecoder(nn.Module):
     ``oscillators`` N (not in the paper): N sine / cosine pairs of the time in seconds, at
     frequencies spaced evenly in log from 0.25 to 4 Hz (``fps`` converts frames to seconds),
     each pair scaled by two numbers computed from z and its frequency tuned by z within 10 %
-    (neighbouring oscillators are 20 % apart), are added to the queries. A wave swings at
+    (with N = 16 neighbouring oscillators are 20 % apart), are added to the queries. A wave swings at
     1-2.5 Hz and a stride at 1-1.5 Hz: with these, z sets the amplitude and phase of a swing
     directly (a sin + b cos), where the frame index's encodings alone (1 rad / frame at most,
     2 Hz at 12.5 fps) make the decoder build it out of nonlinearities, and it learns a smooth

@@ -189,6 +189,7 @@ _PREFIX_RE = re.compile(r"^dataset-\d+_")
 # adverbs and "at a ... pace / speed" phrases people type (the held-out set's among them).
 _SPEED_RE = re.compile(
     r"\b(?:slowly|quickly|fast|rapidly|swiftly|speedily|sluggishly|briskly|hurriedly|unhurriedly"
+    r"|leisurely(?!\s+(?:walk|stroll|pace|manner|way)\b)"
     r"|at an? (?:slow|fast|quick|rapid|high|low|reduced|brisk|leisurely) (?:pace|speed))\b",
     re.IGNORECASE,
 )

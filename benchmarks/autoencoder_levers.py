@@ -1,0 +1,129 @@
+"""Which reconstruction levers let the motion autoencoder draw a wave and a full stride?
+
+    python benchmarks/autoencoder_levers.py --data-dir ../shared/data/bandai-namco --steps 1500
+    python benchmarks/autoencoder_levers.py --variant "+ energy" --steps 1500     # one variant
+    python benchmarks/autoencoder_levers.py --summary                           # the table so far
+
+Each variant trains a fresh ``small``-sized M_enc -> M_dec alone (no text), from the same seed,
+by the preset's own autoencoder phase (:func:`ems.train.autoencoder_losses` and
+:func:`ems.train.learning_rate`: 6 s crops, batch 32, peak lr 1e-3) on the real training clips
+(each clip one sequence; M_con is not trained here), then encodes every real *test* clip of the walk, run and wave labels and
+decodes it at z = mu (:func:`ems.evaluate.autoencoder_fidelity`): the ratios generated / real
+of wrist-wave distance, foot height range, foot swing and ground speed say how much of the
+real motion the decoder can reach before any text is involved. The variants add, one at a
+time, the levers that the ``small`` preset uses: crops at random starts
+(``autoencoder_random_crop``), the terms of :func:`ems.losses.motion_l1` (``loss.velocity``,
+``loss.joints``, ``loss.energy``) and :class:`ems.model.layers.MotionDecoder`'s oscillators
+(``decoder_oscillators``). Results: ``benchmarks/results/autoencoder_levers/<variant>.json``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ems.config import preset
+from ems.data.bandai import BandaiNamco
+from ems.evaluate import autoencoder_fidelity
+from ems.features import FeatureTransform
+from ems.io import atomic_write_bytes
+from ems.model.ems import EMS
+from ems.train import autoencoder_losses, learning_rate
+
+RESULTS = Path(__file__).parent / "results" / "autoencoder_levers"
+PAPER_LOSS = dict(root=5.0, match=0.01, rec_text=0.0)
+#: name -> overrides of the small preset; each adds one lever to the one before
+VARIANTS = {
+    "first 6 s, features only": dict(autoencoder_random_crop=False, decoder_oscillators=0, loss=PAPER_LOSS),
+    "+ random crops": dict(decoder_oscillators=0, loss=PAPER_LOSS),
+    "+ velocity": dict(decoder_oscillators=0, loss=PAPER_LOSS | dict(velocity=1.0)),
+    "+ oscillators": dict(loss=PAPER_LOSS | dict(velocity=1.0)),
+    "+ joints": dict(loss=PAPER_LOSS | dict(velocity=1.0, joints=1.0)),
+    "+ energy (small)": dict(),
+}
+SHOWN = ("wave_left_wrist_distance_m", "wave_right_wrist_distance_m", "walk_foot_height_range_m",
+         "run_foot_height_range_m", "walk_foot_swing_m", "run_foot_swing_m", "walk_speed_m_s", "run_speed_m_s")
+
+
+def train_autoencoder(cfg, clips: list[np.ndarray], transform) -> EMS:
+    """``cfg.steps`` steps of the preset's autoencoder phase on ``clips`` (normalised features)."""
+    torch.manual_seed(cfg.seed)
+    model = EMS(cfg, transform, text_dim=384)  # the text side is built but neither read nor trained
+    params = list(model.motion_encoder.parameters()) + list(model.decoder.parameters())
+    opt = torch.optim.AdamW(params, lr=cfg.autoencoder_lr, weight_decay=cfg.weight_decay)
+    rng = np.random.default_rng(cfg.seed)
+    model.train()
+    for step in range(cfg.steps):
+        for g in opt.param_groups:
+            g["lr"] = learning_rate(cfg, step)
+        picked = [torch.as_tensor(clips[k]) for k in rng.integers(len(clips), size=cfg.batch_size)]
+        lengths = torch.tensor([len(c) for c in picked])
+        batch = {"atoms": None, "full": (torch.nn.utils.rnn.pad_sequence(picked, batch_first=True), lengths),
+                 "full_rows": list(range(len(picked))), "seed": step, "global_rows": len(picked)}
+        loss, _, _ = autoencoder_losses(model, batch, cfg)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, cfg.grad_clip)
+        opt.step()
+    return model.eval()
+
+
+def run_variant(name: str, args) -> dict:
+    ds = BandaiNamco(args.data_dir)
+    prepared = ds.prepared(fps=12.5)
+    names = ds.names(split="train")
+    transform = FeatureTransform(fps=12.5).fit([prepared.clip_features(n) for n in names])
+    prepared.transform = transform
+    clips = [transform.normalize(prepared.clip_features(n)).astype(np.float32) for n in names]
+    clips = [c for c in clips if len(c) >= 10]
+    cfg = preset("small", seed=args.seed, steps=args.steps, autoencoder_steps=args.steps, text_steps=0, **VARIANTS[name])
+    t = time.perf_counter()
+    model = train_autoencoder(cfg, clips, transform)
+    seconds = time.perf_counter() - t
+    fid = autoencoder_fidelity(model, ds, prepared)
+    result = {"variant": name, "steps": args.steps, "seed": args.seed, "train_seconds": round(seconds, 1),
+              "config": VARIANTS[name], "ratios": {k: v["ratio"] for k, v in fid.items()}, "fidelity": fid}
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(RESULTS / f"{_slug(name)}.json", json.dumps(result, indent=2).encode())
+    return result
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_")
+
+
+def summary() -> str:
+    rows = []
+    for name in VARIANTS:
+        f = RESULTS / f"{_slug(name)}.json"
+        if f.is_file():
+            r = json.loads(f.read_text())
+            rows.append(f"| {name} | {r['steps']} | " + " | ".join(
+                "—" if r["ratios"][k] is None else f"{r['ratios'][k]:.2f}" for k in SHOWN) + " |")
+    head = "| variant | steps | " + " | ".join(SHOWN) + " |\n|" + "---|" * (len(SHOWN) + 2)
+    return head + "\n" + "\n".join(rows)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--data-dir")
+    ap.add_argument("--steps", type=int, default=1500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--variant", action="append", choices=list(VARIANTS), help="default: all, in order")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--summary", action="store_true", help="only print the table of the results so far")
+    args = ap.parse_args()
+    if not args.summary:
+        torch.set_num_threads(args.threads)
+        for name in args.variant or VARIANTS:
+            r = run_variant(name, args)
+            print(name, {k: r["ratios"][k] for k in SHOWN}, f"{r['train_seconds']} s", flush=True)
+    print(summary())
+
+
+if __name__ == "__main__":
+    main()
