@@ -19,7 +19,8 @@ import torch
 
 from ems.data.bandai import BandaiNamco
 from ems.data.sequences import SequenceBuilder
-from ems.evaluate import autoencoder_fidelity, control_checks, fidelity, real_fidelity_clips, sequence_errors
+from ems.evaluate import (autoencoder_direction, autoencoder_fidelity, control_checks, fidelity, real_fidelity_clips,
+                          sequence_errors)
 from ems.model.ems import EMS
 from ems.motion import Motion
 from ems.skeleton import joint
@@ -89,6 +90,7 @@ def main() -> None:
     result["fidelity_seconds"] = SECONDS
     result["fidelity_real_clips"] = {g: len(c) for g, c in real_fidelity_clips(ds, prepared, SECONDS).items()}
     result["autoencoder"] = autoencoder_fidelity(model, ds, prepared, SECONDS)  # M_enc -> M_dec at z = mu, raw
+    result["autoencoder_direction"] = autoencoder_direction(model, ds, prepared, seconds=SECONDS)  # walks backward
     picture = fidelity_picture(model, ds, prepared, out.parent / "fidelity.png", Path(args.checkpoint).name,
                                PICTURE_SEEDS, PICTURE_CLIPS)
     result["picture"] = {"path": str(picture), "seeds": PICTURE_SEEDS, "clips": PICTURE_CLIPS}

@@ -222,6 +222,12 @@ def main() -> None:
                   "M_enc and decoded by M_dec at z = mu (raw decoder output), against the clips themselves.", "",
                   "| measure | decoded | real | ratio | goal |", "|---|---|---|---|---|", *rows,
                   "", "Autoencoder goals not met: " + (", ".join(missed) if missed else "none") + "."]
+    if q.get("autoencoder_direction"):
+        d = q["autoencoder_direction"]
+        lines += ["", f"Direction of travel through the autoencoder: of the {d['clips']} real `{d['content']}` clips "
+                  f"(train and val; the test split has none), {fmt(d['same_direction'], 2)} decode moving the same way "
+                  f"along their facing (mean displacement over the first 5 s: real {fmt(d['real_m'], 2)} m, decoded "
+                  f"{fmt(d['decoded_m'], 2)} m)."]
     if args.paraphrases:
         lines += paraphrase_lines(json.loads(Path(args.paraphrases).read_text()))
     if args.capture:

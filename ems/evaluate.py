@@ -171,6 +171,22 @@ def autoencoder_fidelity(model, dataset, prepared, seconds: float = 5.0, plant_f
     return compare_to_real(decoded, real_fidelity_clips(dataset, prepared, seconds), model.transform.fps)
 
 
+def autoencoder_direction(model, dataset, prepared, content: str = "walk-back", seconds: float = 5.0,
+                          splits=("train", "val")) -> dict:
+    """Does the motion autoencoder keep the direction of travel? Every real clip of ``content``
+    (backward walks: the test split has none, so train and val) encoded and decoded at z = mu:
+    the share of clips whose decoded ground displacement along the initial facing
+    (:func:`displacement_along_facing`, first ``seconds``) has the sign of the real one, and both
+    displacements' means (m)."""
+    frames = int(round(seconds * prepared.fps))
+    names = [n for split in splits for n in dataset.names(split=split, content=content)]
+    real = [displacement_along_facing(prepared.motion(n).joints[:frames]) for n in names]
+    decoded = [displacement_along_facing(reconstruct(model, prepared.clip_features(n)[:frames])) for n in names]
+    same = [np.sign(r) == np.sign(d) for r, d in zip(real, decoded)]
+    return {"content": content, "clips": len(names), "same_direction": float(np.mean(same)) if names else None,
+            "real_m": float(np.mean(real)) if names else None, "decoded_m": float(np.mean(decoded)) if names else None}
+
+
 # ----------------------------------------------------------------------------- the paper's tables (issue 4)
 
 def _segment_frames(motion, fps: float) -> list[tuple[int, int]]:

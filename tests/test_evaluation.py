@@ -186,3 +186,35 @@ def test_reconstruct_decodes_a_real_clip_at_its_length(shipped_model, dataset, p
     assert joints.shape == (40, 22, 3) and np.isfinite(joints).all()
     np.testing.assert_array_equal(features, before)  # frame 0's root motion is set on a copy
     np.testing.assert_array_equal(reconstruct(shipped_model, features), joints)  # z = mu: deterministic
+
+
+def test_autoencoder_direction_counts_clips_decoded_the_way_they_travel(shipped_model, dataset, prepared, monkeypatch):
+    import ems.evaluate as ev
+
+    prepared.transform = shipped_model.transform
+    # a perfect autoencoder gives back each clip's own joints: every backward walk stays backward
+    monkeypatch.setattr(ev, "reconstruct", lambda model, f: ems_motion(f, shipped_model))
+    perfect = ev.autoencoder_direction(shipped_model, dataset, prepared)
+    assert perfect["clips"] == len(dataset.names(split="train", content="walk-back")) + \
+        len(dataset.names(split="val", content="walk-back")) > 0
+    assert perfect["real_m"] < -1.0  # the real clips walk backward
+    assert perfect["same_direction"] == 1.0 and perfect["decoded_m"] == pytest.approx(perfect["real_m"], abs=0.05)
+    # one that walks everything forward keeps none
+    monkeypatch.setattr(ev, "reconstruct", lambda model, f: _forward(ems_motion(f, shipped_model)))
+    assert ev.autoencoder_direction(shipped_model, dataset, prepared)["same_direction"] == 0.0
+
+
+def ems_motion(features, model):
+    from ems.motion import Motion
+
+    return Motion.from_features(np.asarray(features, np.float64), model.transform).joints
+
+
+def _forward(joints):
+    """The same poses carried forward along the initial facing at 1 m/s (12.5 fps)."""
+    from ems.metrics import facing
+
+    h0 = facing(joints[:3]).mean()
+    out = joints - joints[:, :1] * np.array([1.0, 0.0, 1.0])  # pelvis over the origin
+    step = np.arange(len(joints))[:, None] / 12.5 * np.array([np.sin(h0), 0.0, np.cos(h0)])
+    return out + step[:, None] + joints[:1, :1] * np.array([1.0, 0.0, 1.0])
