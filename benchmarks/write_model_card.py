@@ -174,7 +174,7 @@ def main() -> None:
         "## Quality on the test split", "",
         f"Measured with `python benchmarks/model_quality.py --checkpoint {ck}` "
         f"({q['test']['sequences']} test sequences, {q['long']['sequences']} long ones, {q['seeds']} seeds per control).", "",
-        "APE / AVE (metres; METRICS.md protocol, z = mu, at 12.5 fps):", "",
+        "APE / AVE (metres; docs/metrics.md protocol, z = mu, at 12.5 fps):", "",
         "| set | mode | " + " | ".join(q["test"]["factorized"]) + " |",
         "|---|---|" + "---|" * len(q["test"]["factorized"]),
     ]

@@ -92,7 +92,7 @@ class EMSConfig:
     max_full_seconds: float = 30.0
     train_sequences: int = 4000  # train sequences built (seeded) to draw atomic actions from
     mirror_or_speed: float = 0.5  # probability that a synthetic sample is a mirror (if a side is named)
-    align_gait: bool = True  # start locomotion atoms at a left heel strike (LESSONS.md)
+    align_gait: bool = True  # start locomotion atoms at a left heel strike (docs/data.md)
     # -- motion cache (section 3.2)
     cache_threshold: float = 0.8  # Theta: cosine similarity to ground truth needed to enter the cache
     # -- optimisation (section 4.3)

@@ -1,6 +1,6 @@
 """Evaluating a trained model on the test split: APE / AVE, controls, and fidelity.
 
-* :func:`sequence_errors`: APE / AVE (METRICS.md) of factorized EMS and of the full-description
+* :func:`sequence_errors`: APE / AVE (docs/metrics.md) of factorized EMS and of the full-description
   mode of the same model against the ground-truth test sequences (deterministic z = mu, one
   sample per sequence, both at the model's frame rate).
 * :func:`control_checks`: does the text control what it names? Over many seeds (sampled z):
@@ -10,7 +10,7 @@
 * :func:`fidelity`: generated motion against real test clips of the same label: foot swing and
   height range, hand-wave oscillation and distance from its moving average, foot skating, speed
   and the facing drift of "walks forward" (the gliding-feet and frozen-wave failures a
-  regression-style VAE falls into, LESSONS.md).
+  regression-style VAE falls into, docs/data.md).
 * :func:`autoencoder_fidelity`: the same measures for real test clips passed through the motion
   autoencoder alone (M_enc -> M_dec at z = mu): how much of the real motion the decoder can reach.
 """

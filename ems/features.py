@@ -9,7 +9,7 @@ One frame of the model's representation (``FEATURE_SIZE = 136`` numbers)::
 
 The heading is the pelvis's yaw, low-pass filtered (a Gaussian of ``heading_smoothing``
 seconds) so that the stride's pelvis sway stays in the root rotation instead of swinging the
-body frame (LESSONS.md). Velocities are backward differences with 0 at frame 0, so integrating
+body frame (docs/data.md). Velocities are backward differences with 0 at frame 0, so integrating
 them back starts every motion at the origin, facing +z: the features do not depend on where a
 clip starts or which way it faces. :meth:`FeatureTransform.motion_parts` inverts
 :meth:`FeatureTransform.features` exactly (up to float rounding).

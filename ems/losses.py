@@ -31,7 +31,8 @@ def feature_weights(root: float, size: int = 136) -> torch.Tensor:
 
 def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
               feature_weights: torch.Tensor | None = None, velocity: float = 0.0, joints: float = 0.0,
-              energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
+              energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None,
+              target_joints: torch.Tensor | None = None) -> torch.Tensor:
     """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
     ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
     :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
@@ -41,7 +42,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     average at little cost (a wave is a few degrees of three joints' rotations, and a swing
     half a cycle off costs more than no swing at all); differences and joint positions weigh
     that motion, and the energy term rewards a swing of the right size even when its phase
-    is not the ground truth's (the model card has the measurements)."""
+    is not the ground truth's (the model card has the measurements). ``target_joints``: the
+    target's body joints in decimetres, if already computed (:func:`path_l1` reuses them)."""
     loss = masked_smooth_l1(prediction, target, valid, feature_weights)
     if velocity:
         pair = valid[:, 1:] & valid[:, :-1]
@@ -49,7 +51,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
                                                   target[:, 1:] - target[:, :-1], pair, feature_weights)
     if joints or energy:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
-        jp, jt = body_joints(prediction[:, :T], stats) * 10.0, body_joints(target[:, :T], stats) * 10.0  # dm
+        jt = (body_joints(target, stats) * 10.0 if target_joints is None else target_joints)[:, :T]  # dm
+        jp = body_joints(prediction[:, :T], stats) * 10.0
         if joints:
             loss = loss + joints * joint_l1(jp, jt, valid[:, :T])
         if energy:
@@ -69,7 +72,18 @@ def path_l1(weights, transform=None, device=None):
         raise EmsError("loss.joints and loss.energy need the feature transform's normalisation statistics")
     if weights.joints or weights.energy:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
-    return lambda p, t, v: motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats)
+    targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
+
+    def l1(p, t, v):
+        jt = None
+        if stats is not None:
+            key = (t.data_ptr(), tuple(t.shape))
+            if key not in targets:
+                targets[key] = body_joints(t.detach(), stats) * 10.0
+            jt = targets[key]
+        return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt)
+
+    return l1
 
 
 def body_joints(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:

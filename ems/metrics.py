@@ -1,4 +1,4 @@
-"""Metrics: APE and AVE exactly as the TEMOS protocol (METRICS.md), plus motion-quality measures.
+"""Metrics: APE and AVE exactly as the TEMOS protocol (docs/metrics.md), plus motion-quality measures.
 
 APE / AVE compare generated joints with ground-truth joints (y up, metres) after each
 sequence is canonicalised on its own (no Procrustes): floor by a soft minimum of the feet,

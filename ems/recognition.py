@@ -1,4 +1,4 @@
-"""The action recogniser behind FID and recognition accuracy (table 3; METRICS.md).
+"""The action recogniser behind FID and recognition accuracy (table 3; docs/metrics.md).
 
 No pretrained motion evaluator can be downloaded here, so the project trains its own: a
 one-layer bidirectional GRU over the model's per-frame features (:mod:`ems.features`, with

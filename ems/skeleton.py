@@ -1,4 +1,4 @@
-"""The model's skeleton: SMPL's 22 body joints (FORMATS.md), forward and inverse kinematics.
+"""The model's skeleton: SMPL's 22 body joints (docs/data.md), forward and inverse kinematics.
 
 Every motion in ``ems`` lives on this skeleton: joint order and parents are SMPL's, y is up,
 units are metres, the rest pose is a T-pose facing +z with the body's left on +x, and every

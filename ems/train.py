@@ -177,7 +177,7 @@ def autoencoder_losses(model: EMS, batch, cfg: EMSConfig):
     of the atoms (whole sequences for the TEMOS-like baseline), from their start or, with
     ``autoencoder_random_crop``, from a random one (:func:`crop_sequences`), no text. A decoder learns to step
     only after several hundred such steps (a sudden drop of the loss); a text path trained
-    before that pulls it to the average pose and the feet glide (LESSONS.md). M_con -> M_dec
+    before that pulls it to the average pose and the feet glide (docs/data.md). M_con -> M_dec
     learns the same on the connection windows (whose gait phase is aligned as the atoms').
     Cheap steps: no text, no synthetic twins. Returns (total, terms, None)."""
     dev = model.device

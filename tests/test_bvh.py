@@ -34,7 +34,7 @@ def test_header_matches_full_read(walk):
 
 
 def test_hips_take_their_position_channels_not_their_offset(walk):
-    # LESSONS.md: the Hips OFFSET is about -427 cm in z and unused; hips stand 0.88-0.92 m high
+    # docs/data.md: the Hips OFFSET is about -427 cm in z and unused; hips stand 0.88-0.92 m high
     _, pos = walk.global_transforms()
     height = pos[:, walk.index("Hips"), 1] / 100
     assert 0.8 < height.mean() < 1.0
@@ -44,7 +44,7 @@ def test_walking_speed_matches_lessons(walk):
     _, pos = walk.global_transforms()
     hips = pos[:, walk.index("Hips")] / 100
     speed = np.linalg.norm(hips[-1, [0, 2]] - hips[0, [0, 2]]) / (walk.num_frames / walk.fps)
-    assert 0.9 < speed < 1.5  # LESSONS.md: walks 1.16 m/s
+    assert 0.9 < speed < 1.5  # docs/data.md: walks 1.16 m/s
 
 
 @pytest.mark.parametrize("name", CLIPS)

@@ -1,4 +1,4 @@
-"""APE / AVE (METRICS.md) on hand-computed cases, and the motion-quality measures on real clips."""
+"""APE / AVE (docs/metrics.md) on hand-computed cases, and the motion-quality measures on real clips."""
 from __future__ import annotations
 
 import numpy as np

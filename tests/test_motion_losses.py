@@ -11,7 +11,7 @@ import torch
 from ems.config import EMSConfig, LossWeights, preset
 from ems.errors import EmsError
 from ems.features import FEATURE_SIZE, FeatureTransform
-from ems.losses import body_joints, energy_l1, joint_l1, masked_smooth_l1, motion_l1, path_l1
+from ems.losses import body_joints, energy_l1, feature_weights, joint_l1, masked_smooth_l1, motion_l1, path_l1
 from ems.model.layers import MotionDecoder
 from ems.rotations import matrix_to_6d
 from ems.skeleton import DEFAULT_SKELETON, forward_kinematics
@@ -168,3 +168,17 @@ def test_bad_lever_settings_are_refused(field, value):
 def test_negative_loss_weights_are_refused():
     with pytest.raises(EmsError, match="energy"):
         preset("tiny", loss=dict(energy=-1.0))
+
+
+def test_path_l1_reuses_a_targets_joints_without_changing_the_loss():
+    torch.manual_seed(0)
+    weights, t = LossWeights(root=5.0, velocity=1.0, joints=1.0, energy=2.0), _identity_transform()
+    stats = (torch.zeros(FEATURE_SIZE), torch.ones(FEATURE_SIZE))
+    target = _rest_features(6) + 0.05 * torch.randn(1, 6, FEATURE_SIZE)
+    valid = torch.tensor([[True] * 5 + [False]])
+    l1 = path_l1(weights, t)
+    for k in range(3):  # several predictions against one ground truth, and a shorter one
+        pred = target + 0.1 * torch.randn_like(target)
+        pred = pred[:, :4] if k == 2 else pred
+        fresh = motion_l1(pred, target, valid, feature_weights(5.0), 1.0, 1.0, 2.0, stats)
+        assert float(l1(pred, target, valid)) == pytest.approx(float(fresh), rel=1e-6)

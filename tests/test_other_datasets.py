@@ -1,6 +1,6 @@
 """HumanML3D / KIT-ML (real fixture + generated KIT clip), AMASS and BABEL (generated files).
 
-The AMASS and BABEL files are written here in their published layouts (FORMATS.md: the same
+The AMASS and BABEL files are written here in their published layouts (docs/data.md: the same
 keys, dtypes and shapes), since the real ones are license-gated.
 """
 from __future__ import annotations

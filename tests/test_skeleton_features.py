@@ -91,7 +91,7 @@ def test_heading_velocity_integrates_to_the_turn(bandai_dir):
     rotations, root, sk = retarget(bvh)
     f = FeatureTransform(fps=30).features(rotations, root)
     turned = np.degrees(f[:, 3].sum() / 30)
-    assert 60 < turned < 130  # LESSONS.md: about +93 deg (counter-clockwise = left)
+    assert 60 < turned < 130  # docs/data.md: about +93 deg (counter-clockwise = left)
 
 
 def test_walking_forward_has_positive_forward_velocity(bandai_dir):

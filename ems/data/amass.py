@@ -1,4 +1,4 @@
-"""AMASS motions (SMPL-H G ``*.npz``, FORMATS.md) as SMPL-22 :class:`~ems.motion.Motion` objects.
+"""AMASS motions (SMPL-H G ``*.npz``, docs/data.md) as SMPL-22 :class:`~ems.motion.Motion` objects.
 
 A file holds ``poses`` (T, 156) axis-angle (3 global orientation, 63 for body joints 1-21 in
 SMPL order, then the hands, ignored here), ``trans`` (T, 3) metres, ``betas``, ``gender`` and

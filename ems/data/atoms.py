@@ -14,7 +14,7 @@ and a share ``full_fraction`` of each batch are whole sequences with their full 
 so that the same model can also decode a paragraph at once ("Ours (full)").
 
 Locomotion atoms may start at their first left heel strike (``align_gait``): a model that
-regresses motion from text averages over gait phase, and the feet then glide (LESSONS.md).
+regresses motion from text averages over gait phase, and the feet then glide (docs/data.md).
 """
 from __future__ import annotations
 

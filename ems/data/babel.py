@@ -1,4 +1,4 @@
-"""BABEL action labels on AMASS motions (FORMATS.md), as multi-action :class:`Sequence` objects.
+"""BABEL action labels on AMASS motions (docs/data.md), as multi-action :class:`Sequence` objects.
 
 BABEL's ``train.json`` / ``val.json`` (and ``extra_*``) map a ``babel_sid`` to ``feat_p`` (the
 AMASS file, e.g. ``CMU/CMU/02/02_01_poses.npz``), ``dur`` (seconds), ``seq_ann`` (labels for

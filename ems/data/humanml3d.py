@@ -1,4 +1,4 @@
-"""HumanML3D and KIT-ML in the HumanML3D layout (FORMATS.md): joints, captions, splits.
+"""HumanML3D and KIT-ML in the HumanML3D layout (docs/data.md): joints, captions, splits.
 
 A dataset folder holds ``new_joints/{id}.npy`` (T, J, 3) joint positions, y up (HumanML3D: the
 22 SMPL joints at 20 fps, metres; KIT-ML: 21 MMM joints at 12.5 fps), ``new_joint_vecs/{id}.npy``

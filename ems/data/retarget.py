@@ -10,7 +10,7 @@ Joint map (Bandai -> SMPL)::
 What is approximated: Bandai has no third spine joint. ``spine3`` is placed rigidly on the
 Chest bone, halfway from Chest to Neck (its local rotation is the identity), and the neck and
 collars hang from it. ``joint_Root`` (a static dummy) is dropped; the pelvis takes the Hips
-position channels (LESSONS.md). Everything else is exact: every retargeted joint position
+position channels (docs/data.md). Everything else is exact: every retargeted joint position
 equals the Bandai one (tested), bone lengths are the Bandai ones, centimetres become metres.
 
 How: each Bandai joint frame ``G_bandai`` is re-expressed against a T-pose rest,
