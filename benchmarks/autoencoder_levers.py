@@ -10,10 +10,11 @@ by the preset's own autoencoder phase (:func:`ems.train.autoencoder_losses` and
 (each clip one sequence; M_con is not trained here), then encodes every real *test* clip of the walk, run and wave labels and
 decodes it at z = mu (:func:`ems.evaluate.autoencoder_fidelity`): the ratios generated / real
 of wrist-wave distance, foot height range, foot swing and ground speed say how much of the
-real motion the decoder can reach before any text is involved. The variants add, one at a
+real motion the decoder can reach before any text is involved; and how many real backward
+walks it decodes moving backward (:func:`ems.evaluate.autoencoder_direction`). The variants add, one at a
 time, the levers that the ``small`` preset uses: crops at random starts
 (``autoencoder_random_crop``), the terms of :func:`ems.losses.motion_l1` (``loss.velocity``,
-``loss.joints``, ``loss.energy``) and :class:`ems.model.layers.MotionDecoder`'s oscillators
+``loss.joints``, ``loss.energy``, ``loss.trajectory``) and :class:`ems.model.layers.MotionDecoder`'s oscillators
 (``decoder_oscillators``). Results: ``benchmarks/results/autoencoder_levers/<variant>.json``.
 """
 from __future__ import annotations
@@ -28,7 +29,7 @@ import torch
 
 from ems.config import preset
 from ems.data.bandai import BandaiNamco
-from ems.evaluate import autoencoder_fidelity
+from ems.evaluate import autoencoder_direction, autoencoder_fidelity
 from ems.features import FeatureTransform
 from ems.io import atomic_write_bytes
 from ems.model.ems import EMS
@@ -43,7 +44,9 @@ VARIANTS = {
     "+ velocity": dict(decoder_oscillators=0, loss=PAPER_LOSS | dict(velocity=1.0)),
     "+ oscillators": dict(loss=PAPER_LOSS | dict(velocity=1.0)),
     "+ joints": dict(loss=PAPER_LOSS | dict(velocity=1.0, joints=1.0)),
-    "+ energy (small)": dict(),
+    "+ energy": dict(loss=PAPER_LOSS | dict(velocity=1.0, joints=1.0, energy=2.0)),
+    "+ trajectory (small)": dict(),
+    "trajectory weight 3 (not kept)": dict(loss=PAPER_LOSS | dict(velocity=1.0, joints=1.0, energy=2.0, trajectory=3.0)),
 }
 SHOWN = ("wave_left_wrist_distance_m", "wave_right_wrist_distance_m", "walk_foot_height_range_m",
          "run_foot_height_range_m", "walk_foot_swing_m", "run_foot_swing_m", "walk_speed_m_s", "run_speed_m_s")
@@ -85,8 +88,10 @@ def run_variant(name: str, args) -> dict:
     model = train_autoencoder(cfg, clips, transform)
     seconds = time.perf_counter() - t
     fid = autoencoder_fidelity(model, ds, prepared)
+    direction = autoencoder_direction(model, ds, prepared)
     result = {"variant": name, "steps": args.steps, "seed": args.seed, "train_seconds": round(seconds, 1),
-              "config": VARIANTS[name], "ratios": {k: v["ratio"] for k, v in fid.items()}, "fidelity": fid}
+              "config": VARIANTS[name], "ratios": {k: v["ratio"] for k, v in fid.items()}, "fidelity": fid,
+              "direction": direction}
     RESULTS.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(RESULTS / f"{_slug(name)}.json", json.dumps(result, indent=2).encode())
     return result
@@ -102,9 +107,11 @@ def summary() -> str:
         f = RESULTS / f"{_slug(name)}.json"
         if f.is_file():
             r = json.loads(f.read_text())
+            d = r.get("direction")
+            back = "—" if not d else f"{round(d['same_direction'] * d['clips'])}/{d['clips']}"
             rows.append(f"| {name} | {r['steps']} | " + " | ".join(
-                "—" if r["ratios"][k] is None else f"{r['ratios'][k]:.2f}" for k in SHOWN) + " |")
-    head = "| variant | steps | " + " | ".join(SHOWN) + " |\n|" + "---|" * (len(SHOWN) + 2)
+                "—" if r["ratios"][k] is None else f"{r['ratios'][k]:.2f}" for k in SHOWN) + f" | {back} |")
+    head = "| variant | steps | " + " | ".join(SHOWN) + " | walk-back kept |\n|" + "---|" * (len(SHOWN) + 3)
     return head + "\n" + "\n".join(rows)
 
 

@@ -1,16 +1,17 @@
 """Tables 2 and 4 of the paper, reproduced on the Bandai-Namco sequences: one command trains and
 evaluates EMS, its baselines and its ablations with the same code, data, budget and seeds.
 
-    python benchmarks/paper_tables.py --budget small        # 2 CPU cores, < 2 hours; resumes if interrupted
+    python benchmarks/paper_tables.py --budget small        # 2 CPU cores, about 2.5 hours; resumes if interrupted
     python benchmarks/paper_tables.py --budget paper        # section 4.3 sizes, for a GPU
     python benchmarks/paper_tables.py --budget tiny         # a minute: checks the pipeline
 
 Rows (``ems.baselines`` for the methods, config switches for the ablations): EMS, TEMOS-like,
 TEACH-like, text-context only (no N_cvae), motion-context only (no neighbour texts), P = 1 / 5,
 without synthetic data, without L_nat, shared M_con. The headline rows are trained with
-``--seeds`` seeds (default 3) and reported as mean +- 95 % interval (Student t); the ablations
-with the first seed. Each run lives in ``benchmarks/runs/paper_tables/BUDGET/ROW-sSEED`` and is
-skipped when finished, resumed when interrupted. The action recogniser (FID, Acc) is trained
+``--seeds`` seeds (default 3), the ablations with ``--ablation-seeds`` (default 3), and reported
+as mean +- 95 % interval (Student t). Each run lives in ``benchmarks/runs/paper_tables/BUDGET/ROW-sSEED`` and is
+skipped when finished, resumed when interrupted (and refused when it was trained with another
+recipe: a changed preset means moving the old runs aside). The action recogniser (FID, Acc) is trained
 once per budget. Results: ``benchmarks/results/paper_tables_BUDGET.json`` and ``.md``; with
 ``--readme`` the markdown table also replaces the block between the README's markers.
 """
@@ -77,8 +78,13 @@ def run_row(row: str, seed: int, budget_name: str, data_dir, cache_dir, prior_di
     out = HERE / "runs" / "paper_tables" / budget_name / f"{row.replace(' ', '_').replace('/', '')}-s{seed}"
     cfg = config_for(budget, row, seed)
     state = out / "training_state.json"
-    if state.is_file() and json.loads(state.read_text())["step"] >= cfg.steps:
-        return out / "checkpoint"
+    if state.is_file():
+        saved = json.loads(state.read_text())
+        if json.dumps(saved["config"], sort_keys=True) != json.dumps(json.loads(json.dumps(cfg.to_dict())), sort_keys=True):
+            raise SystemExit(f"{out} was trained with another recipe than today's {budget_name} budget of {row!r}: "
+                             "move that folder (or all of benchmarks/runs/paper_tables) aside and run again")
+        if saved["step"] >= cfg.steps:
+            return out / "checkpoint"
     t = time.perf_counter()
     prior = prior_dir if cfg.method == "ems" and cfg.loss.nat > 0 else None
     train(cfg, data_dir, out, resume=state.is_file(), prior_dir=prior, cache_dir=cache_dir, progress=False)
@@ -135,6 +141,7 @@ def main(argv=None) -> int:
     ap.add_argument("--data-dir", default=str(HERE.parent.parent / "shared" / "data" / "bandai-namco"))
     ap.add_argument("--cache-dir")
     ap.add_argument("--seeds", type=int, default=3, help="seeds of the headline rows (default 3)")
+    ap.add_argument("--ablation-seeds", type=int, default=3, help="seeds of the ablation rows (default 3)")
     ap.add_argument("--first-seed", type=int, default=0,
                     help="seeds start here (default 0); a repeat with fresh seeds checks the intervals")
     ap.add_argument("--rows", nargs="*", default=list(ROWS), help="a subset of the rows")
@@ -172,7 +179,7 @@ def main(argv=None) -> int:
     real_train = None
     for row in args.rows:
         s0 = args.first_seed
-        seeds = range(s0, s0 + args.seeds) if row in HEADLINE else range(s0, s0 + 1)
+        seeds = range(s0, s0 + (args.seeds if row in HEADLINE else args.ablation_seeds))
         for seed in seeds:
             ckpt = run_row(row, seed, args.budget, args.data_dir, args.cache_dir, prior_dir)
             done = ckpt.parent / "evaluation.json"

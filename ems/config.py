@@ -18,13 +18,16 @@ motions' latents decodes, when sampled, to motions that step; and the 4 root num
 5x in l_1, or speed, "backward" and turns are 3 % of the loss and get ignored; and the last
 1,500 steps (``text_steps``, about 6 minutes) train T_enc alone by that match, because after the
 joint phase the text distributions still lag behind the motion latents ("walks backward" went
-from 5 % to 80 % of seeds in a 950-step trial). And five levers so that the motion autoencoder
-can draw a wave and a full stride at all (``benchmarks/autoencoder_levers.py`` adds them one at
+from 5 % to 80 % of seeds in a 950-step trial). And six levers so that the motion autoencoder
+can draw a wave and a full stride at all, going the right way (``benchmarks/autoencoder_levers.py`` adds them one at
 a time to a fresh autoencoder; the README has the numbers): autoencoder crops at random
 starts (``autoencoder_random_crop``); l_1 also on frame-to-frame differences
 (``loss.velocity``), on body-frame joint positions (``loss.joints``) and on each joint's
-phase-free speed and acceleration (``loss.energy``, what makes waves wave); and z-driven
-oscillators in M_dec's queries (``decoder_oscillators``). ``decoder_tokens`` (z as several
+phase-free speed and acceleration (``loss.energy``, what makes waves wave) and on the root's
+integrated ground path (``loss.trajectory``: the body-frame terms lose the direction of travel
+without it); and z-driven oscillators in M_dec's queries (``decoder_oscillators``). At generation,
+``connection_keeps_root`` gives each refined action the ground speed of its text path (N_cvae
+brings runs back slower). ``decoder_tokens`` (z as several
 memory tokens) is there to try; ``small`` keeps one.
 ``base``: ``small``'s recipe with three times the steps in each phase, twice the training
 sequences and prior steps (about 2.5 hours on 2 CPU cores, in pieces with ``--resume``).
@@ -58,6 +61,7 @@ class LossWeights:
     velocity: float = 0.0  # l_1 also on frame-to-frame feature differences (0 = the paper); see losses.motion_l1
     joints: float = 0.0  # l_1 also on body-frame joint positions and their differences (0 = the paper)
     energy: float = 0.0  # l_1 also on each joint's mean speed and acceleration, phase-free (0 = the paper)
+    trajectory: float = 0.0  # l_1 also on the root's integrated ground path, metres (0 = the paper); keeps direction
     match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 
 
@@ -75,10 +79,13 @@ class EMSConfig:
     text_encoder: str = "all-MiniLM-L6-v2"  # or any Hugging Face encoder, e.g. distilbert-base-uncased
     max_text_tokens: int = 128  # per text: atomic texts use ~15, full descriptions need the room
     text_context: str = "segments"  # "segments": W_{i-1}, W_i, W_{i+1} tagged; "join": one string; "none"
+    text_sentence_token: bool = False  # each text also as its mean token feature (the encoder's sentence embedding)
+    text_token_dropout: float = 0.0  # in training, each token left out of T_enc's input with this probability
     window: int = 3  # P: frames of each neighbour in the connection window (at 12.5 fps)
     separate_connection_encoder: bool = True  # paper: M_con of its own; published code: reuse M_enc
     text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
     connection_trains_text: bool = True  # False: N_cvae's input T^i is detached (its loss does not reach T_enc)
+    connection_keeps_root: bool = False  # generation: inside each action, C^i's ground speed scaled to T^i's
     # what is trained (ems.baselines): "ems"; "temos": whole description -> one latent -> whole
     # sequence; "teach": each action from its and the previous text plus the previous action's
     # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
@@ -150,6 +157,8 @@ class EMSConfig:
         if self.decoder_tokens < 1 or self.decoder_oscillators < 0:
             raise EmsError(f"decoder_tokens must be >= 1 and decoder_oscillators >= 0, got "
                            f"{self.decoder_tokens} and {self.decoder_oscillators}")
+        if not 0.0 <= self.text_token_dropout < 1.0:
+            raise EmsError(f"text_token_dropout must be in [0, 1), got {self.text_token_dropout}")
         if self.autoencoder_crop_seconds <= 0:
             raise EmsError(f"autoencoder_crop_seconds must be > 0, got {self.autoencoder_crop_seconds}")
         negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
@@ -166,8 +175,8 @@ PRESETS = {
                   lr=4e-4, steps=5300, autoencoder_steps=2500, autoencoder_lr=1e-3, text_steps=1500, text_lr=1e-3, warmup_steps=50, eval_every=100,
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
-                  decoder_oscillators=16, autoencoder_random_crop=True,
-                  loss=dict(root=5.0, match=0.01, rec_text=0.0, velocity=1.0, joints=1.0, energy=2.0)),
+                  decoder_oscillators=16, autoencoder_random_crop=True, connection_keeps_root=True,
+                  loss=dict(root=5.0, match=0.01, rec_text=0.0, velocity=1.0, joints=1.0, energy=2.0, trajectory=1.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
                  steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),

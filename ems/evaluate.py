@@ -19,7 +19,8 @@ from __future__ import annotations
 import numpy as np
 
 from .metrics import (ape_ave, displacement_along_facing, facing_drift, foot_height_range, foot_skating, foot_swing,
-                      heading_change, planar_speed, wave_oscillation, wrist_wave_distance)
+                      heading_change, planar_speed, stride_frequency, wave_frequency, wave_oscillation,
+                      wrist_wave_distance)
 from .skeleton import joint
 from .text.describe import describe
 
@@ -90,14 +91,16 @@ MEDIAN_MEASURES = ("facing_drift_deg",)
 def fidelity_measures(group: str, fps: float) -> dict:
     """The measures of one fidelity group, name -> f(joints): for waves the hand's oscillation in
     the body frame (:func:`wave_oscillation`) and as the issue measures it (:func:`wrist_wave_distance`);
-    for walks and runs the feet's forward-backward swing (:func:`foot_swing`), the toes' and ankles'
-    height range (:func:`foot_height_range`), foot skating and ground speed; for walks also the
+    and its rate (:func:`wave_frequency`); for walks and runs the feet's forward-backward swing
+    (:func:`foot_swing`) and its rate (:func:`stride_frequency`), the toes' and ankles' height range (:func:`foot_height_range`), foot skating and ground speed; for walks also the
     drift of their facing (:func:`facing_drift`)."""
     if group.startswith("wave_"):
         wrist = f"{group.split('_')[1]}_wrist"
         return {"oscillation_m": lambda j: wave_oscillation(j, wrist, fps),
-                "wrist_distance_m": lambda j: wrist_wave_distance(j, wrist, fps)}
+                "wrist_distance_m": lambda j: wrist_wave_distance(j, wrist, fps),
+                "frequency_hz": lambda j: wave_frequency(j, wrist, fps)}
     out = {"foot_swing_m": lambda j: foot_swing(j, fps),
+           "stride_frequency_hz": lambda j: stride_frequency(j, fps),
            "foot_height_range_m": foot_height_range,
            "ankle_height_range_m": lambda j: foot_height_range(j, ANKLES),
            "foot_skating_m_s": lambda j: foot_skating(j, fps),

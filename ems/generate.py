@@ -6,7 +6,8 @@ Factorized EMS, given atomic actions ``[(W_1, D_1), ..., (W_m, D_m)]``:
 2. N_avae decodes each action from its text and its neighbours' texts:
    ``T^i = M_dec(z^t_i, D_i)`` (all actions in one batch);
 3. N_cvae refines and connects each action with its neighbours' generated frames:
-   ``C^i = M_dec(M_con([last P of T^{i-1} | T^i | first P of T^{i+1}]), P + D_i + P)``;
+   ``C^i = M_dec(M_con([last P of T^{i-1} | T^i | first P of T^{i+1}]), P + D_i + P)``
+   (with ``connection_keeps_root``, inside each action C^i keeps T^i's ground speed);
 4. consecutive C^i overlap by 2P frames around each boundary, where they are cross-faded;
    the features are integrated once, so the motion is continuous and every segment boundary
    sits exactly at the sum of the durations before it.
@@ -114,6 +115,28 @@ def _connect(model, rows, seed, deterministic, salt: int = 1):
     return [C[k, :int(lengths[k])] for k in range(len(joined))], pads
 
 
+def keep_action_root(c: torch.Tensor, t: torch.Tensor, pp: int, P: int, mean, std) -> torch.Tensor:
+    """C^i (normalised features) with the ground speed of T^i inside the action
+    (``connection_keeps_root``): C^i's planar root velocity scaled so that its mean speed over
+    the action is T^i's (by at most 2x either way). N_cvae keeps the direction, the stride
+    pattern and the transitions it refines; the action keeps the speed its text gave it. Full
+    weight from P frames after the action's start to P frames before its end, ramping to C^i's
+    own over those P frames; the windows on either side stay C^i's. Not in the paper: its N_cvae
+    re-decodes the whole action, and a decoded run comes back slower (README, "Generate").
+    ``mean`` / ``std``: the features' normalisation (the velocities are scaled in m/s)."""
+    d = len(t)
+    mean = torch.as_tensor(mean, dtype=c.dtype, device=c.device)[1:3]
+    std = torch.as_tensor(std, dtype=c.dtype, device=c.device)[1:3]
+    vc = c[pp:pp + d, 1:3] * std + mean
+    vt = t[:, 1:3] * std + mean
+    scale = (vt.norm(dim=-1).mean() / vc.norm(dim=-1).mean().clamp(min=1e-3)).clamp(0.5, 2.0)
+    k = torch.arange(d, device=c.device, dtype=c.dtype)
+    alpha = torch.clamp(torch.minimum(k + 1, d - k) / (max(P, 1) + 1), max=1.0)[:, None]
+    out = c.clone()
+    out[pp:pp + d, 1:3] = (vc * (1 + alpha * (scale - 1)) - mean) / std
+    return out
+
+
 def assemble_windows(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
     """Cross-fade connection outputs C^i (P_prev + D_i + P_next frames each) into one sequence
     of sum(D_i) frames: around each boundary the two windows overlap by P_prev + P_next frames."""
@@ -161,6 +184,8 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     rows = [(T[i - 1][-P:] if i and P else none, T[i], T[i + 1][:P] if i + 1 < len(T) and P else none)
             for i in range(len(T))]
     C, pads = _connect(model, rows, seed, deterministic)
+    if model.cfg.connection_keeps_root:
+        C = [keep_action_root(c, t, pp, P, model.transform.mean, model.transform.std) for c, t, (pp, _) in zip(C, T, pads)]
     feats = assemble_windows([c.cpu().numpy() for c in C], pads, durations)
     return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
 
@@ -250,6 +275,8 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     prev = old_t[max(0, a - P):a]
     nxt = old_t[b:b + P]
     (c,), ((pp, pn),) = _connect(model, [(prev, T, nxt)], seed, deterministic)
+    if model.cfg.connection_keeps_root:
+        c = keep_action_root(c, T, pp, P, model.transform.mean, model.transform.std)
     c = c.cpu().numpy()
     middle = c[pp:pp + D]
     head = _blend(old[a - pp:a], c[:pp]) if pp else old[:0]

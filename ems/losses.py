@@ -32,7 +32,8 @@ def feature_weights(root: float, size: int = 136) -> torch.Tensor:
 def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
               feature_weights: torch.Tensor | None = None, velocity: float = 0.0, joints: float = 0.0,
               energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None,
-              target_joints: torch.Tensor | None = None) -> torch.Tensor:
+              target_joints: torch.Tensor | None = None, trajectory: float = 0.0,
+              fps: float | None = None) -> torch.Tensor:
     """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
     ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
     :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
@@ -42,8 +43,12 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     average at little cost (a wave is a few degrees of three joints' rotations, and a swing
     half a cycle off costs more than no swing at all); differences and joint positions weigh
     that motion, and the energy term rewards a swing of the right size even when its phase
-    is not the ground truth's (the model card has the measurements). ``target_joints``: the
-    target's body joints in decimetres, if already computed (:func:`path_l1` reuses them)."""
+    is not the ground truth's (the model card has the measurements). ``trajectory`` x
+    :func:`trajectory_l1` weighs where the root goes (its ground path integrated from the
+    velocities, needs ``stats`` and ``fps``): body-frame terms see a walk forward and a walk
+    backward as nearly the same poses, and without this term the decoder loses the direction.
+    ``target_joints``: the target's body joints in decimetres, if already computed
+    (:func:`path_l1` reuses them)."""
     loss = masked_smooth_l1(prediction, target, valid, feature_weights)
     if velocity:
         pair = valid[:, 1:] & valid[:, :-1]
@@ -57,6 +62,10 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
             loss = loss + joints * joint_l1(jp, jt, valid[:, :T])
         if energy:
             loss = loss + energy * energy_l1(jp, jt, valid[:, :T])
+    if trajectory:
+        T = min(prediction.shape[1], target.shape[1], valid.shape[1])
+        loss = loss + trajectory * trajectory_l1(root_path(prediction[:, :T], stats, fps),
+                                                 root_path(target[:, :T], stats, fps), valid[:, :T])
     return loss
 
 
@@ -66,22 +75,24 @@ def path_l1(weights, transform=None, device=None):
     ``f(prediction, target, valid)``: the l_1 of every path's reconstruction."""
     fw = feature_weights(weights.root).to(device)
     stats = None
-    if (weights.joints or weights.energy) and (transform is None or transform.mean is None):
+    trajectory = weights.trajectory
+    if (weights.joints or weights.energy or trajectory) and (transform is None or transform.mean is None):
         from .errors import EmsError
 
-        raise EmsError("loss.joints and loss.energy need the feature transform's normalisation statistics")
-    if weights.joints or weights.energy:
+        raise EmsError("loss.joints, loss.energy and loss.trajectory need the feature transform's normalisation statistics")
+    if weights.joints or weights.energy or trajectory:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
 
     def l1(p, t, v):
         jt = None
-        if stats is not None:
+        if weights.joints or weights.energy:
             key = (t.data_ptr(), tuple(t.shape))
             if key not in targets:
                 targets[key] = body_joints(t.detach(), stats) * 10.0
             jt = targets[key]
-        return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt)
+        return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt, trajectory,
+                         transform.fps if transform is not None else None)
 
     return l1
 
@@ -97,6 +108,26 @@ def body_joints(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tenso
     rots = sixd_to_matrix(f[..., 4:4 + 6 * NUM_JOINTS].reshape(*f.shape[:-1], NUM_JOINTS, 6))
     root = torch.cat([torch.zeros_like(f[..., :1]), f[..., :1], torch.zeros_like(f[..., :1])], -1)
     return forward_kinematics(rots, root, DEFAULT_SKELETON)
+
+
+def root_path(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tensor], fps: float) -> torch.Tensor:
+    """The root's ground path (B, T, 2) in metres (x, z) of normalised features, from the origin
+    facing +z: the heading velocity integrated, the body-frame planar velocity turned by it and
+    integrated (the torch twin of :meth:`ems.features.FeatureTransform.motion_parts`)."""
+    mean, std = stats
+    f = normalized * std + mean
+    heading = torch.cumsum(f[..., 3], -1) / fps
+    c, s = torch.cos(heading), torch.sin(heading)
+    vx, vz = f[..., 1], f[..., 2]
+    return torch.cumsum(torch.stack([c * vx + s * vz, -s * vx + c * vz], -1), -2) / fps
+
+
+def trajectory_l1(pp: torch.Tensor, pt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Smooth-L1 of two ground paths (B, T, 2) in metres, averaged over real frames: a walk in
+    the wrong direction costs its whole displacement, growing with time."""
+    err = F.smooth_l1_loss(pp, pt, reduction="none").mean(-1)
+    m = valid.float()
+    return (err * m).sum() / m.sum().clamp(min=1)
 
 
 def joint_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

@@ -161,6 +161,39 @@ def wrist_wave_distance(joints: np.ndarray, wrist: str, fps: float, window: floa
     return float(np.linalg.norm(p[h:len(p) - h] - average, axis=-1).mean())
 
 
+def dominant_frequency(signal: np.ndarray, fps: float, band: tuple[float, float] = (0.5, 4.0)) -> float:
+    """The strongest frequency (Hz) in ``band`` of a motion signal (T,) or (T, k): each column's
+    mean removed, a Hann window, the power spectra summed over columns (zero-padded to 8x the
+    length, so that the peak is read between the bins of a short clip). 0 for a still signal."""
+    x = np.asarray(signal, np.float64)
+    x = x[:, None] if x.ndim == 1 else x
+    x = (x - x.mean(0)) * np.hanning(len(x))[:, None]
+    n = 8 * len(x)
+    power = (np.abs(np.fft.rfft(x, n=n, axis=0)) ** 2).sum(1)
+    freq = np.fft.rfftfreq(n, 1.0 / fps)
+    inside = (freq >= band[0]) & (freq <= band[1])
+    if not inside.any() or power[inside].max() <= 1e-12:
+        return 0.0
+    return float(freq[inside][np.argmax(power[inside])])
+
+
+def wave_frequency(joints: np.ndarray, wrist: str, fps: float) -> float:
+    """How fast a hand waves (Hz): :func:`dominant_frequency` of the wrist's body-frame position
+    (real Bandai-Namco waves: about 1.7 Hz)."""
+    from .motion import Motion
+
+    return dominant_frequency(Motion(joints=joints, fps=fps).local_joints[:, joint(wrist)], fps)
+
+
+def stride_frequency(joints: np.ndarray, fps: float) -> float:
+    """Strides per second (Hz): :func:`dominant_frequency` of the ankles' forward-backward
+    position relative to the pelvis in the body frame (each foot swings once per stride)."""
+    from .motion import Motion
+
+    lj = Motion(joints=joints, fps=fps).local_joints
+    return dominant_frequency(lj[:, [joint("left_ankle"), joint("right_ankle")], 2], fps)
+
+
 def foot_height_range(joints: np.ndarray, feet: tuple[str, ...] = ("left_foot", "right_foot")) -> float:
     """How high the feet swing (m), as the fidelity issue measures it: the mean over both feet of
     the 95th minus the 5th percentile of the foot's height over the motion. ``feet`` defaults to

@@ -150,9 +150,9 @@ def test_cli_evaluate_writes_json_and_rejects_bad_input(tiny_model_dir, bandai_d
 
 # -- fidelity: generated and autoencoded motion against real test clips (the shipped checkpoint: no training)
 
-FIDELITY_KEYS = {f"{g}_{m}" for g in ("walk", "run") for m in ("foot_swing_m", "foot_height_range_m",
+FIDELITY_KEYS = {f"{g}_{m}" for g in ("walk", "run") for m in ("foot_swing_m", "stride_frequency_hz", "foot_height_range_m",
                  "ankle_height_range_m", "foot_skating_m_s", "speed_m_s")} | {"walk_facing_drift_deg"} | \
-    {f"wave_{side}_{m}" for side in ("left", "right") for m in ("oscillation_m", "wrist_distance_m")}
+    {f"wave_{side}_{m}" for side in ("left", "right") for m in ("oscillation_m", "wrist_distance_m", "frequency_hz")}
 
 
 def test_fidelity_reports_every_measure_against_the_same_real_clips(shipped_model, dataset, prepared):
@@ -174,6 +174,9 @@ def test_fidelity_reports_every_measure_against_the_same_real_clips(shipped_mode
     assert planted["walk_facing_drift_deg"]["real"] < 10  # real forward walks hold their course
     # the autoencoder reproduces the real clips' path: same ground speed, within a few percent
     assert decoded["walk_speed_m_s"]["ratio"] == pytest.approx(1.0, abs=0.1)
+    # real rates: runs stride faster than walks; waves swing about once or twice a second
+    assert planted["run_stride_frequency_hz"]["real"] > planted["walk_stride_frequency_hz"]["real"] > 0.7
+    assert 0.8 < planted["wave_left_frequency_hz"]["real"] < 2.5
 
 
 def test_reconstruct_decodes_a_real_clip_at_its_length(shipped_model, dataset, prepared):

@@ -177,3 +177,16 @@ def test_jerk_of_a_cubic_is_constant_and_peaks_at_a_jump():
     assert tj["area_under_jerk"] == pytest.approx((0.1 + 0.2 + 0.1) * fps ** 3 / fps)
     smooth = transition_jerk(joints, [10], fps, seconds=0.3)
     assert smooth["peak_jerk"] == pytest.approx(6.0) and smooth["boundaries"] == 1
+
+
+def test_dominant_frequency_reads_a_sine_between_the_bins():
+    from ems.metrics import dominant_frequency
+
+    fps, t = 12.5, np.arange(62) / 12.5  # 5 s: FFT bins 0.2 Hz apart; the padding reads between them
+    wave = np.sin(2 * np.pi * 1.7 * t)
+    assert dominant_frequency(wave, fps) == pytest.approx(1.7, abs=0.03)
+    # columns add their power: the strong 1.1 Hz column wins over a weak 2.5 Hz one, whatever the offset
+    two = np.stack([3.0 * np.sin(2 * np.pi * 1.1 * t) + 5.0, 0.5 * np.sin(2 * np.pi * 2.5 * t)], -1)
+    assert dominant_frequency(two, fps) == pytest.approx(1.1, abs=0.03)
+    assert dominant_frequency(np.full(62, 2.0), fps) == 0.0
+    assert dominant_frequency(np.sin(2 * np.pi * 0.2 * t), fps) == pytest.approx(0.5, abs=0.05)  # below the band: its edge

@@ -1,5 +1,6 @@
-"""The reconstruction levers that are not in the paper (velocity and joint terms of l_1, random
-autoencoder crops, the decoder's oscillators and memory tokens), on small hand-made tensors."""
+"""The motion levers that are not in the paper (velocity, joint, energy and trajectory terms of
+l_1, random autoencoder crops, the decoder's oscillators and memory tokens, the connection that
+keeps each action's root velocity), on small hand-made tensors."""
 from __future__ import annotations
 
 import math
@@ -11,7 +12,8 @@ import torch
 from ems.config import EMSConfig, LossWeights, preset
 from ems.errors import EmsError
 from ems.features import FEATURE_SIZE, FeatureTransform
-from ems.losses import body_joints, energy_l1, feature_weights, joint_l1, masked_smooth_l1, motion_l1, path_l1
+from ems.losses import (body_joints, energy_l1, feature_weights, joint_l1, masked_smooth_l1, motion_l1, path_l1,
+                        root_path)
 from ems.model.layers import MotionDecoder
 from ems.rotations import matrix_to_6d
 from ems.skeleton import DEFAULT_SKELETON, forward_kinematics
@@ -182,3 +184,73 @@ def test_path_l1_reuses_a_targets_joints_without_changing_the_loss():
         pred = pred[:, :4] if k == 2 else pred
         fresh = motion_l1(pred, target, valid, feature_weights(5.0), 1.0, 1.0, 2.0, stats)
         assert float(l1(pred, target, valid)) == pytest.approx(float(fresh), rel=1e-6)
+
+
+def test_root_path_integrates_heading_and_body_velocity_like_the_feature_transform():
+    # 1 m/s forward in the body frame while turning at pi/2 rad/s, 10 fps: the numpy decoder
+    # (FeatureTransform.motion_parts) and the torch path agree; a straight walk is hand-computed
+    f = _rest_features(20)
+    f[..., 2], f[..., 3] = 1.0, math.pi / 2
+    t = _identity_transform()
+    t.fps = 10.0
+    stats = (torch.zeros(FEATURE_SIZE), torch.ones(FEATURE_SIZE))
+    path = root_path(f, stats, 10.0)[0].numpy()
+    _, root = t.motion_parts(f[0].numpy())
+    np.testing.assert_allclose(path, root[:, [0, 2]], atol=1e-5)
+    f[..., 3] = 0.0
+    np.testing.assert_allclose(root_path(f, stats, 10.0)[0, :, 1].numpy(), 0.1 * np.arange(1, 21), atol=1e-6)
+
+
+def test_trajectory_term_charges_a_walk_in_the_wrong_direction_its_displacement():
+    # target walks +z at 1 m/s for 2 s (10 fps), prediction the same poses backward: the path
+    # error after k frames is 0.2 k m in z (smooth-L1: 0.2k - 0.5 once >= 1, 0.5 x^2 below),
+    # averaged over x and z and the 20 frames
+    target = _rest_features(20)
+    target[..., 2] = 1.0
+    backward = target.clone()
+    backward[..., 2] = -1.0
+    valid = torch.ones(1, 20, dtype=torch.bool)
+    w, t = LossWeights(root=1.0, trajectory=2.0), _identity_transform()
+    t.fps = 10.0
+    gap = 0.2 * np.arange(1, 21)
+    expected = np.where(gap < 1, 0.5 * gap ** 2, gap - 0.5).mean() / 2
+    feature_part = float(path_l1(LossWeights(root=1.0), t)(backward, target, valid))
+    total = float(path_l1(w, t)(backward, target, valid))
+    assert total - feature_part == pytest.approx(2.0 * expected, rel=1e-5)
+    assert float(path_l1(w, t)(target, target, valid)) == 0.0
+    with pytest.raises(EmsError, match="normalisation"):
+        path_l1(LossWeights(trajectory=1.0))
+
+
+def test_connection_keeps_the_actions_ground_speed_inside_the_action():
+    # C^i: 2 window frames + 6 action frames + 2, walking 1 m/s sideways-forward; T^i at 1.5 m/s:
+    # scale 1.5 at full weight, ramp weights 1/3 2/3 1 1 2/3 1/3 (P = 2), direction kept
+    from ems.generate import keep_action_root
+
+    mean, std = np.zeros(FEATURE_SIZE), np.ones(FEATURE_SIZE)
+    c, t = torch.zeros(10, FEATURE_SIZE), torch.zeros(6, FEATURE_SIZE)
+    c[:, 1], c[:, 2], c[:, 3] = 0.6, 0.8, 0.3
+    t[:, 2] = 1.5
+    out = keep_action_root(c, t, pp=2, P=2, mean=mean, std=std)
+    weight = np.array([0, 0, 1 / 3, 2 / 3, 1, 1, 2 / 3, 1 / 3, 0, 0])
+    speed = np.hypot(out[:, 1].numpy(), out[:, 2].numpy())
+    np.testing.assert_allclose(speed, 1 + 0.5 * weight, atol=1e-6)
+    np.testing.assert_allclose(out[:, 1] / out[:, 2], 0.75, atol=1e-6)  # C^i's direction
+    assert torch.equal(out[:, [0, *range(3, FEATURE_SIZE)]], c[:, [0, *range(3, FEATURE_SIZE)]])  # turn, poses: C^i's
+    t[:, 2] = 5.0  # at most twice as fast
+    np.testing.assert_allclose(keep_action_root(c, t, 2, 2, mean, std)[4, 1:3].norm().item(), 2.0, atol=1e-6)
+
+
+def test_generation_with_connection_keeps_root_changes_only_the_root(tmp_path):
+    t = _identity_transform()
+    t.fps = 12.5
+    torch.manual_seed(0)
+    from ems.model.ems import EMS
+
+    model = EMS(preset("tiny"), t).eval()
+    plain = model.generate([("walks forward", 2.0), ("runs", 2.0)], seed=0, plant_feet=False)
+    model.cfg.connection_keeps_root = True
+    kept = model.generate([("walks forward", 2.0), ("runs", 2.0)], seed=0, plant_feet=False)
+    fp, fk = plain.features(t), kept.features(t)
+    np.testing.assert_allclose(fp[:, 4:], fk[:, 4:], atol=1e-5)  # the same poses
+    assert np.abs(fp[1:, 1:4] - fk[1:, 1:4]).max() > 1e-4  # another root velocity

@@ -2,7 +2,9 @@
 
 * ``text_encoder`` (T_enc): frozen language-model token features of W_{i-1}, W_i, W_{i+1}
   (each tagged with a learned segment embedding, or joined into one string as the published
-  code does: ``text_context``) -> distribution tokens (mu^t, sigma^t).
+  code does: ``text_context``) -> distribution tokens (mu^t, sigma^t); optionally each text's
+  mean token feature as its first token (``text_sentence_token``) and, in training, tokens left
+  out at random (``text_token_dropout``): levers for words the training texts never had.
 * ``motion_encoder`` (M_enc): an atomic action's features H^i -> (mu^m, sigma^m).
 * ``connection_encoder`` (M_con): the window [last P frames of i-1 | i | first P of i+1]
   -> (mu^c, sigma^c); its own weights (paper) or M_enc's (published code).
@@ -62,6 +64,8 @@ class EMS(nn.Module):
         flat = [t for c in contexts for t in c if t]
         feats = dict(zip(flat, self.text_features.encode(flat)))
         rows, segs = [], []
+        if self.cfg.text_sentence_token:  # MiniLM's sentence embedding is this mean; near for near meanings
+            feats = {t: torch.cat([f.mean(0, keepdim=True), f]) for t, f in feats.items()}
         for c in contexts:
             parts = [(feats[t], k) for k, t in enumerate(c) if t]
             rows.append(torch.cat([f for f, _ in parts]))
@@ -80,6 +84,10 @@ class EMS(nn.Module):
         """T_enc: (mu^t, logvar^t) of each (W_{i-1}, W_i, W_{i+1}); the TEACH-like baseline also
         reads ``past`` (B, P, 136): the previous action's last frames (normalised features)."""
         x, valid, seg = self.text_inputs(contexts)
+        p = self.cfg.text_token_dropout
+        if self.training and p > 0:  # a text must be read from all its words, not one cue
+            keep = valid & (torch.rand(valid.shape, device=valid.device) >= p)
+            valid = torch.where(keep.any(1, keepdim=True), keep, valid)
         if past is None:
             return self.text_encoder(x, valid, seg)
         return self.text_encoder(x, valid, seg, extra=self.past(past.to(self.device)),
