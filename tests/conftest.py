@@ -84,3 +84,18 @@ def shipped_model():
     if not (SHIPPED / "model.safetensors").is_file():
         pytest.skip(f"no shipped checkpoint at {SHIPPED}")
     return EMS.from_pretrained(SHIPPED)
+
+
+#: skips that say something about the machine, not about a missing dependency or data
+SKIPS_ALLOWED_IN_CI = ("root can write anywhere",)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """In CI (``CI`` set, as ``.ci/run`` and most CI services do) a test skipped for a missing
+    dependency or missing data fails instead: CI has every extra and the data."""
+    outcome = yield
+    report = outcome.get_result()
+    if report.skipped and os.environ.get("CI") and not any(a in str(report.longrepr) for a in SKIPS_ALLOWED_IN_CI):
+        report.outcome = "failed"
+        report.longrepr = f"skipped in CI, where every dependency and the data must be present: {report.longrepr}"
