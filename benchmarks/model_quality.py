@@ -3,7 +3,7 @@
     python benchmarks/model_quality.py --checkpoint checkpoints_stub/ems-small --data-dir ../shared/data/bandai-namco
 
 writes benchmarks/results/model_quality.json and, beside it, fidelity.png (wrist and foot traces,
-generated against real); ``--checkpoint-picture`` also puts the picture into the checkpoint folder
+generated against real; with ``--out .../model_quality_NAME.json`` the picture is fidelity_NAME.png); ``--checkpoint-picture`` also puts the picture into the checkpoint folder
 as fidelity.png, where the model card shows it (benchmarks/write_model_card.py). A quick smoke
 run: ``--seeds 2 --sequences 2 --long-sequences 1 --out /tmp/q/model_quality.json``.
 """
@@ -91,7 +91,10 @@ def main() -> None:
     result["fidelity_real_clips"] = {g: len(c) for g, c in real_fidelity_clips(ds, prepared, SECONDS).items()}
     result["autoencoder"] = autoencoder_fidelity(model, ds, prepared, SECONDS)  # M_enc -> M_dec at z = mu, raw
     result["autoencoder_direction"] = autoencoder_direction(model, ds, prepared, seconds=SECONDS)  # walks backward
-    picture = fidelity_picture(model, ds, prepared, out.parent / "fidelity.png", Path(args.checkpoint).name,
+    picture_path = out.with_name(out.stem.replace("model_quality", "fidelity", 1) + ".png")
+    if picture_path == out.with_suffix(".png"):  # an --out not named model_quality*: keep the result's own name
+        picture_path = out.with_name(out.stem + "_fidelity.png")
+    picture = fidelity_picture(model, ds, prepared, picture_path, Path(args.checkpoint).name,
                                PICTURE_SEEDS, PICTURE_CLIPS)
     result["picture"] = {"path": str(picture), "seeds": PICTURE_SEEDS, "clips": PICTURE_CLIPS}
     if args.checkpoint_picture:

@@ -1,0 +1,77 @@
+"""Every measurement a shipped checkpoint's model card quotes, in one command, then the card itself.
+
+    python benchmarks/evaluate_checkpoint.py --checkpoint checkpoints_stub/ems-base \
+        --command "ems train --config base --data-dir ../shared/data/bandai-namco --out runs/base"
+
+runs, one after the other (each on the checkpoint given, results named after its folder):
+
+* ``model_quality.py --seeds 20 --checkpoint-picture``: APE / AVE, controls, fidelity as generated and
+  raw, the autoencoder's reach, the wrist and foot picture (-> ``model_quality_NAME.json``);
+* ``paraphrase_controls.py --seeds 10``: the controls on the held-out phrasings;
+* ``capture_test.py --seeds 10``: a classifier telling generated from real windows;
+* ``generation_speed.py``: latency and memory;
+* ``ems evaluate --split test --sequences 30``: FID / Acc by the shipped recogniser;
+
+and ``write_model_card.py`` from their results. Everything lands in ``benchmarks/results/`` as
+``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name); ``--skip-done`` reuses a result that is
+already there (for resuming after an interruption).
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+DATA = HERE.parent.parent / "shared" / "data" / "bandai-namco"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--checkpoint", required=True)
+    ap.add_argument("--data-dir", default=str(DATA))
+    ap.add_argument("--command", required=True, help="the training command, for the card")
+    ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
+    ap.add_argument("--note", action="append", default=[], help="a line under the card's Training")
+    ap.add_argument("--skip-done", action="store_true", help="keep results already written")
+    args = ap.parse_args(argv)
+    ck = Path(args.checkpoint)
+    if not (ck / "model.safetensors").is_file():
+        print(f"no checkpoint at {ck}: give a folder with model.safetensors and config.json", file=sys.stderr)
+        return 2
+    name, res = ck.name, HERE / "results"
+    out = {kind: res / f"{kind}_{name}.json" for kind in
+           ("model_quality", "paraphrase_controls", "capture_test", "generation_speed", "evaluate_test")}
+    py = [sys.executable]
+    steps = [
+        ("model_quality", py + [str(HERE / "model_quality.py"), "--checkpoint", str(ck), "--data-dir", args.data_dir,
+                                "--seeds", "20", "--checkpoint-picture"]),
+        ("paraphrase_controls", py + [str(HERE / "paraphrase_controls.py"), "--checkpoint", str(ck), "--seeds", "10"]),
+        ("capture_test", py + [str(HERE / "capture_test.py"), "--checkpoint", str(ck), "--data-dir", args.data_dir,
+                               "--seeds", "10"]),
+        ("generation_speed", py + [str(HERE / "generation_speed.py"), "--checkpoint", str(ck)]),
+        ("evaluate_test", py + ["-m", "ems.cli", "evaluate", "--checkpoint", str(ck), "--data-dir", args.data_dir,
+                                "--split", "test", "--sequences", "30", "--json"]),
+    ]
+    for kind, cmd in steps:
+        if args.skip_done and out[kind].is_file():
+            print(f"{kind}: kept {out[kind]}", flush=True)
+            continue
+        cmd = cmd + ([str(out[kind])] if kind == "evaluate_test" else ["--out", str(out[kind])])
+        print("$", " ".join(cmd[1:]), flush=True)
+        done = subprocess.run(cmd, stdout=subprocess.DEVNULL)
+        if done.returncode:
+            print(f"{kind} failed (exit {done.returncode}); the results before it are kept", file=sys.stderr)
+            return done.returncode
+    card = py + [str(HERE / "write_model_card.py"), "--checkpoint", str(ck), "--quality", str(out["model_quality"]),
+                 "--speed", str(out["generation_speed"]), "--capture", str(out["capture_test"]),
+                 "--paraphrases", str(out["paraphrase_controls"]), "--command", args.command]
+    card += ["--commit", args.commit] if args.commit else []
+    for n in args.note:
+        card += ["--note", n]
+    return subprocess.run(card).returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
