@@ -13,7 +13,11 @@ as mean +- 95 % interval (Student t). Each run lives in ``benchmarks/runs/paper_
 skipped when finished, resumed when interrupted (and refused when it was trained with another
 recipe: a changed preset means moving the old runs aside). The action recogniser (FID, Acc) is trained
 once per budget. Results: ``benchmarks/results/paper_tables_BUDGET.json`` and ``.md``; with
-``--readme`` the markdown table also replaces the block between the README's markers.
+``--readme`` the markdown table also replaces the block between the README's markers. The small
+record of every finished run (its evaluation and training state, no weights) and the recogniser
+and prior are also kept in ``benchmarks/results/paper_tables_BUDGET_runs/``, which the repository
+tracks: on a fresh clone they are put back first, so that a table begun on one machine is finished
+on another with the same recogniser, without training the finished runs again.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ import argparse
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -82,7 +87,8 @@ def run_row(row: str, seed: int, budget_name: str, data_dir, cache_dir, prior_di
         saved = json.loads(state.read_text())
         if json.dumps(saved["config"], sort_keys=True) != json.dumps(json.loads(json.dumps(cfg.to_dict())), sort_keys=True):
             raise SystemExit(f"{out} was trained with another recipe than today's {budget_name} budget of {row!r}: "
-                             "move that folder (or all of benchmarks/runs/paper_tables) aside and run again")
+                             f"move that folder and its record in {records_dir(budget_name)} (or both folders "
+                             "whole) aside and run again")
         if saved["step"] >= cfg.steps:
             return out / "checkpoint"
     t = time.perf_counter()
@@ -90,6 +96,34 @@ def run_row(row: str, seed: int, budget_name: str, data_dir, cache_dir, prior_di
     train(cfg, data_dir, out, resume=state.is_file(), prior_dir=prior, cache_dir=cache_dir, progress=False)
     print(f"  trained {row} seed {seed} in {time.perf_counter() - t:.0f} s", flush=True)
     return out / "checkpoint"
+
+
+def records_dir(budget_name: str) -> Path:
+    """Where the tracked records of a budget's finished runs live."""
+    return HERE / "results" / f"paper_tables_{budget_name}_runs"
+
+
+def restore_records(root: Path, records: Path) -> int:
+    """Put back the recogniser, the prior and the finished runs' records missing from ``root``."""
+    restored = 0
+    for folder in sorted(records.iterdir()) if records.is_dir() else ():
+        target = root / folder.name
+        marker = "training_state.json" if (folder / "training_state.json").is_file() else None
+        if folder.is_dir() and not (target / marker if marker else target).exists():
+            target.mkdir(parents=True, exist_ok=True)
+            for f in folder.iterdir():
+                shutil.copyfile(f, target / f.name)
+            restored += 1
+    return restored
+
+
+def keep_record(folder: Path, records: Path, names=("evaluation.json", "training_state.json")) -> None:
+    """Copy a finished run's small files (or every file of the recogniser / prior) into the records."""
+    dest = records / folder.name
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in folder.iterdir():
+        if f.is_file() and (names is None or f.name in names):
+            atomic_write_bytes(dest / f.name, f.read_bytes())
 
 
 def _write_seconds(folder: Path, seconds: float) -> None:
@@ -156,11 +190,15 @@ def main(argv=None) -> int:
     torch.manual_seed(0)
     ds = BandaiNamco(args.data_dir, cache_dir=args.cache_dir)
     root = HERE / "runs" / "paper_tables" / args.budget
+    records = records_dir(args.budget)
+    if (n := restore_records(root, records)):
+        print(f"put back {n} records from {records}", flush=True)
     rec_dir = root / "recognizer"
     if not (rec_dir / "recognizer.json").is_file():
         t = time.perf_counter()
         train_recognizer(ds, ds.prepared(), steps=budget["recognizer_steps"], out=rec_dir, progress=False)
         _write_seconds(rec_dir, time.perf_counter() - t)
+        keep_record(rec_dir, records, names=None)
     recognizer = ActionRecognizer.load(rec_dir)
     prior_dir = root / "prior"
     if not (prior_dir / "prior.json").is_file():
@@ -174,6 +212,7 @@ def main(argv=None) -> int:
         t = time.perf_counter()
         train_prior(cfg, prepared, tr, names, prior_dir, progress=False)
         _write_seconds(prior_dir, time.perf_counter() - t)
+        keep_record(prior_dir, records, names=None)
     results = {"budget": args.budget, "sequences": budget["sequences"], "rows": {},
                "recognizer": recognizer.meta}
     real_train = None
@@ -196,6 +235,7 @@ def main(argv=None) -> int:
                       for k, n in (("test", budget["sequences"]), ("long", max(2, budget["sequences"] // 5)))}
                 ev["seconds"] = round(time.perf_counter() - t, 1)
                 atomic_write_bytes(done, json.dumps(ev).encode())
+            keep_record(ckpt.parent, records)
             ev["train_seconds"] = json.loads((ckpt.parent / "training_state.json").read_text())["wall_seconds"]
             results["rows"].setdefault(row, []).append(ev)
             print(f"{row} seed {seed}: APE root {ev['test']['factorized']['APE root']:.3f}, "
