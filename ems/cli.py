@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="keep the decoder's raw output (no foot contact cleanup, see ems.contact)")
     gen.add_argument("--fps", type=float, default=30.0, help="frame rate of .bvh/.mp4/.gif output (default 30)")
     gen.add_argument("--out", required=True, help="output: .npz, .bvh, .bvh.gz, .glb (animated 3D body), .mp4 or .gif")
-    from .train import add_arguments
+    from .config import add_arguments
 
     tr = sub.add_parser("train", help="train EMS (see ems.train)")
     add_arguments(tr)
@@ -196,6 +196,10 @@ def cmd_generate(args) -> int:
 
 
 def cmd_train(args) -> int:
+    from .config import config_from_args
+
+    if not args.resume:
+        config_from_args(args)  # a bad --config or --set fails here, before torch is imported
     from .train import run
 
     run(args)
@@ -206,10 +210,11 @@ def cmd_train_prior(args) -> int:
     from .config import preset
     from .data.bandai import BandaiNamco
     from .features import FeatureTransform
-    from .train import train_prior
 
     cfg = preset(args.config)
     ds = BandaiNamco(args.data_dir, cache_dir=args.cache_dir)
+    from .train import train_prior
+
     prepared = ds.prepared(fps=cfg.fps, progress=True)
     names = ds.names(split="train")
     transform = FeatureTransform(fps=cfg.fps).fit([prepared.clip_features(n) for n in names])
@@ -223,11 +228,11 @@ def default_recognizer() -> Path:
 
 
 def cmd_train_recognizer(args) -> int:
-    from .recognition import train_recognizer
-
     if args.steps < 1:
         raise EmsError(f"--steps must be at least 1, got {args.steps}")
     ds = _dataset(args)
+    from .recognition import train_recognizer
+
     prepared = ds.prepared(progress=True)
     r = train_recognizer(ds, prepared, steps=args.steps, seed=args.seed, out=Path(args.out))
     print(f"wrote {args.out}: accuracy on real test clips top-1 {r.meta['test_top1']:.3f}, "
@@ -238,13 +243,14 @@ def cmd_train_recognizer(args) -> int:
 def cmd_evaluate(args) -> int:
     import hashlib
 
-    from .evaluate import evaluate_sequences
     from .io import atomic_write_bytes, check_output_path
-    from .recognition import ActionRecognizer
 
     out = check_output_path(args.json, (".json",)) if args.json else None
     if args.sequences < 2:
         raise EmsError(f"--sequences must be at least 2, got {args.sequences}")
+    from .evaluate import evaluate_sequences
+    from .recognition import ActionRecognizer
+
     ckpt = Path(args.checkpoint) if args.checkpoint else default_checkpoint()
     model = load_model(ckpt)
     recognizer = ActionRecognizer.load(args.recognizer or default_recognizer())

@@ -29,8 +29,8 @@ without it); and z-driven oscillators in M_dec's queries (``decoder_oscillators`
 ``connection_keeps_root`` gives each refined action the ground speed of its text path (N_cvae
 brings runs back slower). ``decoder_tokens`` (z as several
 memory tokens) is there to try; ``small`` keeps one.
-``base``: ``small``'s recipe with three times the steps in each phase, twice the training
-sequences and prior steps (about 2.5 hours on 2 CPU cores, in pieces with ``--resume``).
+``base``: ``small``'s recipe with twice the steps in each phase and twice the training sequences
+and prior steps (about 1.7 hours on 2 CPU cores; ``--resume`` continues an interrupted run).
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations
@@ -181,7 +181,7 @@ PRESETS = {
                  steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
                  prior_steps=20, prior_width=32, prior_latent=8, max_full_seconds=12.0, dropout=0.0),
 }
-PRESETS["base"] = {**PRESETS["small"], "name": "base", "steps": 15900, "autoencoder_steps": 7500, "text_steps": 4500,
+PRESETS["base"] = {**PRESETS["small"], "name": "base", "steps": 10600, "autoencoder_steps": 5000, "text_steps": 3000,
                    "train_sequences": 3000, "prior_steps": 3000}
 
 
@@ -195,3 +195,43 @@ def preset(name: str, **overrides) -> EMSConfig:
     if loss:
         cfg.loss = loss if isinstance(loss, LossWeights) else LossWeights(**loss)
     return cfg.validate()
+
+
+# ----------------------------------------------------------------------------- command line
+
+def add_arguments(p) -> None:
+    """The arguments of ``ems train`` (an ``argparse`` parser); :func:`config_from_args` reads them."""
+    p.add_argument("--config", default="small", help="preset: paper, base, small or tiny (default small)")
+    p.add_argument("--data-dir", help="the Bandai-Namco folder (default: $EMS_DATA_DIR)")
+    p.add_argument("--cache-dir", help="where prepared clips are cached")
+    p.add_argument("--out", help="run folder (default runs/CONFIG)")
+    p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its last checkpoint")
+    p.add_argument("--prior", help="a trained transition prior (ems train-prior); default: train one first")
+    p.add_argument("--steps", type=int, help="override the preset's number of steps")
+    p.add_argument("--seed", type=int, help="override the preset's seed")
+    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="override any config field, e.g. --set window=5 --set separate_connection_encoder=false")
+
+
+def config_from_args(args) -> EMSConfig:
+    """The preset of ``--config`` with ``--steps``, ``--seed`` and every ``--set FIELD=VALUE`` applied."""
+    overrides = {}
+    if args.steps is not None:
+        overrides["steps"] = args.steps
+    if args.seed is not None:
+        overrides["seed"] = args.seed
+    defaults = EMSConfig().to_dict()
+    loss = dict(preset(args.config).loss.__dict__)
+    for item in args.set:
+        key, sep, value = item.partition("=")
+        if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
+            loss[key[5:]] = float(value)
+            continue
+        if not sep or key not in defaults or key == "loss":
+            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT), got '{item}'")
+        kind = type(defaults[key])
+        try:
+            overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)
+        except ValueError:
+            raise EmsError(f"--set {key}: '{value}' is not a {kind.__name__}") from None
+    return preset(args.config, loss=loss, **overrides)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .config import EMSConfig, preset
+from .config import EMSConfig, add_arguments, config_from_args, preset  # noqa: F401 (the command line's)
 from .errors import EmsError
 from .features import FeatureTransform
 from .losses import (contrastive_loss, embedding_loss, kl_to_standard_normal, latent_match, masked_smooth_l1,
@@ -576,42 +576,6 @@ def validate(model: EMS, batch, cfg: EMSConfig, prior=None) -> float:
 
 
 # ----------------------------------------------------------------------------- command line
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", default="small", help="preset: paper, base, small or tiny (default small)")
-    p.add_argument("--data-dir", help="the Bandai-Namco folder (default: $EMS_DATA_DIR)")
-    p.add_argument("--cache-dir", help="where prepared clips are cached")
-    p.add_argument("--out", help="run folder (default runs/CONFIG)")
-    p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its last checkpoint")
-    p.add_argument("--prior", help="a trained transition prior (ems train-prior); default: train one first")
-    p.add_argument("--steps", type=int, help="override the preset's number of steps")
-    p.add_argument("--seed", type=int, help="override the preset's seed")
-    p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
-                   help="override any config field, e.g. --set window=5 --set separate_connection_encoder=false")
-
-
-def config_from_args(args) -> EMSConfig:
-    overrides = {}
-    if args.steps is not None:
-        overrides["steps"] = args.steps
-    if args.seed is not None:
-        overrides["seed"] = args.seed
-    defaults = EMSConfig().to_dict()
-    loss = dict(preset(args.config).loss.__dict__)
-    for item in args.set:
-        key, sep, value = item.partition("=")
-        if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
-            loss[key[5:]] = float(value)
-            continue
-        if not sep or key not in defaults or key == "loss":
-            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT), got '{item}'")
-        kind = type(defaults[key])
-        try:
-            overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)
-        except ValueError:
-            raise EmsError(f"--set {key}: '{value}' is not a {kind.__name__}") from None
-    return preset(args.config, loss=loss, **overrides)
-
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m ems.train", description="Train EMS.")

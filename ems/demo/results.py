@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import EmsError
 from ..text import full_description
-from ..generate import MAX_ACTION_SECONDS
+from ..limits import MAX_ACTION_SECONDS
 from .timeline import Row, check_row, check_rows
 
 @dataclass

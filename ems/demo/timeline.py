@@ -8,7 +8,7 @@ import json
 from dataclasses import asdict, dataclass
 
 from ..errors import EmsError
-from ..generate import MAX_FULL_SECONDS, check_seconds, check_text
+from ..limits import MAX_FULL_SECONDS, check_seconds, check_text
 from ..text.describe import compose
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)

@@ -1,0 +1,64 @@
+"""What a caller may ask for: the input limits and the checks that enforce them.
+
+Every entry point (``EMS.generate`` and its siblings, the command line, the demo) runs these
+checks before any work, with one clear message for each kind of bad input. Kept free of torch
+so that the command line and the demo can check a request before a model is loaded.
+"""
+from __future__ import annotations
+
+import math
+
+from .errors import EmsError
+
+#: input limits (documented in the README; every entry point enforces them)
+MAX_ACTIONS = 256
+MIN_ACTION_SECONDS, MAX_ACTION_SECONDS = 0.5, 10.0
+MAX_TOTAL_SECONDS = 30 * 60.0
+MAX_FULL_SECONDS = 60.0
+MAX_TEXT_CHARS = 300  # an atomic action
+MAX_DESCRIPTION_CHARS = 2000  # a whole description (full-description mode)
+
+
+def check_text(text, what: str = "an action", limit: int = MAX_TEXT_CHARS) -> str:
+    if not isinstance(text, str):
+        raise EmsError(f"{what} must be text, got {type(text).__name__}")
+    text = " ".join(text.split())
+    if not text:
+        raise EmsError(f"{what} has an empty text: describe the motion, e.g. 'walks forward'")
+    if len(text) > limit:
+        raise EmsError(f"{what} is {len(text)} characters long; the limit is {limit}")
+    return text
+
+
+def check_seconds(seconds, what: str, low: float = MIN_ACTION_SECONDS, high: float = MAX_ACTION_SECONDS) -> float:
+    try:
+        s = float(seconds)
+    except (TypeError, ValueError):
+        raise EmsError(f"{what}: the duration must be a number of seconds, got {seconds!r}") from None
+    if not math.isfinite(s) or s <= 0:
+        raise EmsError(f"{what}: the duration must be a positive number of seconds, got {seconds!r}")
+    if not low <= s <= high:
+        hint = "; split a longer action into several" if s > high else ""
+        raise EmsError(f"{what}: {s:g} s is outside the supported range {low:g}-{high:g} s{hint}")
+    return s
+
+
+def check_actions(actions) -> list[tuple[str, float]]:
+    """Validate ``[(text, seconds), ...]`` against the input limits; one clear error if not."""
+    try:
+        actions = list(actions)
+    except TypeError:
+        raise EmsError("actions must be a list of (text, seconds) pairs") from None
+    if not actions:
+        raise EmsError("give at least one action, e.g. [('walks forward', 3.0)]")
+    if len(actions) > MAX_ACTIONS:
+        raise EmsError(f"{len(actions)} actions is more than the limit of {MAX_ACTIONS}")
+    out = []
+    for k, a in enumerate(actions, 1):
+        if not isinstance(a, (tuple, list)) or len(a) != 2:
+            raise EmsError(f"action {k} must be a (text, seconds) pair, got {a!r}")
+        out.append((check_text(a[0], f"action {k}"), check_seconds(a[1], f"action {k}")))
+    total = sum(s for _, s in out)
+    if total > MAX_TOTAL_SECONDS:
+        raise EmsError(f"the actions add up to {total:g} s, more than the limit of {MAX_TOTAL_SECONDS:g} s")
+    return out
