@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 from .errors import EmsError
+from .shipped import default_checkpoint, default_recognizer
 
 
 def _add_data_dir(p: argparse.ArgumentParser) -> None:
@@ -100,14 +101,6 @@ def build_parser() -> argparse.ArgumentParser:
     demo = sub.add_parser("demo", help="the browser demo: compose atomic actions, compare with the full description")
     add_demo_arguments(demo)
     return parser
-
-
-def default_checkpoint() -> Path:
-    import os
-
-    if os.environ.get("EMS_CHECKPOINT"):
-        return Path(os.environ["EMS_CHECKPOINT"])
-    return Path(__file__).resolve().parents[1] / "checkpoints_stub" / "ems-small"
 
 
 def load_model(path=None):
@@ -221,10 +214,6 @@ def cmd_train_prior(args) -> int:
     train_prior(cfg, prepared, transform, names, Path(args.out))
     print(f"wrote {args.out}/prior.safetensors")
     return 0
-
-
-def default_recognizer() -> Path:
-    return Path(__file__).resolve().parents[1] / "checkpoints_stub" / "recognizer"
 
 
 def cmd_train_recognizer(args) -> int:

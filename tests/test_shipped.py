@@ -12,8 +12,8 @@ def test_readme_python_example_runs(shipped_model, tmp_path, monkeypatch):
     block = re.search(r"```python\n(import ems\n.*?)```", readme, re.S).group(1)
     monkeypatch.chdir(tmp_path)
     scope = {}
-    exec(compile(block.replace('"checkpoints_stub/ems-small"', repr(str(REPO / "checkpoints_stub" / "ems-small"))),
-                 "README.md", "exec"), scope)
+    monkeypatch.delenv("EMS_CHECKPOINT", raising=False)
+    exec(compile(block, "README.md", "exec"), scope)  # from another folder: the shipped model is found
     motion, edited = scope["motion"], scope["edited"]
     assert [s.text for s in motion.segments] == ["walks forward", "waves with the left hand"]
     assert edited.segments[1].text == "raises the right hand" and abs(edited.duration - 5.5) < 0.1

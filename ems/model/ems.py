@@ -150,12 +150,15 @@ class EMS(nn.Module):
         return folder
 
     @classmethod
-    def from_pretrained(cls, folder, device: str | torch.device = "cpu") -> "EMS":
-        """Load a checkpoint folder (safetensors + JSON only: nothing is unpickled)."""
+    def from_pretrained(cls, folder=None, device: str | torch.device = "cpu") -> "EMS":
+        """Load a checkpoint folder (safetensors + JSON only: nothing is unpickled); with no folder,
+        the default model (``$EMS_CHECKPOINT`` or the best shipped one, ``ems.shipped``)."""
         from safetensors import SafetensorError
         from safetensors.torch import load_file
 
-        folder = Path(folder)
+        from ..shipped import default_checkpoint
+
+        folder = Path(folder) if folder is not None else default_checkpoint()
         cfg_file, weights = folder / "config.json", folder / "model.safetensors"
         if not cfg_file.is_file() or not weights.is_file():
             raise EmsError(f"{folder} is not an ems checkpoint: it needs config.json and model.safetensors")
@@ -172,7 +175,12 @@ class EMS(nn.Module):
         if not model.cfg.separate_connection_encoder:
             state |= {"connection_encoder." + k[len("motion_encoder."):]: v for k, v in state.items()
                       if k.startswith("motion_encoder.")}
-        missing, unexpected = model.load_state_dict(state, strict=False)
+        try:
+            missing, unexpected = model.load_state_dict(state, strict=False)
+        except RuntimeError as e:  # tensors of another shape than the config's (e.g. an edited width)
+            first = next((line.strip() for line in str(e).splitlines() if "size mismatch" in line), str(e)[:200])
+            raise EmsError(f"{weights} does not match its config {cfg_file} ({first}); the config was edited or "
+                           "belongs to other weights") from None
         if missing or unexpected:
             raise EmsError(f"{weights} does not match its config (missing {missing[:3]}, unexpected {unexpected[:3]})")
         model.meta = meta
