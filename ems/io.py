@@ -10,6 +10,17 @@ from typing import Iterator
 from .errors import EmsError
 
 
+def resolve_cache_dir(path: str | os.PathLike | None = None) -> Path:
+    """The package's cache folder: ``path``, else ``$EMS_CACHE_DIR``, else ``$XDG_CACHE_HOME/ems`` or
+    ``~/.cache/ems`` (prepared clips, text features)."""
+    if path:
+        return Path(path).expanduser()
+    if os.environ.get("EMS_CACHE_DIR"):
+        return Path(os.environ["EMS_CACHE_DIR"]).expanduser()
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "ems"
+
+
 def check_output_path(path, suffixes: tuple[str, ...] | None = None) -> Path:
     """Raise a clear :class:`EmsError` unless ``path`` names a file that can be written here:
     not a folder, ending in one of ``suffixes`` (lower case, with the dot), in an existing folder.

@@ -473,6 +473,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
 
     torch.manual_seed(cfg.seed)  # the initial weights depend on the seed alone
     model = EMS(cfg, transform).to(device)
+    model.text_features.persistent = False  # the synthetic texts of training stay out of the disk cache
     optimizer = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     step, rng = 0, np.random.default_rng(cfg.seed)
     if resume:

@@ -27,19 +27,11 @@ import numpy as np
 from ..errors import EmsError
 from ..features import FEATURE_SIZE, FeatureTransform, MODEL_FPS
 from ..io import atomic_write_bytes
+from ..io import resolve_cache_dir
 from ..motion import Motion
 
 #: bump when retargeting, resampling or features change in a way the settings do not show
 PREPARE_VERSION = 2
-
-
-def resolve_cache_dir(path: str | os.PathLike | None = None) -> Path:
-    if path:
-        return Path(path).expanduser()
-    if os.environ.get("EMS_CACHE_DIR"):
-        return Path(os.environ["EMS_CACHE_DIR"]).expanduser()
-    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
-    return Path(base) / "ems"
 
 
 def file_hash(path: Path) -> str:

@@ -255,6 +255,10 @@ def build(gr, model):
             api_out = [gr.File(), gr.File(), gr.JSON()]
             api_go = gr.Button()
 
+        # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
+        # page, whose HTML carries the API description, stays small enough to serve at once)
+        page = dict(api_visibility="private")
+
         # ---- the timeline editor
         editor = [n_rows, *values, *containers, message]
         rows_in = [n_rows, *values]
@@ -262,26 +266,26 @@ def build(gr, model):
         for i, (up, down, rm) in enumerate(row_buttons):
             for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
                                (rm, partial(on_remove, i))):
-                button.click(fn, rows_in, editor).then(on_refresh, rows_in, refreshed)
-        add.click(on_add, rows_in, editor).then(on_refresh, rows_in, refreshed)
-        load_example.click(on_example, [example], editor).then(on_refresh, rows_in, refreshed)
-        upload.upload(on_upload, [upload], editor).then(on_refresh, rows_in, refreshed)
+                button.click(fn, rows_in, editor, **page).then(on_refresh, rows_in, refreshed, **page)
+        add.click(on_add, rows_in, editor, **page).then(on_refresh, rows_in, refreshed, **page)
+        load_example.click(on_example, [example], editor, **page).then(on_refresh, rows_in, refreshed, **page)
+        upload.upload(on_upload, [upload], editor, **page).then(on_refresh, rows_in, refreshed, **page)
         for comp in values:
-            comp.change(on_refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden")
+            comp.change(on_refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
 
         # ---- generation: both 3D results first, then the videos
         results = [fact3d, full3d, fact_files, full_files, last, message]
         downloads = [fact_files, full_files]
-        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values], results, api_name="generate",
-                 concurrency_id="model").then(on_preview, [last], [video], concurrency_id="render") \
-            .then(on_video_files, [last], downloads, concurrency_id="render")
+        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values], results,
+                 concurrency_id="model", **page).then(on_preview, [last], [video], concurrency_id="render", **page) \
+            .then(on_video_files, [last], downloads, concurrency_id="render", **page)
         for i, again in enumerate(regen):
             again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values], results,
-                        concurrency_id="model").then(on_preview, [last], [video], concurrency_id="render") \
-                .then(on_video_files, [last], downloads, concurrency_id="render")
+                        concurrency_id="model", **page).then(on_preview, [last], [video], concurrency_id="render", **page) \
+                .then(on_video_files, [last], downloads, concurrency_id="render", **page)
         api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
                      concurrency_id="model")
-        app.load(on_refresh, rows_in, refreshed)
+        app.load(on_refresh, rows_in, refreshed, **page)
     return app
 
 

@@ -1,0 +1,74 @@
+"""Write the shipped text-feature pack: the token features of the texts the shipped models were
+trained on, so that typing one of them never loads the language model.
+
+    python benchmarks/write_feature_pack.py --data-dir ../shared/data/bandai-namco
+
+Which texts: the canonical description of every (content, style) label of the training data
+(``ems.text.describe``), the short label phrases, and the README's and the demo's examples,
+each in the four places an atomic action can take in a sequence ("The person X", "The person
+firstly X", "then X", "finally, X"), plus the full descriptions of the demo's and README's
+examples. The strings are collected by running the model's own generation paths with a recording
+encoder, so the pack holds exactly what those paths ask for. Writes
+``checkpoints_stub/text-features/ENCODER.safetensors`` (float16; read by ``ems.text.encoder``).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+README_ACTIONS = ["a person walks forward", "the person waves with the left hand", "turns around", "walks back quickly"]
+README_FULL = "a person walks forward, waves with the left hand, turns around and walks back quickly"
+
+
+def known_atomic_texts(ds) -> list[str]:
+    """Atomic action texts the shipped models know: every label's canonical text and phrase, and the examples."""
+    from ems.demo.timeline import EXAMPLES, Row, check_rows
+    from ems.text import atomic_text, bare_label, describe
+
+    combos = sorted({(i.content, i.style) for i in (ds.info(n) for n in ds.names())})
+    texts = {describe(c, s, subject="") for c, s in combos}
+    texts |= {describe(c, "normal", subject="") for c, _ in combos}
+    texts |= {bare_label(c).replace("-", " ") for c, _ in combos}
+    for rows in EXAMPLES.values():
+        texts |= {t for t, _ in check_rows([Row(*r) for r in rows])}
+    texts |= set(README_ACTIONS)
+    return sorted({atomic_text(t) for t in texts})
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--data-dir", default=str(HERE.parent.parent / "shared" / "data" / "bandai-namco"))
+    ap.add_argument("--checkpoint", help="a checkpoint whose encoder the pack is for (default: the shipped one)")
+    args = ap.parse_args(argv)
+    from ems.data.bandai import BandaiNamco
+    from ems.demo.timeline import EXAMPLES, Row, check_rows
+    from ems.model.ems import EMS
+    from ems.text import full_description
+    from ems.text.encoder import pack_path
+    from ems.text.feature_cache import write_pack
+
+    model = EMS.from_pretrained(args.checkpoint)
+    recorder = model.text_features
+    recorder.persistent, recorder._stores = False, []  # neither read from nor write to any store
+    atoms = known_atomic_texts(BandaiNamco(args.data_dir))
+    for a in atoms:  # "The person X"; "The person firstly X", "then X", "finally, X"
+        model.generate([(a, 1.0)], deterministic=True)
+        model.generate([(a, 1.0)] * 3, deterministic=True)
+    fulls = [README_FULL] + [full_description([t for t, _ in check_rows([Row(*r) for r in rows])])
+                             for rows in EXAMPLES.values()]
+    for text in fulls:
+        model.generate_full(text, 10.0, deterministic=True)
+    features = {t: x.half() for t, x in recorder._cache.items()}
+    out = pack_path(recorder.name)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    write_pack(out, features, recorder.fingerprint)
+    size = out.stat().st_size / 1e6
+    print(f"wrote {out}: {len(features)} texts ({len(atoms)} atomic texts in 4 places, {len(fulls)} full "
+          f"descriptions), {size:.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
