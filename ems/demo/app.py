@@ -10,7 +10,9 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import shutil
 import tempfile
+import threading
 import traceback
 from functools import partial
 from pathlib import Path
@@ -29,7 +31,7 @@ factorized EMS motion (each action from its own text, refined and connected to i
 connection net). Right: what the same model makes of the whole description at once, as one paragraph
 (the paper's "Ours (full)"). The label above each body names the action playing; the body's left
 limbs are blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it
-was, which a full-description model cannot do. Model `ems-small` (trained on 2 CPU cores on the
+was, which a full-description model cannot do. Model `{model}` (trained on 2 CPU cores on the
 Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**)."""
 SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both", "both")]
 SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
@@ -137,8 +139,42 @@ def viewer(res: Result, which: str):
     return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 3.0 + 0.9 * extent))
 
 
+#: set once the warm-up after start-up is done (and from the start for an app that is not warmed up)
+READY = threading.Event()
+READY.set()
+
+
+def warm_up(model) -> None:
+    """What the first click would otherwise pay for, done right after the page is served: a first
+    generation of the default example with its GLB files and the video renderer's imports (clicks
+    meanwhile wait for it), then the language model, for texts no feature store holds (a click
+    with such a text meanwhile waits for the model's loading, not for the rest)."""
+    folder = Path(tempfile.mkdtemp(prefix="ems-warm-up-"))
+    try:
+        res = generate_both(model, _example_rows(DEFAULT_EXAMPLE), 0, root=folder)
+        viewer(res, "factorized")
+        from ..views import motions  # noqa: F401  (matplotlib, the stick-figure renderer)
+    except Exception:  # a failed warm-up only costs the first click its time
+        traceback.print_exc()
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+        READY.set()
+    try:
+        model.text_features.load()
+    except Exception:
+        traceback.print_exc()
+
+
+def start_warm_up(model) -> threading.Thread:
+    READY.clear()
+    thread = threading.Thread(target=warm_up, args=(model,), name="ems-demo-warm-up", daemon=True)
+    thread.start()
+    return thread
+
+
 @guarded(RESULT_OUTPUTS)
 def on_generate(model, n, seed, mode, plant, *vals):
+    READY.wait(300)
     res = generate_both(model, rows_from_values(n, vals), seed, mode == MODES[1], bool(plant))
     return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
             status_markdown(res)]
@@ -149,6 +185,7 @@ def on_regenerate(model, k, res, n, seed, plant, *vals):
     """Row k again, with a new seed per edit (the same seed would give the same motion back)."""
     import gradio as gr
 
+    READY.wait(300)
     edits = getattr(res, "edits", 0) + 1
     edit_seed = (int(float(seed or 0)) + 1000 * edits) % 2**31
     new, note = regenerate_row(model, res, rows_from_values(n, vals), k, edit_seed, bool(plant))
@@ -177,6 +214,7 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     """The API (``gradio_client``): a timeline JSON in; the two GLBs and the numbers out."""
     import gradio as gr
 
+    READY.wait(300)
     try:
         res = generate_both(model, rows_from_json(timeline), seed, bool(deterministic))
     except EmsError as e:
@@ -193,7 +231,7 @@ def build(gr, model):
     with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
         n_rows = gr.State(len(rows0))
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
-        gr.Markdown(INTRO)
+        gr.Markdown(INTRO.format(model=f"ems-{model.cfg.name}"))
         with gr.Row(equal_height=True):
             example = gr.Dropdown(list(EXAMPLES), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
             load_example = gr.Button("Load example", scale=1)
@@ -290,12 +328,10 @@ def build(gr, model):
 
 
 def load_demo_model(checkpoint=None):
-    """The checkpoint (default: $EMS_CHECKPOINT or the shipped ``ems-small``), warmed up."""
+    """The checkpoint (default: $EMS_CHECKPOINT or the best shipped model); :func:`launch` warms it up."""
     from ..cli import load_model
 
-    model = load_model(checkpoint)
-    model.generate([("walks forward", 1.0)], seed=0)  # text encoder and first allocations
-    return model
+    return load_model(checkpoint)
 
 
 def build_app(model=None, checkpoint=None):
@@ -304,13 +340,23 @@ def build_app(model=None, checkpoint=None):
         import gradio as gr
     except ImportError:
         raise EmsError('the demo needs Gradio: pip install -c constraints.txt -e ".[demo]"') from None
-    return build(gr, model if model is not None else load_demo_model(checkpoint))
+    model = model if model is not None else load_demo_model(checkpoint)
+    app = build(gr, model)
+    app.ems_model = model
+    return app
 
 
-def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, **kw):
-    """Serve the app through Gradio's queue: one generation at a time, at most 32 waiting."""
-    return app.queue(default_concurrency_limit=1, max_size=32).launch(
-        server_name=host, server_port=port, share=share, show_error=False, **kw)
+def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, warm: bool = True, **kw):
+    """Serve the app through Gradio's queue (one generation at a time, at most 32 waiting); once
+    the page is served, warm the model up in the background (``warm``; clicks wait for it)."""
+    block = not kw.pop("prevent_thread_lock", False)
+    app.queue(default_concurrency_limit=1, max_size=32).launch(
+        server_name=host, server_port=port, share=share, show_error=False, prevent_thread_lock=True, **kw)
+    if warm and getattr(app, "ems_model", None) is not None:
+        start_warm_up(app.ems_model)
+    if block:
+        app.block_thread()
+    return app
 
 
 def use_smpl(path) -> None:

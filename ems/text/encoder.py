@@ -15,6 +15,7 @@ freshly encoded one give the model the same numbers.
 from __future__ import annotations
 
 import os
+import threading
 
 import torch
 
@@ -54,6 +55,7 @@ class TextFeatures:
         self.persistent, self.cache_dir = persistent, cache_dir
         self._cache: dict[str, torch.Tensor] = {}
         self._model = self._tokenizer = None
+        self._loading = threading.Lock()  # a demo loads the model in the background while serving
         self._stores = None
         self.encoded = 0  # texts this object ran through the language model (the rest came from a store)
 
@@ -75,9 +77,14 @@ class TextFeatures:
                 self._stores.append(FeatureCache(self.fingerprint, self.cache_dir))
         return self._stores
 
-    def _load(self):
-        if self._model is not None:
-            return
+    def load(self) -> "TextFeatures":
+        """Load the language model now (it is otherwise loaded at the first text no store holds)."""
+        with self._loading:
+            if self._model is None:
+                self._load_unlocked()
+        return self
+
+    def _load_unlocked(self) -> None:
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
         from transformers import AutoModel, AutoTokenizer
         from transformers.utils import logging as hf_logging
@@ -96,7 +103,7 @@ class TextFeatures:
 
     @property
     def dim(self) -> int:
-        self._load()
+        self.load()
         return int(self._model.config.hidden_size)
 
     @torch.no_grad()
@@ -109,7 +116,7 @@ class TextFeatures:
             if not todo:
                 break
         if todo:
-            self._load()
+            self.load()
             new = {}
             for start in range(0, len(todo), 128):
                 chunk = todo[start:start + 128]
