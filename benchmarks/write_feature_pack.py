@@ -6,9 +6,9 @@ trained on, so that typing one of them never loads the language model.
 Which texts: the canonical description of every (content, style) label of the training data
 (``ems.text.describe``), the short label phrases, and the README's and the demo's examples,
 each in the four places an atomic action can take in a sequence ("The person X", "The person
-firstly X", "then X", "finally, X"), plus the full descriptions of the demo's and README's
-examples. The strings are collected by running the model's own generation paths with a recording
-encoder, so the pack holds exactly what those paths ask for. Writes
+firstly X", "then X", "finally, X", by ``ems.text.prompt_heads`` as generation forms them), every
+phrasing of every label as the single action "The person X" (what ``EMS.nearest`` compares
+with), plus the full descriptions of the demo's and README's examples. Writes
 ``checkpoints_stub/text-features/ENCODER.safetensors`` (float16; read by ``ems.text.encoder``).
 """
 from __future__ import annotations
@@ -45,28 +45,30 @@ def main(argv=None) -> int:
     from ems.data.bandai import BandaiNamco
     from ems.demo.timeline import EXAMPLES, Row, check_rows
     from ems.model.ems import EMS
-    from ems.text import full_description
+    from ems.limits import check_text
+    from ems.text import full_description, prompt_heads
     from ems.text.encoder import pack_path
     from ems.text.feature_cache import write_pack
+    from ems.text.vocab import known_phrasings
 
     model = EMS.from_pretrained(args.checkpoint)
-    recorder = model.text_features
-    recorder.persistent, recorder._stores = False, []  # neither read from nor write to any store
+    encoder = model.text_features
+    encoder.persistent, encoder._stores = False, []  # neither read from nor write to any store
     atoms = known_atomic_texts(BandaiNamco(args.data_dir))
+    strings = set()
     for a in atoms:  # "The person X"; "The person firstly X", "then X", "finally, X"
-        model.generate([(a, 1.0)], deterministic=True)
-        model.generate([(a, 1.0)] * 3, deterministic=True)
-    fulls = [README_FULL] + [full_description([t for t, _ in check_rows([Row(*r) for r in rows])])
-                             for rows in EXAMPLES.values()]
-    for text in fulls:
-        model.generate_full(text, 10.0, deterministic=True)
-    features = {t: x.half() for t, x in recorder._cache.items()}
-    out = pack_path(recorder.name)
+        strings |= set(prompt_heads([a])) | set(prompt_heads([a, a, a]))
+    phrasings = {prompt_heads([t])[0] for _, t in known_phrasings()}
+    fulls = {check_text(t, "the description", 2000) for t in [README_FULL] + [
+        full_description([t for t, _ in check_rows([Row(*r) for r in rows])]) for rows in EXAMPLES.values()]}
+    strings = sorted(strings | phrasings | fulls)
+    features = dict(zip(strings, (x.half() for x in encoder.encode(strings))))
+    out = pack_path(encoder.name)
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_pack(out, features, recorder.fingerprint)
+    write_pack(out, features, encoder.fingerprint)
     size = out.stat().st_size / 1e6
-    print(f"wrote {out}: {len(features)} texts ({len(atoms)} atomic texts in 4 places, {len(fulls)} full "
-          f"descriptions), {size:.1f} MB")
+    print(f"wrote {out}: {len(features)} texts ({len(atoms)} atomic texts in 4 places, {len(phrasings)} label "
+          f"phrasings, {len(fulls)} full descriptions), {size:.1f} MB")
     return 0
 
 

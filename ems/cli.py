@@ -10,6 +10,7 @@
     ems generate      --edit prev.npz --index 2 --action "turns left:2" --out FILE
     ems train         --config small --data-dir DIR --out runs/small   |   ems train --resume runs/small
     ems train-prior   --config small --data-dir DIR --out runs/prior
+    ems vocab         [TEXT ...]   (what the model knows; with texts: the trained actions closest to each)
     ems demo          [--host 127.0.0.1] [--port 7860] [--share] [--checkpoint DIR]
 
 The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
@@ -98,6 +99,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", metavar="FILE", help="write every number here (.json)")
     from .demo.app import add_arguments as add_demo_arguments
 
+    voc = sub.add_parser("vocab", help="what the shipped model knows: its actions, phrasings and styles")
+    voc.add_argument("texts", nargs="*", metavar="TEXT", help="atomic texts to place: the trained actions closest to each")
+    voc.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
     demo = sub.add_parser("demo", help="the browser demo: compose atomic actions, compare with the full description")
     add_demo_arguments(demo)
     return parser
@@ -169,6 +173,11 @@ def cmd_generate(args) -> int:
         actions = read_timeline(args.json)
     previous = load_motion(args.edit) if args.edit else None
     model = load_model(args.checkpoint)
+    if actions:
+        from .text.vocab import describe_far
+
+        for text, matches in model.far_texts([text for text, _ in actions]):
+            print(f"ems: warning: {describe_far(text, matches)}", file=sys.stderr)
     t = time.perf_counter()
     if previous is not None:
         (text, seconds), = actions
@@ -347,6 +356,24 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_vocab(args) -> int:
+    from .limits import check_text
+    from .text.vocab import FAR, vocabulary_lines
+
+    texts = [check_text(t, f"text {k}") for k, t in enumerate(args.texts, 1)]
+    if not texts:
+        print("\n".join(vocabulary_lines()))
+        return 0
+    model = load_model(args.checkpoint)
+    for text in texts:
+        matches = model.nearest(text)
+        verdict = "known" if matches[0].similarity >= FAR else "FAR from every trained action"
+        print(f"{text}: {verdict} (similarity {matches[0].similarity:.2f}; below {FAR:.2f} is far)")
+        for m in matches:
+            print(f"  {m.similarity:.2f}  {m.label:22s} e.g. '{m.example}'")
+    return 0
+
+
 def cmd_demo(args) -> int:
     from .demo.app import build_app, launch, use_smpl
 
@@ -361,7 +388,7 @@ COMMANDS = {("data", "info"): cmd_info, ("data", "prepare"): cmd_prepare,
             ("data", "preview"): cmd_preview, ("data", "export"): cmd_export,
             ("generate", None): cmd_generate, ("train", None): cmd_train, ("train-prior", None): cmd_train_prior,
             ("train-recognizer", None): cmd_train_recognizer, ("evaluate", None): cmd_evaluate,
-            ("demo", None): cmd_demo}
+            ("vocab", None): cmd_vocab, ("demo", None): cmd_demo}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -127,6 +128,39 @@ class EMS(nn.Module):
 
         return regenerate(self, motion, index, text=text, seconds=seconds, seed=seed,
                           deterministic=deterministic, plant_feet=plant_feet)
+
+    # -- vocabulary (ems.text.vocab) -----------------------------------------------------------
+    def sentence_embeddings(self, texts) -> np.ndarray:
+        """Unit sentence embeddings (the frozen encoder's mean token feature) of atomic texts, each
+        read as the single action "The person X": the space ``nearest`` measures closeness in."""
+        from ..text import atomic_text
+
+        feats = self.text_features.encode([f"The person {atomic_text(t)}" for t in texts])
+        x = np.stack([f.mean(0).numpy() for f in feats]).astype(np.float64)
+        return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+    def nearest(self, text: str, k: int = 3):
+        """The ``k`` trained actions closest to an atomic ``text``: :class:`ems.text.vocab.Match`
+        (label, a training phrasing, cosine similarity), best first. Below ``ems.text.vocab.FAR``
+        the text is far from everything the model was trained on."""
+        from ..text.vocab import known_phrasings, rank
+
+        if getattr(self, "_known", None) is None:
+            phrasings = known_phrasings()
+            self._known = (phrasings, self.sentence_embeddings([t for _, t in phrasings]))
+        phrasings, known = self._known
+        return rank(self.sentence_embeddings([text])[0], known, phrasings, k)
+
+    def far_texts(self, texts) -> list[tuple[str, list]]:
+        """``(text, nearest matches)`` for each atomic text far from every trained action."""
+        from ..text.vocab import is_far
+
+        out = []
+        for t in dict.fromkeys(texts):
+            matches = self.nearest(t)
+            if is_far(matches):
+                out.append((t, matches))
+        return out
 
     # -- checkpoints ----------------------------------------------------------------------------
     def config_dict(self) -> dict:

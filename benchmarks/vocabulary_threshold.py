@@ -1,0 +1,92 @@
+"""Where a text stops being something the model knows: the space and the threshold of the
+vocabulary warning (``ems.text.vocab.FAR``), chosen by measurement.
+
+    python benchmarks/vocabulary_threshold.py [--checkpoint DIR]
+
+Positives: the held-out paraphrases of trained actions (``ems.text.heldout``: verbs, directions,
+speed and body words training never uses), which the model performs. Negatives: actions absent
+from the data (``ems.text.vocab.ABSENT``: jumps, sits down, climbs stairs, ...), which it does not.
+Each text's similarity is its best cosine similarity to every phrasing of every trained label, in
+two text spaces of the model: the frozen language model's sentence embedding (mean token
+feature) and T_enc's latent mean mu^t. Reported per space: the ROC AUC, the threshold with the
+best balanced accuracy, and the shares of positives and negatives on each side of it.
+Writes ``benchmarks/results/vocabulary_threshold.json``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def auc(pos: np.ndarray, neg: np.ndarray) -> float:
+    """P(a positive scores above a negative), ties half."""
+    return float(((pos[:, None] > neg[None]).mean() + 0.5 * (pos[:, None] == neg[None]).mean()))
+
+
+def best_threshold(pos: np.ndarray, neg: np.ndarray) -> dict:
+    cands = np.unique(np.concatenate([pos, neg]))
+    mids = (cands[:-1] + cands[1:]) / 2 if len(cands) > 1 else cands
+    bal = [((pos >= t).mean() + (neg < t).mean()) / 2 for t in mids]
+    t = float(mids[int(np.argmax(bal))])
+    return {"threshold": round(t, 3), "balanced_accuracy": round(float(max(bal)), 3),
+            "positives_kept": round(float((pos >= t).mean()), 3), "negatives_flagged": round(float((neg < t).mean()), 3)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--checkpoint")
+    args = ap.parse_args(argv)
+    import torch
+
+    from ems.model.ems import EMS
+    from ems.text import atomic_text
+    from ems.text.heldout import HELDOUT
+    from ems.text.vocab import ABSENT, known_phrasings
+
+    model = EMS.from_pretrained(args.checkpoint)
+    phrasings = known_phrasings()
+    form = lambda t: "The person " + atomic_text(t)
+
+    def sentence(texts):
+        return np.stack([f.mean(0).numpy() for f in model.text_features.encode([form(t) for t in texts])])
+
+    def bare(texts):
+        return np.stack([f.mean(0).numpy() for f in model.text_features.encode([atomic_text(t) for t in texts])])
+
+    @torch.no_grad()
+    def latent(texts):
+        model.eval()
+        mu, _ = model.encode_text([("", form(t), "") for t in texts])
+        return mu.cpu().numpy()
+
+    unit = lambda x: x / np.linalg.norm(x, axis=1, keepdims=True)
+    positives = sorted({h.text for h in HELDOUT})
+    result = {"benchmark": "vocabulary_threshold", "checkpoint": str(args.checkpoint or "shipped default"),
+              "positives": len(positives), "negatives": len(ABSENT), "known_phrasings": len(phrasings), "spaces": {}}
+    for name, embed in (("sentence", sentence), ("sentence, no prompt head", bare), ("latent", latent)):
+        known = unit(embed([t for _, t in phrasings]))
+        score = lambda texts: (unit(embed(texts)) @ known.T).max(1)
+        pos, neg = score(positives), score(list(ABSENT))
+        result["spaces"][name] = {"auc": round(auc(pos, neg), 3), **best_threshold(pos, neg),
+                                  "positives": {"min": round(float(pos.min()), 3), "median": round(float(np.median(pos)), 3)},
+                                  "negatives": {"median": round(float(np.median(neg)), 3), "max": round(float(neg.max()), 3)},
+                                  "at": {f"{t:.2f}": {"positives_kept": round(float((pos >= t).mean()), 3),
+                                                      "negatives_flagged": round(float((neg < t).mean()), 3)}
+                                         for t in np.arange(0.5, 0.96, 0.05)},
+                                  "lowest_positives": [[round(float(a), 3), b] for a, b in sorted(zip(pos, positives))[:5]],
+                                  "highest_negatives": [[round(float(a), 3), b] for a, b in sorted(zip(neg, ABSENT))[-5:]]}
+    from ems.io import atomic_write_bytes
+
+    atomic_write_bytes(HERE / "results" / "vocabulary_threshold.json", json.dumps(result, indent=2).encode())
+    print(json.dumps(result, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
