@@ -110,10 +110,17 @@ def test_editor_callbacks_return_the_whole_page():
         check_rows(rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]))  # every example is valid
     out = app.on_example("no such example")
     assert "Unknown example" in _message(out) and len(out) == app.EDITOR_OUTPUTS
-    said_plot_save = app.on_refresh(len(FIG1), *_values(FIG1))
+    said_plot_save = app.on_refresh(None, len(FIG1), *_values(FIG1))
     assert said_plot_save[1] == "waves with the left hand" and said_plot_save[MAX_ROWS] is not None
     assert json.loads(open(said_plot_save[-1]).read())["texts"][1] == "waves with the left hand"
-    assert app.on_refresh(1, *_values([Row("walks", -1)]))[-1] is None  # no timeline file for a bad row
+    assert app.on_refresh(None, 1, *_values([Row("walks", -1)]))[-1] is None  # no timeline file for a bad row
+
+
+def test_rows_far_from_the_trained_actions_say_so(shipped_model):
+    rows = [Row("walks forward", 3), Row("sits down on a chair", 2)]
+    said = app.on_refresh(shipped_model, len(rows), *_values(rows))
+    assert said[0] == "walks forward"
+    assert said[1].startswith("sits down on a chair  ⚠ far from every trained action") and "closest:" in said[1]
 
 
 def test_timeline_json_round_trip_and_the_cli_reads_it(tmp_path):

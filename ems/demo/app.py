@@ -122,10 +122,11 @@ def on_upload(data):
     return show(rows, f"Opened a timeline of {len(rows)} rows.")
 
 
-def on_refresh(n, *vals):
-    """Per row the text the model reads (or what is wrong), the timeline plot, the saved JSON."""
+def on_refresh(model, n, *vals):
+    """Per row the text the model reads (or what is wrong, or that it is far from everything the
+    model was trained on), the timeline plot, the saved JSON."""
     rows = rows_from_values(n, vals)
-    said = composed_preview(rows)
+    said = composed_preview(rows, model.nearest if model is not None else None)
     return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows), saved_timeline(rows)]
 
 
@@ -228,6 +229,7 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
 
 def build(gr, model):
     rows0 = _example_rows(DEFAULT_EXAMPLE)
+    refresh = partial(on_refresh, model)
     with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
         n_rows = gr.State(len(rows0))
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
@@ -304,12 +306,12 @@ def build(gr, model):
         for i, (up, down, rm) in enumerate(row_buttons):
             for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
                                (rm, partial(on_remove, i))):
-                button.click(fn, rows_in, editor, **page).then(on_refresh, rows_in, refreshed, **page)
-        add.click(on_add, rows_in, editor, **page).then(on_refresh, rows_in, refreshed, **page)
-        load_example.click(on_example, [example], editor, **page).then(on_refresh, rows_in, refreshed, **page)
-        upload.upload(on_upload, [upload], editor, **page).then(on_refresh, rows_in, refreshed, **page)
+                button.click(fn, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
+        add.click(on_add, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
+        load_example.click(on_example, [example], editor, **page).then(refresh, rows_in, refreshed, **page)
+        upload.upload(on_upload, [upload], editor, **page).then(refresh, rows_in, refreshed, **page)
         for comp in values:
-            comp.change(on_refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
+            comp.change(refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
 
         # ---- generation: both 3D results first, then the videos
         results = [fact3d, full3d, fact_files, full_files, last, message]
@@ -323,7 +325,7 @@ def build(gr, model):
                 .then(on_video_files, [last], downloads, concurrency_id="render", **page)
         api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
                      concurrency_id="model")
-        app.load(on_refresh, rows_in, refreshed, **page)
+        app.load(refresh, rows_in, refreshed, **page)
     return app
 
 

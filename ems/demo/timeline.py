@@ -94,14 +94,24 @@ def check_rows(rows: list[Row]) -> list[tuple[str, float]]:
     return actions
 
 
-def composed_preview(rows: list[Row]) -> list[str]:
-    """Per row: the composed text, or what is wrong with the row."""
+def composed_preview(rows: list[Row], nearest=None) -> list[str]:
+    """Per row: the composed text, or what is wrong with the row; with ``nearest`` (a model's
+    ``EMS.nearest``), a note after a text far from every trained action, naming the closest."""
+    from ..text.vocab import is_far
+
     out = []
     for k, r in enumerate(rows, 1):
         try:
-            out.append(check_row(k, r)[0] if str(r.text or "").strip() else "")
+            text = check_row(k, r)[0] if str(r.text or "").strip() else ""
         except EmsError as e:
             out.append(f"⚠ {e}")
+            continue
+        if text and nearest is not None:
+            matches = nearest(text)
+            if is_far(matches):
+                close = ", ".join(f"'{m.example}'" for m in matches[:2])
+                text += f"  ⚠ far from every trained action ({matches[0].similarity:.2f}); closest: {close}"
+        out.append(text)
     return out
 
 
