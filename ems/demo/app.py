@@ -18,7 +18,7 @@ from functools import partial
 from pathlib import Path
 
 from ..errors import EmsError
-from ..text.describe import STYLES
+from ..text.describe import CONTENTS, STYLES
 from .results import (Result, error_markdown, generate_both, regenerate_row, render_video, status_markdown,
                       timeline_plot)
 from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row,
@@ -37,6 +37,8 @@ SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both",
 SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
 STYLE_CHOICES = [("as typed", "")] + [(s, s) for s in STYLES if s != "normal"] + [("normal (no style)", "normal")]
 MODES = ("sampled", "deterministic (z = μ)")
+#: offered while typing an action (any other text may be typed too): two phrasings of every trained action
+SUGGESTIONS = [t for texts in CONTENTS.values() for t in texts[:2]]
 
 
 def _example_rows(name: str) -> list[Row]:
@@ -246,14 +248,14 @@ def build(gr, model):
         for i in range(MAX_ROWS):
             v = vals0[i * len(FIELDS):(i + 1) * len(FIELDS)]
             with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
-                text = gr.Textbox(v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200, max_lines=1,
-                                  elem_id=f"row-{i}-text")
+                text = gr.Dropdown(SUGGESTIONS, value=v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200,
+                                   allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
                 secs = gr.Textbox(str(v[1]), label="seconds", scale=1, min_width=70, max_lines=1,
                                   elem_id=f"row-{i}-seconds")
                 side = gr.Dropdown(SIDE_CHOICES, value=v[2], label="side", elem_id=f"row-{i}-side", scale=1, min_width=110)
                 speed = gr.Dropdown(SPEED_CHOICES, value=v[3], label="speed", elem_id=f"row-{i}-speed", scale=1, min_width=110)
                 style = gr.Dropdown(STYLE_CHOICES, value=v[4], label="style", elem_id=f"row-{i}-style", scale=1, min_width=130)
-                said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=2,
+                said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=3,
                                   elem_id=f"row-{i}-composed")
                 with gr.Column(scale=0, min_width=96):
                     with gr.Row():
