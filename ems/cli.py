@@ -171,6 +171,10 @@ def cmd_generate(args) -> int:
     actions = [parse_action(a) for a in args.action] if args.action else None
     if args.json:
         actions = read_timeline(args.json)
+    if actions:
+        from .limits import check_actions
+
+        actions = check_actions(actions)  # every text and duration, before the model is loaded
     previous = load_motion(args.edit) if args.edit else None
     model = load_model(args.checkpoint)
     if actions:

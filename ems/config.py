@@ -143,6 +143,23 @@ class EMSConfig:
         return cls(loss=loss, **d)
 
     def validate(self) -> "EMSConfig":
+        for f in dataclasses.fields(self):  # an edited config.json: each field of its default's type
+            if f.name == "loss" or f.default is dataclasses.MISSING:
+                continue
+            v, kind = getattr(self, f.name), type(f.default)
+            ok = isinstance(v, kind) and not (kind is not bool and isinstance(v, bool))
+            if kind is float and isinstance(v, int) and not isinstance(v, bool):
+                ok = True
+            if kind is type(None):
+                ok = True
+            if not ok:
+                article = "an" if kind.__name__[0] in "aeiou" else "a"
+                raise EmsError(f"config field {f.name} must be {article} {kind.__name__}, got {v!r}")
+        for name, high in (("width", 8192), ("ffn", 32768), ("latent", 8192), ("layers", 64), ("heads", 64),
+                           ("prior_width", 8192), ("batch_size", 1 << 16), ("max_text_tokens", 4096)):
+            v = getattr(self, name, 1)
+            if not 1 <= v <= high:
+                raise EmsError(f"config field {name} must be between 1 and {high}, got {v}")
         if self.width % self.heads:
             raise EmsError(f"width {self.width} must be divisible by heads {self.heads}")
         if self.text_context not in ("segments", "join", "none"):

@@ -198,9 +198,14 @@ class EMS(nn.Module):
             raise EmsError(f"{folder} is not an ems checkpoint: it needs config.json and model.safetensors")
         try:
             meta = json.loads(cfg_file.read_text())
+            if not isinstance(meta, dict):
+                raise ValueError("it must hold a JSON object")
             model = cls(EMSConfig.from_dict(meta["config"]), FeatureTransform.from_dict(meta["transform"]),
                         text_dim=int(meta.get("text_dim", 384)))
-        except (ValueError, KeyError, TypeError) as e:
+        except KeyError as e:
+            raise EmsError(f"{cfg_file} is not a valid ems config (it lacks {e}); the checkpoint's config.json was "
+                           "edited or is not from ems") from None
+        except (ValueError, TypeError, AttributeError) as e:
             raise EmsError(f"{cfg_file} is not a valid ems config ({e})") from None
         try:
             state = load_file(str(weights))
