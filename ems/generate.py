@@ -196,10 +196,12 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     """
     if model.cfg.method != "ems":
         raise EmsError(f"local editing needs EMS's connection net; this checkpoint is the {model.cfg.method} baseline")
+    if not isinstance(motion, Motion):
+        raise EmsError(f"regenerate needs the ems.Motion that generate returned, got {type(motion).__name__}")
     segs = list(motion.segments)
     if not segs:
         raise EmsError("this motion has no atomic actions to edit (it has no segments)")
-    if not isinstance(index, (int, np.integer)) or not 0 <= index < len(segs):
+    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < len(segs):
         raise EmsError(f"action index must be 0-{len(segs) - 1}, got {index!r}")
     fps = model.transform.fps
     if abs(motion.fps - fps) > 1e-6 * fps:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
 import subprocess
 import sys
 import tarfile
@@ -30,7 +31,13 @@ def installed(tmp_path_factory):
     """(python, ems) of a fresh venv with the wheel built from the sdist, and a folder outside the clone."""
     base = tmp_path_factory.mktemp("package")
     dist = base / "dist"
-    run([sys.executable, "-c", f"from setuptools import build_meta; build_meta.build_sdist({str(dist)!r})"], cwd=REPO)
+    clone = base / "clone"  # the tracked files only: no build folders or egg-info of this checkout
+    files = run(["git", "-C", str(REPO), "ls-files", "-z"]).stdout.split("\0")
+    for name in filter(None, files):
+        if (REPO / name).is_file():
+            (clone / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(REPO / name, clone / name)
+    run([sys.executable, "-c", f"from setuptools import build_meta; build_meta.build_sdist({str(dist)!r})"], cwd=clone)
     sdist, = dist.glob("ems-*.tar.gz")
     with tarfile.open(sdist) as tar:
         names = tar.getnames()
