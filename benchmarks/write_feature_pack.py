@@ -62,7 +62,7 @@ def main(argv=None) -> int:
     fulls = {check_text(t, "the description", 2000) for t in [README_FULL] + [
         full_description([t for t, _ in check_rows([Row(*r) for r in rows])]) for rows in EXAMPLES.values()]}
     strings = sorted(strings | phrasings | fulls)
-    features = dict(zip(strings, (x.half() for x in encoder.encode(strings))))
+    features = dict(zip(strings, (x.half() for x in encoder.encode(strings))))  # exact: float16 values
     out = pack_path(encoder.name)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_pack(out, features, encoder.fingerprint)

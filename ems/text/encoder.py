@@ -111,7 +111,7 @@ class TextFeatures:
         """Token features (T_i, dim) of each text, computed once per distinct text."""
         todo = sorted({t for t in texts if t not in self._cache})
         for store in self.stores() if todo else ():
-            self._cache.update(store.get(todo))
+            self._cache.update({t: x.float() for t, x in store.get(todo).items()})
             todo = [t for t in todo if t not in self._cache]
             if not todo:
                 break
@@ -126,11 +126,11 @@ class TextFeatures:
                 for k, t in enumerate(chunk):
                     n = int(tok["attention_mask"][k].sum())
                     new[t] = hidden[k, :n].cpu().clone()
-            self._cache.update(new)
+            self._cache.update({t: x.float() for t, x in new.items()})  # float16 values, held as float32
             self.encoded += len(new)
             if self.persistent:
                 self.stores()[-1].put(new)
-        return [self._cache[t].float() for t in texts]
+        return [self._cache[t] for t in texts]
 
     def __call__(self, texts: list[str]) -> tuple[torch.Tensor, torch.Tensor]:
         feats = self.encode(texts)
