@@ -35,11 +35,12 @@ def main(argv=None) -> int:
 
     t = time.perf_counter()
     app = build_app(checkpoint=args.checkpoint)
-    startup = time.perf_counter() - t
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     launch(app, port=port, prevent_thread_lock=True, quiet=True)
+    app.ems_model.get()  # served, then the checkpoint loaded and warmed up behind the page
+    startup = time.perf_counter() - t
     url = f"http://127.0.0.1:{port}/"
     runs = []
     with sync_playwright() as p:

@@ -4,11 +4,13 @@ the command to a served page, and the first click after start-up against a later
     python benchmarks/demo_start.py [--starts 20] [--checkpoint DIR]
 
 Each start is the real command (``ems demo --port P``, a fresh process). As soon as the page
-answers, headless Chromium (Debian's /usr/bin/chromium through Playwright, as the browser test)
-opens it and clicks Generate on the default example as soon as the button is there; the time to
-both 3D results is until both GLBs are fetched. A second click (a new seed) is the "later" one.
-A start fails if the process exits, or the page is not served within a minute. Goals: 0 failures,
-served within 10 s, the first click's 3D results within 1.5 s, like the later ones. Writes
+answers ("served"), headless Chromium (Debian's /usr/bin/chromium through Playwright, as the
+browser test) opens it. The page opens on the default example, made while the model loads behind
+the served page; "page complete" is when the browser has both of its GLBs (the 3D viewer is
+loaded). Then the first click on Generate (a new seed); the time to both 3D results is until both
+new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
+process exits, or the page is not served within a minute. Goals: 0 failures, served within 10 s,
+the first click's 3D results within 1.5 s, like the later ones. Writes
 ``benchmarks/results/demo_start.json``.
 """
 from __future__ import annotations
@@ -78,6 +80,12 @@ def one_start(p, ems: str, checkpoint, k: int) -> dict:
         page.on("response", lambda r: fetched.append((time.perf_counter(), r.url)) if r.ok else None)
         page.goto(f"http://127.0.0.1:{port}/")
         page.wait_for_selector("#generate")
+        complete = None
+        while time.perf_counter() - t0 < 120 and complete is None:
+            example = [ts for ts, u in fetched if "/example-" in u and u.endswith((".glb",))]
+            if len(example) >= 2:
+                complete = max(example) - t0
+            page.wait_for_timeout(20)
         first = click(page, fetched, 1000 + k)
         page.wait_for_function("() => document.querySelector('#full-files')?.innerText.replace(/\\s/g, '')"
                                ".includes('full.mp4')", timeout=120_000)  # that click's videos are done too
@@ -87,7 +95,8 @@ def one_start(p, ems: str, checkpoint, k: int) -> dict:
                                ".includes('full.mp4')", timeout=120_000)
         later_server = page.inner_text("#message").split(" on this machine")[0].replace("Generated in", "").strip("* ")
         browser.close()
-        return {"start": k, "ok": first is not None and later is not None, "served_seconds": round(served, 2),
+        return {"start": k, "ok": first is not None and later is not None and complete is not None,
+                "served_seconds": round(served, 2), "page_complete_seconds": complete and round(complete, 2),
                 "first_click_3d_seconds": first and round(first, 3), "later_click_3d_seconds": later and round(later, 3),
                 "first_click_server": first_server, "later_click_server": later_server}
     finally:
@@ -118,9 +127,12 @@ def main(argv=None) -> int:
     result = {"benchmark": "demo_start", "machine": f"{os.cpu_count()} CPU cores", "starts": len(runs),
               "failures": len(runs) - len(ok), "median_served_seconds": med("served_seconds"),
               "max_served_seconds": max((r["served_seconds"] for r in ok), default=None),
+              "median_page_complete_seconds": med("page_complete_seconds"),
+              "max_page_complete_seconds": max((r["page_complete_seconds"] for r in ok), default=None),
               "median_first_click_3d_seconds": med("first_click_3d_seconds"),
               "max_first_click_3d_seconds": max((r["first_click_3d_seconds"] for r in ok), default=None),
               "median_later_click_3d_seconds": med("later_click_3d_seconds"),
+              "max_later_click_3d_seconds": max((r["later_click_3d_seconds"] for r in ok), default=None),
               "goals": {"failures": 0, "served_seconds": 10.0, "click_3d_seconds": 1.5}, "runs": runs}
     from ems.io import atomic_write_bytes
 

@@ -50,3 +50,55 @@ def default_checkpoint() -> Path:
 def default_recognizer() -> Path:
     """The shipped action recogniser (FID and Acc in ``ems evaluate``)."""
     return shipped_dir() / RECOGNIZER
+
+
+def checkpoint_meta(folder) -> dict:
+    """A checkpoint folder's ``config.json``, checked without PyTorch: the folder holds
+    ``config.json`` (a JSON object with a valid ``config`` and a ``transform``) and a complete
+    ``model.safetensors`` (its header parses and its tensors fill the file). Whether the tensors fit
+    the config is for :meth:`ems.EMS.from_pretrained`; this is what the demo checks before serving."""
+    import json
+
+    from .config import EMSConfig
+
+    folder = Path(folder)
+    cfg_file, weights = folder / "config.json", folder / "model.safetensors"
+    if not cfg_file.is_file() or not weights.is_file():
+        raise EmsError(f"{folder} is not an ems checkpoint: it needs config.json and model.safetensors")
+    try:
+        meta = json.loads(cfg_file.read_text(encoding="utf-8"))
+        if not isinstance(meta, dict):
+            raise ValueError("it must hold a JSON object")
+        EMSConfig.from_dict(meta["config"])
+        if not isinstance(meta["transform"], dict):
+            raise ValueError("its transform must be a JSON object")
+    except KeyError as e:
+        raise EmsError(f"{cfg_file} is not a valid ems config (it lacks {e}); the checkpoint's config.json was "
+                       "edited or is not from ems") from None
+    except (ValueError, TypeError, AttributeError) as e:  # JSONDecodeError and UnicodeDecodeError included
+        raise EmsError(f"{cfg_file} is not a valid ems config ({e})") from None
+    _check_safetensors(weights)
+    return meta
+
+
+def _check_safetensors(path: Path) -> None:
+    """The safetensors layout: an 8-byte little-endian header size, a JSON header naming each
+    tensor's byte range, then the bytes, which must fill the file exactly."""
+    import json
+
+    size = path.stat().st_size
+    corrupt = f"{path} cannot be read (%s); the checkpoint is corrupt"
+    with open(path, "rb") as f:
+        head = f.read(8)
+        n = int.from_bytes(head, "little") if len(head) == 8 else 0
+        if n == 0:
+            raise EmsError(corrupt % f"{size} bytes, too short for safetensors")
+        if n > size - 8:
+            raise EmsError(corrupt % "it is truncated, or not safetensors: its header is longer than the file")
+        try:
+            header = json.loads(f.read(n))
+            end = max((int(v["data_offsets"][1]) for k, v in header.items() if k != "__metadata__"), default=0)
+        except (ValueError, TypeError, KeyError, IndexError, AttributeError):
+            raise EmsError(corrupt % "its header is damaged") from None
+    if 8 + n + end != size:
+        raise EmsError(corrupt % f"{size} bytes where its header describes {8 + n + end}")

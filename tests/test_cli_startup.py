@@ -67,3 +67,15 @@ def test_argument_errors_exit_2_without_torch(args, tmp_path):
 def test_data_info_imports_no_torch(bandai_dir, tmp_path):
     r = probe("data", "info", "--data-dir", str(bandai_dir), cwd=tmp_path)
     assert r["rc"] == 0 and r["heavy"] == [], r
+
+
+def test_the_demo_page_is_built_without_torch(tmp_path):
+    """``ems demo`` serves its page before PyTorch is imported (the model loads behind it): the
+    checkpoint check and the whole Gradio page need neither torch nor transformers."""
+    pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
+    code = ("import json, sys\nfrom ems.demo.app import build_app\napp = build_app()\n"
+            "print(json.dumps({'name': app.ems_model.name, 'heavy': sorted(m for m in ('torch', 'transformers') "
+            "if m in sys.modules)}))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    r = json.loads(done.stdout.strip().splitlines()[-1])
+    assert r["heavy"] == [] and r["name"], (r, done.stderr[-2000:])

@@ -248,3 +248,60 @@ def test_api_generate_and_its_errors(shipped_model):
 def test_an_unexpected_failure_is_a_message_not_a_traceback(capsys):
     out = app.on_generate("not a model", len(FIG1), 0, app.MODES[0], True, *_values(FIG1))
     assert _message(out).startswith("⚠") and "Something went wrong inside the demo" in _message(out)
+
+
+def test_the_demo_keeps_a_bounded_number_of_results(tmp_path):
+    """Each click writes a fresh folder; only the newest KEEP_RESULTS stay (the oldest go first),
+    and the start-up example and saved timelines are left alone."""
+    import os
+    import time
+
+    from ems.demo.results import KEEP_RESULTS, results_root, work_folder
+
+    root = results_root(tmp_path)
+    (root / "timelines").mkdir(parents=True)
+    example = root / "example-1234"
+    example.mkdir()
+    made = []
+    for k in range(KEEP_RESULTS + 10):
+        made.append(work_folder(tmp_path))
+        (made[-1] / "factorized.glb").write_bytes(b"x")
+    now = time.time()
+    for k, folder in enumerate(made[-KEEP_RESULTS:]):  # those still there, a second apart in click order
+        os.utime(folder, (now - 100 + k, now - 100 + k))
+    work_folder(tmp_path)
+    kept = sorted(p for p in root.iterdir() if len(p.name) == 32)
+    assert len(kept) == KEEP_RESULTS
+    assert not any(f.exists() for f in made[:11]) and all(f.exists() for f in made[11:])
+    assert example.is_dir() and (root / "timelines").is_dir()
+
+
+def test_saved_timelines_are_bounded(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    for k in range(app.KEEP_TIMELINES + 5):
+        path = app.saved_timeline([Row("walks forward", 1 + k / 100)])
+    files = list((tmp_path / "ems-demo" / "timelines").glob("timeline-*.json"))
+    assert len(files) == app.KEEP_TIMELINES and str(path) in map(str, files)
+    assert json.loads(open(path).read())["durations"] == [1 + (app.KEEP_TIMELINES + 4) / 100]
+
+
+def test_a_model_still_loading_is_waited_for_and_a_failed_one_is_a_message(shipped_model, tmp_path):
+    from ems.demo.loading import DemoModel
+
+    ready = DemoModel(shipped_model)
+    assert ready.get() is shipped_model and ready.current() is shipped_model
+    with pytest.raises(EmsError, match="not an ems checkpoint"):
+        DemoModel(checkpoint=tmp_path)  # checked at once, before anything is served
+    (tmp_path / "config.json").write_text(json.dumps(shipped_model.meta))
+    from safetensors.numpy import save_file
+
+    save_file({"x": np.zeros(3, np.float32)}, str(tmp_path / "model.safetensors"))  # valid, but not these weights
+    slot = DemoModel(checkpoint=tmp_path)
+    assert slot.current() is None
+    slot.start(warm=False).join(120)
+    with pytest.raises(EmsError, match="does not match its config"):
+        slot.get(timeout=1)
+    out = app.on_generate(slot, len(FIG1), 0, app.MODES[0], True, *_values(FIG1))
+    assert "does not match its config" in _message(out)

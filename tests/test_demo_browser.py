@@ -5,6 +5,7 @@ import json
 import os
 import shutil
 import socket
+import threading
 import time
 from pathlib import Path
 
@@ -57,6 +58,89 @@ def test_gradio_client_generates_a_timeline(served, tmp_path):
         client.predict(json.dumps({"texts": ["walks"], "durations": [-1]}), 0, True, api_name="/generate_timeline")
 
 
+def test_the_api_refuses_bad_timelines_with_their_message(served, tmp_path):
+    from gradio_client import Client
+
+    from tests.test_reliability import DEMO_API_TIMELINES
+
+    client = Client(served, verbose=False, download_files=str(tmp_path))
+    for name, timeline in DEMO_API_TIMELINES.items():
+        with pytest.raises(Exception) as e:
+            client.predict(timeline, 0, True, api_name="/generate_timeline")
+        message = str(e.value)
+        assert len(message) > 15 and "Traceback" not in message, (name, message)
+    fact, full, info = client.predict(json.dumps({"texts": ["bows"], "durations": [2]}), 0, True,
+                                      api_name="/generate_timeline")
+    assert info["texts"] == ["bows"]  # and it still serves
+
+
+def test_the_api_lists_only_what_a_script_should_call(served):
+    import urllib.request
+
+    opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
+    with opener.open(served + "gradio_api/info", timeout=60) as r:
+        info = json.loads(r.read())
+    assert list(info["named_endpoints"]) == ["/generate_timeline"] and not info["unnamed_endpoints"]
+
+
+@pytest.fixture(scope="module")
+def demo_process(tmp_path_factory):
+    """The real ``ems demo`` in its own process (as a user runs it), with its own temporary folder;
+    yields its URL once the model and the language model behind the page are loaded."""
+    import subprocess
+    import sys
+
+    tmp = tmp_path_factory.mktemp("demo-process")
+    port = _free_port()
+    ems = shutil.which("ems") or str(Path(sys.executable).with_name("ems"))
+    proc = subprocess.Popen([ems, "demo", "--port", str(port)], env=os.environ | {"TMPDIR": str(tmp)},
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    for line in proc.stdout:  # the demo says when each part is loaded
+        lines.append(line)
+        if "language model loaded" in line or "warning" in line:
+            break
+    if proc.poll() is not None:
+        pytest.fail("ems demo stopped: " + "".join(lines))
+    threading.Thread(target=proc.stdout.read, daemon=True).start()  # keep its pipe drained
+    yield f"http://127.0.0.1:{port}/"
+    proc.terminate()
+    proc.wait(30)
+
+
+def test_twenty_concurrent_users(demo_process, tmp_path):
+    """20 gradio_client users at once, 5 requests each, against ``ems demo`` as it is run: every
+    request answered, with its own texts and two animated GLBs; none refused (the queue holds them),
+    timed out or lost."""
+    from gradio_client import Client
+
+    texts = ["walks forward", "waves with the left hand", "bows", "raises both hands", "runs forward"]
+    answered, errors = [], []
+
+    def user(u: int) -> None:
+        try:
+            client = Client(demo_process, verbose=False, download_files=str(tmp_path / f"user{u}"))
+            for k in range(5):
+                asked = [texts[(u + k) % 5], texts[(u + 2 * k + 1) % 5]]
+                fact, full, info = client.predict(json.dumps({"texts": asked, "durations": [1.5, 1.5]}),
+                                                  100 * u + k, False, api_name="/generate_timeline")
+                assert info["texts"] == asked, (asked, info["texts"])
+                for path in (fact, full):
+                    gltf, blob = read_glb(Path(path).read_bytes())
+                    assert gltf["animations"] and blob
+                answered.append((u, k))
+        except Exception as e:  # reported below, with the user
+            errors.append(f"user {u}: {type(e).__name__}: {e}")
+
+    threads = [threading.Thread(target=user, args=(u,)) for u in range(20)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(600)
+    assert not errors, errors[:5]
+    assert sorted(answered) == [(u, k) for u in range(20) for k in range(5)]
+
+
 @pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
                     "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
 def test_the_page_in_a_browser(served):
@@ -69,6 +153,15 @@ def test_the_page_in_a_browser(served):
         page.on("response", lambda r: glbs.append(r.url) if r.url.endswith(".glb") and r.ok else None)
         page.goto(served)
         page.wait_for_selector("#generate", timeout=60_000)
+        # the page opens on the default example, made at start-up, in both 3D viewers
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
+                               timeout=120_000)
+        deadline = time.time() + 60
+        while time.time() < deadline and len(glbs) < 2:
+            page.wait_for_timeout(250)
+        assert sorted(u.rsplit("/", 1)[-1] for u in glbs) == ["factorized.glb", "full.glb"], glbs
+        assert all("/ems-demo/example-" in u for u in glbs), glbs  # served from where it was written
+        glbs.clear()
         # edit the timeline: row 2 waves with the right hand for 2.5 s; add a fifth row
         page.click("#row-1-side input")
         page.locator("[role=option][aria-label='right']:visible").first.click()

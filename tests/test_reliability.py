@@ -194,6 +194,53 @@ def test_damaged_checkpoint(damage, tmp_path):
     assert rc == 2 and not (tmp_path / "o.npz").exists()
 
 
+# without its text encoder a checkpoint still generates its trained texts: the demo serves them
+# (and warns), so that case is the command line's only
+DEMO_CHECKPOINTS = {k: v for k, v in CHECKPOINTS.items() if k != "text encoder absent"}
+
+
+@pytest.mark.parametrize("damage", DEMO_CHECKPOINTS.values(), ids=DEMO_CHECKPOINTS.keys())
+def test_damaged_checkpoint_stops_the_demo(damage, tmp_path):
+    """``ems demo`` checks the checkpoint before serving (without PyTorch) and loads it behind the
+    served page; either way a damaged one ends the demo with its one message and exit 2."""
+    pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
+    import socket
+
+    folder = tmp_path / "ckpt"
+    shutil.copytree(SHIPPED, folder, ignore=shutil.ignore_patterns("train_log.jsonl", "*.png"))
+    damage(folder)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    rc, stderr = run_cli(["demo", "--checkpoint", str(folder), "--port", str(port)], tmp_path)
+    assert_one_clear_error(rc, stderr)
+    assert rc == 2
+
+
+# timeline JSON sent to the demo's API (/generate_timeline); each must be refused with its message
+# (tests/test_demo_browser.py, and benchmarks/reliability.py against the running `ems demo`)
+DEMO_API_TIMELINES = {
+    "not JSON": "{texts: walks",
+    "a list": "[1, 2]",
+    "empty": "",
+    "no durations": json.dumps({"texts": ["walks"]}),
+    "texts not a list": json.dumps({"texts": "walks", "durations": [2]}),
+    "one text, two durations": json.dumps({"texts": ["walks"], "durations": [2, 2]}),
+    "no rows": json.dumps({"texts": [], "durations": []}),
+    "duration negative": json.dumps({"texts": ["walks"], "durations": [-1]}),
+    "duration zero": json.dumps({"texts": ["walks"], "durations": [0]}),
+    "duration text": json.dumps({"texts": ["walks"], "durations": ["two"]}),
+    "duration too long": json.dumps({"texts": ["walks"], "durations": [11]}),
+    "duration NaN": '{"texts": ["walks"], "durations": [NaN]}',
+    "text empty": json.dumps({"texts": [""], "durations": [2]}),
+    "text a number": json.dumps({"texts": [3], "durations": [2]}),
+    "text too long": json.dumps({"texts": ["w" * 400], "durations": [2]}),
+    "text of control characters": json.dumps({"texts": ["walks\x00\x07"], "durations": [2]}),
+    "too many rows": json.dumps({"texts": ["walks"] * 300, "durations": [1] * 300}),
+    "too long in total": json.dumps({"texts": ["walks"] * 20, "durations": [10] * 20}),
+}
+
+
 API_ACTIONS = {
     "None": None, "a number": 5, "a string": "walks", "empty": [], "a pair missing": [("walks",)],
     "a triple": [("walks", 1, 2)], "text None": [(None, 2)], "text a number": [(3, 2)],
@@ -259,3 +306,21 @@ def test_a_write_that_fails_half_way_leaves_the_old_file(shipped_model, tmp_path
     assert [p.name for p in tmp_path.iterdir()] == ["walk.npz"]
     motion.to_npz(out)  # and a real write still works
     assert out.stat().st_size > 1000
+
+
+def test_many_generations_do_not_grow_memory(shipped_model):
+    """Resident memory over 150 generations in one process, after 10 that warm it up, grows by
+    less than 50 MB (``benchmarks/reliability.py`` runs 500, and 200 through the demo)."""
+    def rss_mb() -> float:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024
+        pytest.skip("no /proc/self/status on this system")
+
+    timeline = [("walks forward", 1.5), ("waves with the left hand", 1.5), ("bows", 1.0)]
+    for seed in range(10):
+        shipped_model.generate(timeline, seed=seed)
+    warm = rss_mb()
+    for seed in range(10, 160):
+        shipped_model.generate(timeline, seed=seed)
+    assert rss_mb() - warm < 50, (warm, rss_mb())

@@ -10,18 +10,16 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
-import shutil
-import tempfile
-import threading
 import traceback
 from functools import partial
 from pathlib import Path
 
 from ..errors import EmsError
 from ..text.describe import CONTENTS, STYLES
-from .results import (Result, error_markdown, generate_both, regenerate_row, render_video, status_markdown,
-                      timeline_plot)
-from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row,
+from .loading import DemoModel
+from .results import (Result, error_markdown, generate_both, regenerate_row, render_video, results_root,
+                      status_markdown, timeline_plot)
+from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row, example_rows,
                        composed_preview, move_row, remove_row, rows_from_json, rows_from_values, timeline_json,
                        values_from_rows)
 
@@ -41,10 +39,8 @@ MODES = ("sampled", "deterministic (z = μ)")
 SUGGESTIONS = [t for texts in CONTENTS.values() for t in texts[:2]]
 
 
-def _example_rows(name: str) -> list[Row]:
-    if name not in EXAMPLES:
-        raise EmsError(f"Unknown example {name!r}.")
-    return [Row(*r) for r in EXAMPLES[name]]
+#: saved timelines kept (one per distinct timeline the page showed; the oldest go first)
+KEEP_TIMELINES = 64
 
 
 def saved_timeline(rows: list[Row]) -> str | None:
@@ -53,14 +49,22 @@ def saved_timeline(rows: list[Row]) -> str | None:
         text = timeline_json(rows)
     except EmsError:
         return None
-    folder = Path(tempfile.gettempdir()) / "ems-demo" / "timelines"
+    folder = results_root() / "timelines"
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"timeline-{hashlib.sha1(text.encode()).hexdigest()[:10]}.json"
     if not path.is_file():
         from ..io import atomic_write_bytes
 
+        old = sorted(folder.glob("timeline-*.json"), key=lambda p: p.stat().st_mtime if p.exists() else 0)
+        for p in old[:max(0, len(old) - KEEP_TIMELINES + 1)]:
+            p.unlink(missing_ok=True)
         atomic_write_bytes(path, text.encode())
     return str(path)
+
+
+def _loaded(model):
+    """The model of a :class:`DemoModel` (waiting for it), or ``model`` itself."""
+    return model.get() if isinstance(model, DemoModel) else model
 
 
 def guarded(n_outputs: int):
@@ -115,7 +119,7 @@ def on_move(k, step, n, *vals):
 
 @guarded(EDITOR_OUTPUTS)
 def on_example(name):
-    return show(_example_rows(name))
+    return show(example_rows(name))
 
 
 @guarded(EDITOR_OUTPUTS)
@@ -128,6 +132,7 @@ def on_refresh(model, n, *vals):
     """Per row the text the model reads (or what is wrong, or that it is far from everything the
     model was trained on), the timeline plot, the saved JSON."""
     rows = rows_from_values(n, vals)
+    model = model.current() if isinstance(model, DemoModel) else model
     said = composed_preview(rows, model.nearest if model is not None else None)
     return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows), saved_timeline(rows)]
 
@@ -142,43 +147,9 @@ def viewer(res: Result, which: str):
     return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 3.0 + 0.9 * extent))
 
 
-#: set once the warm-up after start-up is done (and from the start for an app that is not warmed up)
-READY = threading.Event()
-READY.set()
-
-
-def warm_up(model) -> None:
-    """What the first click would otherwise pay for, done right after the page is served: a first
-    generation of the default example with its GLB files and the video renderer's imports (clicks
-    meanwhile wait for it), then the language model, for texts no feature store holds (a click
-    with such a text meanwhile waits for the model's loading, not for the rest)."""
-    folder = Path(tempfile.mkdtemp(prefix="ems-warm-up-"))
-    try:
-        res = generate_both(model, _example_rows(DEFAULT_EXAMPLE), 0, root=folder)
-        viewer(res, "factorized")
-        from ..views import motions  # noqa: F401  (matplotlib, the stick-figure renderer)
-    except Exception:  # a failed warm-up only costs the first click its time
-        traceback.print_exc()
-    finally:
-        shutil.rmtree(folder, ignore_errors=True)
-        READY.set()
-    try:
-        model.text_features.load()
-    except Exception:
-        traceback.print_exc()
-
-
-def start_warm_up(model) -> threading.Thread:
-    READY.clear()
-    thread = threading.Thread(target=warm_up, args=(model,), name="ems-demo-warm-up", daemon=True)
-    thread.start()
-    return thread
-
-
 @guarded(RESULT_OUTPUTS)
 def on_generate(model, n, seed, mode, plant, *vals):
-    READY.wait(300)
-    res = generate_both(model, rows_from_values(n, vals), seed, mode == MODES[1], bool(plant))
+    res = generate_both(_loaded(model), rows_from_values(n, vals), seed, mode == MODES[1], bool(plant))
     return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
             status_markdown(res)]
 
@@ -188,13 +159,29 @@ def on_regenerate(model, k, res, n, seed, plant, *vals):
     """Row k again, with a new seed per edit (the same seed would give the same motion back)."""
     import gradio as gr
 
-    READY.wait(300)
+    model = _loaded(model)
     edits = getattr(res, "edits", 0) + 1
     edit_seed = (int(float(seed or 0)) + 1000 * edits) % 2**31
     new, note = regenerate_row(model, res, rows_from_values(n, vals), k, edit_seed, bool(plant))
     new.edits = edits
     return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new,
             status_markdown(new, f"{note} (seed {edit_seed})")]
+
+
+@guarded(RESULT_OUTPUTS)
+def on_open(model):
+    """The page as it opens: the default example made at start-up, on both 3D viewers (which
+    also loads the browser's 3D viewer before the first click)."""
+    import gradio as gr
+
+    if not isinstance(model, DemoModel):
+        return [gr.skip()] * RESULT_OUTPUTS
+    model.get()  # waits for the start-up; says so if loading failed
+    res = model.example
+    if res is None or not res.folder.is_dir():
+        return [gr.skip()] * RESULT_OUTPUTS
+    return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
+            "The default example, made when the demo started (seed 0). Edit the rows, then **Generate**."]
 
 
 def on_preview(res):
@@ -217,9 +204,8 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     """The API (``gradio_client``): a timeline JSON in; the two GLBs and the numbers out."""
     import gradio as gr
 
-    READY.wait(300)
     try:
-        res = generate_both(model, rows_from_json(timeline), seed, bool(deterministic))
+        res = generate_both(_loaded(model), rows_from_json(timeline), seed, bool(deterministic))
     except EmsError as e:
         raise gr.Error(str(e)) from None
     info = {"texts": [t for t, _ in res.actions], "durations": [s for _, s in res.actions],
@@ -229,13 +215,14 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     return str(res.folder / "factorized.glb"), str(res.folder / "full.glb"), info
 
 
-def build(gr, model):
-    rows0 = _example_rows(DEFAULT_EXAMPLE)
+def build(gr, model: DemoModel):
+    rows0 = example_rows(DEFAULT_EXAMPLE)
     refresh = partial(on_refresh, model)
+    gr.set_static_paths([results_root()])  # results are served from where they are written, not copied
     with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
         n_rows = gr.State(len(rows0))
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
-        gr.Markdown(INTRO.format(model=f"ems-{model.cfg.name}"))
+        gr.Markdown(INTRO.format(model=f"ems-{model.name}"))
         with gr.Row(equal_height=True):
             example = gr.Dropdown(list(EXAMPLES), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
             load_example = gr.Button("Load example", scale=1)
@@ -328,37 +315,44 @@ def build(gr, model):
         api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
                      concurrency_id="model")
         app.load(refresh, rows_in, refreshed, **page)
+        app.load(partial(on_open, model), [], results, concurrency_limit=None, **page)
     return app
 
 
-def load_demo_model(checkpoint=None):
-    """The checkpoint (default: $EMS_CHECKPOINT or the best shipped model); :func:`launch` warms it up."""
-    from ..cli import load_model
-
-    return load_model(checkpoint)
-
-
 def build_app(model=None, checkpoint=None):
-    """The Gradio Blocks app around ``model`` (an :class:`ems.EMS`), or the checkpoint folder."""
+    """The Gradio Blocks app around ``model`` (an :class:`ems.EMS` or a :class:`DemoModel`), or
+    the checkpoint folder (default: ``$EMS_CHECKPOINT`` or the best shipped model), which is
+    checked now and loaded by :func:`launch` once the page is served."""
     try:
         import gradio as gr
     except ImportError:
         raise EmsError('the demo needs Gradio: pip install -c constraints.txt -e ".[demo]"') from None
-    model = model if model is not None else load_demo_model(checkpoint)
-    app = build(gr, model)
-    app.ems_model = model
+    slot = model if isinstance(model, DemoModel) else DemoModel(model, checkpoint)
+    app = build(gr, slot)
+    app.ems_model = slot
     return app
 
 
 def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, warm: bool = True, **kw):
-    """Serve the app through Gradio's queue (one generation at a time, at most 32 waiting); once
-    the page is served, warm the model up in the background (``warm``; clicks wait for it)."""
+    """Serve the app through Gradio's queue (one generation at a time, at most 32 waiting); then
+    load the model behind the page and warm it up (``warm``; clicks meanwhile wait for it). When
+    blocking, a model that fails to load closes the app and raises its :class:`EmsError`."""
     block = not kw.pop("prevent_thread_lock", False)
     app.queue(default_concurrency_limit=1, max_size=32).launch(
         server_name=host, server_port=port, share=share, show_error=False, prevent_thread_lock=True, **kw)
-    if warm and getattr(app, "ems_model", None) is not None:
-        start_warm_up(app.ems_model)
+    slot = getattr(app, "ems_model", None)
+    if slot is not None and (warm or slot.model is None):
+        slot.start(warm)
     if block:
+        try:
+            while slot is not None and not slot.loaded.wait(0.5):
+                pass
+        except KeyboardInterrupt:
+            app.close()
+            raise
+        if slot is not None and slot.error:
+            app.close()
+            raise EmsError(slot.error)
         app.block_thread()
     return app
 

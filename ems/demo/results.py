@@ -31,20 +31,51 @@ class Result:
         return [str(self.folder / f"{which}.{ext}") for ext in ("glb", "bvh", "npz")]
 
 
+#: click folders kept on disk at most (the oldest go first; also any older than KEEP_SECONDS)
+KEEP_RESULTS = 32
+KEEP_SECONDS = 3600
+
+
+def results_root(root: Path | None = None) -> Path:
+    """Where the demo writes its results: ``ems-demo`` under the system temporary folder. The app
+    serves files from here directly (a Gradio static path), so nothing is copied a second time."""
+    return Path(root or tempfile.gettempdir()) / "ems-demo"
+
+
 def work_folder(root: Path | None = None) -> Path:
-    """A new folder for one click's files, under the system temporary folder (which Gradio
-    serves); folders older than an hour are removed."""
-    root = Path(root or tempfile.gettempdir()) / "ems-demo"
+    """A new folder for one click's files under :func:`results_root`. The disk stays bounded:
+    only the newest :data:`KEEP_RESULTS` click folders are kept, none older than an hour (a page
+    still showing a removed result gets its 3D view; its downloads need a new Generate)."""
+    root = results_root(root)
     root.mkdir(parents=True, exist_ok=True)
-    for old in root.iterdir():
-        try:
-            if time.time() - old.stat().st_mtime > 3600:
-                shutil.rmtree(old, ignore_errors=True)
-        except OSError:
-            pass
+    prune(root)
     folder = root / uuid.uuid4().hex
     folder.mkdir()
     return folder
+
+
+def prune(root: Path, keep: int = KEEP_RESULTS, max_age: float = KEEP_SECONDS) -> None:
+    """Remove click folders (32 hex digits) beyond the newest ``keep - 1`` or older than ``max_age``
+    seconds, making room for one more, and start-up examples (``example-*``) older than a day that
+    a demo which did not exit cleanly left behind; other entries (saved timelines) stay."""
+    folders = []
+    for old in root.iterdir():
+        if old.name.startswith("example-"):
+            try:
+                if time.time() - old.stat().st_mtime > 86400:
+                    shutil.rmtree(old, ignore_errors=True)
+            except OSError:
+                pass
+        elif len(old.name) == 32 and old.is_dir():
+            try:
+                folders.append((old.stat().st_mtime, old))
+            except OSError:  # removed meanwhile by another click
+                pass
+    folders.sort(reverse=True)
+    now = time.time()
+    for k, (mtime, old) in enumerate(folders):
+        if k >= keep - 1 or now - mtime > max_age:
+            shutil.rmtree(old, ignore_errors=True)
 
 
 def _write_files(motion, folder: Path, stem: str) -> None:
@@ -56,8 +87,9 @@ def _write_files(motion, folder: Path, stem: str) -> None:
 
 
 def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
-                  root: Path | None = None) -> Result:
-    """Factorized EMS and the full description, with their GLB / BVH / npz files."""
+                  root: Path | None = None, folder: Path | None = None) -> Result:
+    """Factorized EMS and the full description, with their GLB / BVH / npz files (in ``folder``,
+    else a new :func:`work_folder` under ``root``)."""
     actions = check_rows(rows)
     seed = _seed(seed)
     description = full_description([t for t, _ in actions])
@@ -67,7 +99,7 @@ def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, p
     full = model.generate_full(description, sum(s for _, s in actions), seed=seed, deterministic=deterministic,
                                plant_feet=plant_feet)
     t2 = time.perf_counter()
-    folder = work_folder(root)
+    folder = Path(folder) if folder is not None else work_folder(root)
     _write_files(fact, folder, "factorized")
     _write_files(full, folder, "full")
     t3 = time.perf_counter()
@@ -135,6 +167,9 @@ def render_video(result: Result, which: str, size: int = 300) -> str:
     from ..views.motions import render_motions
 
     path = result.folder / f"{which}.mp4"
+    if not result.folder.is_dir():
+        raise EmsError("This result's files were cleared to keep the disk bounded (the demo keeps its "
+                       f"{KEEP_RESULTS} newest results); click Generate to make it again.")
     if not path.is_file():
         names = ["factorized", "full"] if which == "both" else [which]
         render_motions([getattr(result, n) for n in names], path, captions=[CAPTIONS[n] for n in names], size=size)

@@ -48,6 +48,13 @@ class Row:
 
 
 
+def example_rows(name: str = DEFAULT_EXAMPLE) -> list[Row]:
+    """The rows of one of :data:`EXAMPLES`."""
+    if name not in EXAMPLES:
+        raise EmsError(f"Unknown example {name!r}.")
+    return [Row(*r) for r in EXAMPLES[name]]
+
+
 def rows_from_values(n: int, values) -> list[Row]:
     """The first ``n`` rows from the page's flat list of values (``FIELDS`` per row)."""
     values = list(values)

@@ -190,16 +190,12 @@ class EMS(nn.Module):
         from safetensors import SafetensorError
         from safetensors.torch import load_file
 
-        from ..shipped import default_checkpoint
+        from ..shipped import checkpoint_meta, default_checkpoint
 
         folder = Path(folder) if folder is not None else default_checkpoint()
+        meta = checkpoint_meta(folder)
         cfg_file, weights = folder / "config.json", folder / "model.safetensors"
-        if not cfg_file.is_file() or not weights.is_file():
-            raise EmsError(f"{folder} is not an ems checkpoint: it needs config.json and model.safetensors")
         try:
-            meta = json.loads(cfg_file.read_text())
-            if not isinstance(meta, dict):
-                raise ValueError("it must hold a JSON object")
             model = cls(EMSConfig.from_dict(meta["config"]), FeatureTransform.from_dict(meta["transform"]),
                         text_dim=int(meta.get("text_dim", 384)))
         except KeyError as e:

@@ -1,0 +1,104 @@
+"""The model behind the demo's page, loaded in the background.
+
+Gradio and the page need no PyTorch, so ``ems demo`` serves the page first and loads PyTorch,
+the checkpoint and a first generation of the default example behind it (about half of the start-up
+otherwise). The page opens on that example, both bodies moving, which also loads the browser's 3D
+viewer before the first click; a click made earlier waits for the model. The checkpoint is checked
+without PyTorch before anything is served (:func:`ems.shipped.checkpoint_meta`); what only loading
+can find (tensors that do not fit the config) stops ``ems demo`` with its message.
+"""
+from __future__ import annotations
+
+import atexit
+import shutil
+import sys
+import tempfile
+import threading
+import traceback
+from pathlib import Path
+
+from ..errors import EmsError
+
+
+class DemoModel:
+    """An :class:`ems.EMS` that may still be loading: ``get()`` waits for it (and its warm-up).
+
+    ``DemoModel(model)`` wraps a loaded model (ready at once); ``DemoModel(checkpoint=FOLDER)``
+    (default: ``$EMS_CHECKPOINT`` or the best shipped model) checks the folder now and loads it in
+    :meth:`start`."""
+
+    def __init__(self, model=None, checkpoint=None):
+        self.model, self.error, self.example = model, None, None
+        self.loaded, self.ready = threading.Event(), threading.Event()
+        if model is not None:
+            self.checkpoint, self.name = None, model.cfg.name
+            self.loaded.set()
+            self.ready.set()
+        else:
+            from ..shipped import checkpoint_meta, default_checkpoint
+
+            self.checkpoint = Path(checkpoint) if checkpoint else default_checkpoint()
+            self.name = checkpoint_meta(self.checkpoint)["config"].get("name", self.checkpoint.name)
+
+    def start(self, warm: bool = True) -> threading.Thread:
+        """Load (if needed) and warm up in a background thread."""
+        self.ready.clear()
+        thread = threading.Thread(target=self._load, args=(warm,), name="ems-demo-model", daemon=True)
+        thread.start()
+        return thread
+
+    def get(self, timeout: float = 300):
+        """The model, once loaded and warmed up; an :class:`EmsError` if loading failed."""
+        if not self.ready.wait(timeout):
+            raise EmsError("The model is still loading; try again in a moment.")
+        if self.error:
+            raise EmsError(self.error)
+        return self.model
+
+    def current(self):
+        """The model if it is loaded now, else None (never waits)."""
+        return self.model if self.loaded.is_set() and not self.error else None
+
+    def _load(self, warm: bool) -> None:
+        try:
+            if self.model is None:
+                from ..model.ems import EMS
+
+                self.model = EMS.from_pretrained(self.checkpoint)
+        except EmsError as e:
+            self.error = str(e)
+        except Exception as e:  # a bug, or a checkpoint damaged in a way nothing checks for
+            traceback.print_exc()
+            self.error = f"the model could not be loaded ({type(e).__name__}: {e})"
+        finally:
+            self.loaded.set()
+        if warm and not self.error:
+            self._warm_up()
+        self.ready.set()
+        if warm and not self.error:
+            print(f"ems demo: model ems-{self.name} ready", flush=True)
+            try:  # the language model, for texts no feature store holds; a click with one meanwhile waits
+                self.model.text_features.load()
+                print("ems demo: language model loaded (for texts the model has not seen)", flush=True)
+            except EmsError as e:  # e.g. no text encoder here: the trained texts still work
+                print(f"ems demo: warning: {e}; only texts whose features are stored (those the model was "
+                      "trained on) can be generated", file=sys.stderr, flush=True)
+            except Exception:
+                traceback.print_exc()
+
+    def _warm_up(self) -> None:
+        """What the first click would otherwise pay for: the default example generated (seed 0,
+        sampled, feet planted: what Generate gives for the page as it opens) with its files; the
+        result is what the page opens on."""
+        from .results import generate_both, results_root
+        from .timeline import example_rows
+
+        try:
+            root = results_root()
+            root.mkdir(parents=True, exist_ok=True)
+            folder = Path(tempfile.mkdtemp(prefix="example-", dir=root))  # this process's, removed at exit
+            atexit.register(shutil.rmtree, folder, True)
+            self.example = generate_both(self.model, example_rows(), 0, folder=folder)
+            from ..views import motions  # noqa: F401  (matplotlib, the stick-figure videos' renderer)
+        except Exception:  # a failed warm-up only costs the first click its time
+            traceback.print_exc()
