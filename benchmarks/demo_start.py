@@ -6,9 +6,10 @@ the command to a served page, and the first click after start-up against a later
 Each start is the real command (``ems demo --port P``, a fresh process). As soon as the page
 answers ("served"), headless Chromium (Debian's /usr/bin/chromium through Playwright, as the
 browser test) opens it. The page opens on the default example, made while the model loads behind
-the served page; "page complete" is when the browser has both of its GLBs (the 3D viewer is
-loaded). Then the first click on Generate (a new seed); the time to both 3D results is until both
-new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
+the served page; "page complete" is when the browser has both of its GLBs and the 3D viewer has
+fetched the last of its code, shaders and textures (nothing more for a second), that is when both
+bodies move. Then the first click on Generate (a new seed); the time to both 3D results is until
+both new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
 process exits, or the page is not served within a minute. Goals: 0 failures, served within 10 s,
 the first click's 3D results within 1.5 s, like the later ones. Writes
 ``benchmarks/results/demo_start.json``.
@@ -82,9 +83,11 @@ def one_start(p, ems: str, checkpoint, k: int) -> dict:
         page.wait_for_selector("#generate")
         complete = None
         while time.perf_counter() - t0 < 120 and complete is None:
-            example = [ts for ts, u in fetched if "/example-" in u and u.endswith((".glb",))]
-            if len(example) >= 2:
-                complete = max(example) - t0
+            example = [ts for ts, u in fetched if "/example-" in u and u.endswith(".glb")]
+            # both bodies fetched and the 3D viewer done loading (its code, shaders and textures:
+            # nothing more fetched for a second)
+            if len(example) >= 2 and time.perf_counter() - fetched[-1][0] > 1.0:
+                complete = fetched[-1][0] - t0
             page.wait_for_timeout(20)
         first = click(page, fetched, 1000 + k)
         page.wait_for_function("() => document.querySelector('#full-files')?.innerText.replace(/\\s/g, '')"

@@ -86,7 +86,7 @@ def test_the_api_lists_only_what_a_script_should_call(served):
 @pytest.fixture(scope="module")
 def demo_process(tmp_path_factory):
     """The real ``ems demo`` in its own process (as a user runs it), with its own temporary folder;
-    yields its URL once the model and the language model behind the page are loaded."""
+    yields its URL once the model behind the page is loaded and warmed up."""
     import subprocess
     import sys
 
@@ -96,9 +96,9 @@ def demo_process(tmp_path_factory):
     proc = subprocess.Popen([ems, "demo", "--port", str(port)], env=os.environ | {"TMPDIR": str(tmp)},
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines = []
-    for line in proc.stdout:  # the demo says when each part is loaded
+    for line in proc.stdout:  # the demo says when its model is ready
         lines.append(line)
-        if "language model loaded" in line or "warning" in line:
+        if "ready" in line:
             break
     if proc.poll() is not None:
         pytest.fail("ems demo stopped: " + "".join(lines))

@@ -185,19 +185,27 @@ def on_open(model):
 
 
 def on_preview(res):
-    """The stick-figure video of both, side by side with the timeline (the quick look)."""
+    """The stick-figure video of both, side by side with the timeline (the quick look); nothing
+    if there is no result, or its files were cleared meanwhile (the demo keeps its newest ones)."""
     import gradio as gr
 
-    return gr.skip() if res is None else render_video(res, "both")
+    try:
+        return gr.skip() if res is None else render_video(res, "both")
+    except EmsError:
+        return gr.skip()
 
 
 def on_video_files(res):
     """Each result's mp4 added to its downloads (after the quick look)."""
     import gradio as gr
 
-    if res is None:
-        return [gr.skip()] * 2
-    return [res.files("factorized") + [render_video(res, "factorized")], res.files("full") + [render_video(res, "full")]]
+    try:
+        if res is not None:
+            return [res.files("factorized") + [render_video(res, "factorized")],
+                    res.files("full") + [render_video(res, "full")]]
+    except EmsError:
+        pass
+    return [gr.skip()] * 2
 
 
 def api_generate(model, timeline: str, seed=0, deterministic=False):
@@ -258,7 +266,7 @@ def build(gr, model: DemoModel):
             row_buttons.append((up, down, rm))
         with gr.Row():
             add = gr.Button("+ Add row", elem_id="add-row")
-        plot = gr.Plot(timeline_plot(rows0), label="timeline", elem_id="timeline")
+        plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
         with gr.Row(equal_height=True):
             seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
             mode = gr.Radio(list(MODES), value=MODES[0], label="latent", elem_id="mode")

@@ -3,7 +3,8 @@
 Gradio and the page need no PyTorch, so ``ems demo`` serves the page first and loads PyTorch,
 the checkpoint and a first generation of the default example behind it (about half of the start-up
 otherwise). The page opens on that example, both bodies moving, which also loads the browser's 3D
-viewer before the first click; a click made earlier waits for the model. The checkpoint is checked
+viewer before the first click; a click made earlier waits for the model. The language model is
+left for the first text that needs it. The checkpoint is checked
 without PyTorch before anything is served (:func:`ems.shipped.checkpoint_meta`); what only loading
 can find (tensors that do not fit the config) stops ``ems demo`` with its message.
 """
@@ -11,7 +12,6 @@ from __future__ import annotations
 
 import atexit
 import shutil
-import sys
 import tempfile
 import threading
 import traceback
@@ -76,15 +76,10 @@ class DemoModel:
             self._warm_up()
         self.ready.set()
         if warm and not self.error:
+            # The language model (for texts no feature store holds) is not loaded here: its seconds
+            # of CPU would slow the first clicks down. It loads when a row first has such a text
+            # (the page's note beside the row needs it), once.
             print(f"ems demo: model ems-{self.name} ready", flush=True)
-            try:  # the language model, for texts no feature store holds; a click with one meanwhile waits
-                self.model.text_features.load()
-                print("ems demo: language model loaded (for texts the model has not seen)", flush=True)
-            except EmsError as e:  # e.g. no text encoder here: the trained texts still work
-                print(f"ems demo: warning: {e}; only texts whose features are stored (those the model was "
-                      "trained on) can be generated", file=sys.stderr, flush=True)
-            except Exception:
-                traceback.print_exc()
 
     def _warm_up(self) -> None:
         """What the first click would otherwise pay for: the default example generated (seed 0,
