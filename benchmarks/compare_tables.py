@@ -1,13 +1,14 @@
 """Repeatability of the paper tables: does a second run of the benchmark, with fresh seeds,
 land inside the first run's 95 % intervals?
 
-    python benchmarks/compare_tables.py                                  # small: seeds 0-2 vs 3-5
-    python benchmarks/compare_tables.py A.json B.json
+    python benchmarks/paper_tables.py --budget small --first-seed 3      # a second run, seeds 3-5
+    python benchmarks/compare_tables.py benchmarks/results/paper_tables_small.json \
+        benchmarks/results/paper_tables_small_from_seed3.json
 
 For every headline row (three seeds each) and every number of the table, it reports both runs'
 mean +- 95 % interval, whether the second mean lies inside the first run's interval, and whether
 the two intervals overlap; and whether the orderings the README's targets rest on are the same
-in both runs. Writes benchmarks/results/paper_tables_small_repeat.md (and .json).
+in both runs. Writes benchmarks/results/paper_tables_repeat.md (and .json).
 """
 from __future__ import annotations
 
@@ -68,10 +69,13 @@ def markdown(c: dict) -> str:
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    first = Path(argv[0]) if argv else HERE / "results" / "paper_tables_small.json"
-    second = Path(argv[1]) if len(argv) > 1 else HERE / "results" / "paper_tables_small_from_seed3.json"
+    if len(argv) != 2 or not all(Path(a).is_file() for a in argv):
+        print("usage: python benchmarks/compare_tables.py FIRST.json SECOND.json (two results of "
+              "benchmarks/paper_tables.py, e.g. seeds 0-2 and --first-seed 3)", file=sys.stderr)
+        return 2
+    first, second = map(Path, argv)
     c = compare(json.loads(first.read_text()), json.loads(second.read_text()))
-    out = HERE / "results" / "paper_tables_small_repeat"
+    out = HERE / "results" / "paper_tables_repeat"
     from ems.io import atomic_write_bytes
 
     atomic_write_bytes(out.with_suffix(".json"), json.dumps(c, indent=2).encode())

@@ -7,11 +7,13 @@ Each start is the real command (``ems demo --port P``, a fresh process). As soon
 answers ("served"), headless Chromium (Debian's /usr/bin/chromium through Playwright, as the
 browser test) opens it. The page opens on the default example, made while the model loads behind
 the served page; "page complete" is when the browser has both of its GLBs and the 3D viewer has
-fetched the last of its code, shaders and textures (nothing more for a second), that is when both
-bodies move. Then the first click on Generate (a new seed); the time to both 3D results is until
+fetched the last of its code, shaders and textures (the last fetch before five quiet seconds: the
+viewer can work for over a second between fetches, and a click then waits for it). Then the first click on Generate (a new seed); the time to both 3D results is until
 both new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
 process exits, or the page is not served within a minute. Goals: 0 failures, served within 10 s,
-the first click's 3D results within 1.5 s, like the later ones. Writes
+the first click's 3D results within 1.5 s, like the later ones. The machine's own speed that day,
+measured in the same run: a cold ``python -c "import torch"`` before every start, and each served
+time as a ratio to it (the page itself needs no PyTorch). Writes
 ``benchmarks/results/demo_start.json``.
 """
 from __future__ import annotations
@@ -85,8 +87,8 @@ def one_start(p, ems: str, checkpoint, k: int) -> dict:
         while time.perf_counter() - t0 < 120 and complete is None:
             example = [ts for ts, u in fetched if "/example-" in u and u.endswith(".glb")]
             # both bodies fetched and the 3D viewer done loading (its code, shaders and textures:
-            # nothing more fetched for a second)
-            if len(example) >= 2 and time.perf_counter() - fetched[-1][0] > 1.0:
+            # nothing more fetched for five seconds)
+            if len(example) >= 2 and time.perf_counter() - fetched[-1][0] > 5.0:
                 complete = fetched[-1][0] - t0
             page.wait_for_timeout(20)
         first = click(page, fetched, 1000 + k)
@@ -122,7 +124,10 @@ def main(argv=None) -> int:
     runs = []
     with sync_playwright() as p:
         for k in range(args.starts):
-            r = one_start(p, ems, args.checkpoint, k)
+            t = time.perf_counter()  # the baseline: this machine's cold import of PyTorch, now
+            subprocess.run([sys.executable, "-c", "import torch"], check=True)
+            torch_s = time.perf_counter() - t
+            r = one_start(p, ems, args.checkpoint, k) | {"import_torch_seconds": round(torch_s, 2)}
             runs.append(r)
             print(json.dumps(r), flush=True)
     ok = [r for r in runs if r["ok"]]
@@ -136,6 +141,9 @@ def main(argv=None) -> int:
               "max_first_click_3d_seconds": max((r["first_click_3d_seconds"] for r in ok), default=None),
               "median_later_click_3d_seconds": med("later_click_3d_seconds"),
               "max_later_click_3d_seconds": max((r["later_click_3d_seconds"] for r in ok), default=None),
+              "median_import_torch_seconds": round(statistics.median(r["import_torch_seconds"] for r in runs), 2),
+              "median_served_over_import_torch": round(statistics.median(
+                  r["served_seconds"] / r["import_torch_seconds"] for r in ok), 2) if ok else None,
               "goals": {"failures": 0, "served_seconds": 10.0, "click_3d_seconds": 1.5}, "runs": runs}
     from ems.io import atomic_write_bytes
 

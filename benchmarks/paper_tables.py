@@ -1,7 +1,7 @@
 """Tables 2 and 4 of the paper, reproduced on the Bandai-Namco sequences: one command trains and
 evaluates EMS, its baselines and its ablations with the same code, data, budget and seeds.
 
-    python benchmarks/paper_tables.py --budget small        # 2 CPU cores, about 2.5 hours; resumes if interrupted
+    python benchmarks/paper_tables.py --budget small        # 30 runs; 2 CPU cores: about 8 hours; resumes if interrupted
     python benchmarks/paper_tables.py --budget paper        # section 4.3 sizes, for a GPU
     python benchmarks/paper_tables.py --budget tiny         # a minute: checks the pipeline
 

@@ -248,7 +248,7 @@ def main() -> None:
                          f"({r['full_seconds_of_motion']:.0f} s) |")
         lines += ["", f"t(128)/t(16) = {sp['t128_over_t16']}; peak memory {sp['peak_rss_mb']:.0f} MB."]
     lines += ["", "## Limitations", "",
-              "Trained on 2,247 clips of 3 actors, 26 action labels and 22 styles: actions outside that vocabulary",
+              "Trained on 2,247 clips of 3 actors, 24 action labels and 19 styles: actions outside that vocabulary",
               "are not generated faithfully. The multi-action training sequences are synthetic joins of clips",
               "(see the README's note on their foot sliding), so transitions inherit that.", ""]
     atomic_write_bytes(ck / "README.md", "\n".join(lines).encode())

@@ -5,7 +5,7 @@
 
 ``paper``: section 4.3 sizes (width 256, 6 layers, FFN 1024, dropout 0.1, AdamW 1e-4, batch 64).
 The paper says 6 attention heads, which does not divide 256; we use 8 (head size 32).
-``small``: what trains on 2 CPU cores in under an hour (54 min for the shipped checkpoint, see its card). Measured
+``small``: what trains on 2 CPU cores in under an hour (about 50 min for the shipped checkpoint, see its card). Measured
 choices there: no dropout (dropout's masks took a third of a CPU step, and a model trained
 for 5,300 steps does not overfit); a motion-autoencoder warm-up of 2,500 cheap steps at
 lr 1e-3 (the decoder learns to step only after 600-1,000 autoencoder steps, and a text path
