@@ -204,7 +204,7 @@ def demo_memory(url: str, pid: int, n: int, tmp: Path) -> dict:
     for k in range(n):
         timeline, texts = timelines(rng)
         request(client, timeline, 50_000 + k, texts)
-        if k == 9 or (k + 1) % 50 == 0:
+        if k == min(9, n - 1) or (k + 1) % 50 == 0 or k == n - 1:
             curve.append([k + 1, round(rss_mb(pid), 1)])
         shutil.rmtree(tmp / "memory", ignore_errors=True)  # the client's copies, not the server's
     return {"generations": n, "rss_after_10_mb": curve[0][1], "rss_end_mb": curve[-1][1],

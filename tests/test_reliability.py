@@ -237,7 +237,7 @@ DEMO_API_TIMELINES = {
     "text too long": json.dumps({"texts": ["w" * 400], "durations": [2]}),
     "text of control characters": json.dumps({"texts": ["walks\x00\x07"], "durations": [2]}),
     "too many rows": json.dumps({"texts": ["walks"] * 300, "durations": [1] * 300}),
-    "too long in total": json.dumps({"texts": ["walks"] * 20, "durations": [10] * 20}),
+    "too long in total": json.dumps({"texts": ["walks"] * 7, "durations": [10] * 7}),  # 70 s, 7 rows
 }
 
 
