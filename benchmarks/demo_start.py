@@ -8,8 +8,8 @@ answers ("served"), headless Chromium (Debian's /usr/bin/chromium through Playwr
 browser test) opens it. The page opens on the default example, made while the model loads behind
 the served page; "page complete" is when the browser has both of its GLBs and the 3D viewer has
 fetched the last of its code, shaders and textures (the last fetch before five quiet seconds: the
-viewer can work for over a second between fetches, and a click then waits for it). Then the first click on Generate (a new seed); the time to both 3D results is until
-both new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
+viewer can work for over a second between fetches, and a click then waits for it). Then the first
+click on Generate (a new seed); the time to both 3D results is until both new GLBs are fetched. A second click (another seed) is the "later" one. A start fails if the
 process exits, or the page is not served within a minute. Goals: 0 failures, served within 10 s,
 the first click's 3D results within 1.5 s, like the later ones. The machine's own speed that day,
 measured in the same run: a cold ``python -c "import torch"`` before every start, and each served

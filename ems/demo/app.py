@@ -184,28 +184,31 @@ def on_open(model):
             "The default example, made when the demo started (seed 0). Edit the rows, then **Generate**."]
 
 
+def _video(res, which: str):
+    """``render_video`` of a result, or None when there is none or its files were cleared
+    meanwhile (the demo keeps its newest ones)."""
+    try:
+        return None if res is None else render_video(res, which)
+    except EmsError:
+        return None
+
+
 def on_preview(res):
-    """The stick-figure video of both, side by side with the timeline (the quick look); nothing
-    if there is no result, or its files were cleared meanwhile (the demo keeps its newest ones)."""
+    """The stick-figure video of both, side by side with the timeline (the quick look)."""
     import gradio as gr
 
-    try:
-        return gr.skip() if res is None else render_video(res, "both")
-    except EmsError:
-        return gr.skip()
+    video = _video(res, "both")
+    return gr.skip() if video is None else video
 
 
 def on_video_files(res):
     """Each result's mp4 added to its downloads (after the quick look)."""
     import gradio as gr
 
-    try:
-        if res is not None:
-            return [res.files("factorized") + [render_video(res, "factorized")],
-                    res.files("full") + [render_video(res, "full")]]
-    except EmsError:
-        pass
-    return [gr.skip()] * 2
+    videos = [_video(res, "factorized"), _video(res, "full")]
+    if None in videos:
+        return [gr.skip()] * 2
+    return [res.files("factorized") + [videos[0]], res.files("full") + [videos[1]]]
 
 
 def api_generate(model, timeline: str, seed=0, deterministic=False):
