@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from ems.shipped import MODELS
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("EMS_TEST_SHARED_DATA", REPO.parent / "shared" / "data"))
 BANDAI = SHARED_DATA / "bandai-namco"
@@ -73,12 +75,14 @@ def _isolated_cache(monkeypatch, tmp_path_factory):
     monkeypatch.setenv("EMS_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "ems-cache-default"))
 
 
-SHIPPED = REPO / "checkpoints_stub" / "ems-small"
+#: the default shipped checkpoint (the first of ``ems.shipped.MODELS`` in checkpoints_stub/)
+SHIPPED = REPO / "checkpoints_stub" / next(
+    (n for n in MODELS if (REPO / "checkpoints_stub" / n / "model.safetensors").is_file()), MODELS[0])
 
 
 @pytest.fixture(scope="session")
 def shipped_model():
-    """The shipped `ems-small` checkpoint (what the README's commands and the demo use)."""
+    """The default shipped checkpoint (what the README's commands and the demo use)."""
     from ems.model.ems import EMS
 
     if not (SHIPPED / "model.safetensors").is_file():

@@ -15,7 +15,7 @@ import urllib.request
 
 import pytest
 
-from tests.conftest import REPO
+from tests.conftest import REPO, SHIPPED
 
 pytestmark = pytest.mark.timeout(1200)
 
@@ -41,7 +41,8 @@ def installed(tmp_path_factory):
     sdist, = dist.glob("ems-*.tar.gz")
     with tarfile.open(sdist) as tar:
         names = tar.getnames()
-        assert any(n.endswith("checkpoints_stub/ems-small/model.safetensors") for n in names)
+        for f in (f"{SHIPPED.name}/model.safetensors", "recognizer/recognizer.safetensors"):
+            assert any(n.endswith(f"checkpoints_stub/{f}") for n in names), f  # the default model, the recogniser
         tar.extractall(base / "src", filter="data")
     src, = (base / "src").iterdir()
     run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist), str(src)])
@@ -61,7 +62,7 @@ def test_wheel_carries_the_model_and_generates_from_any_folder(installed):
     where = run([str(py), "-c", "import ems, ems.shipped as s; print(ems.__file__); print(s.default_checkpoint())"],
                 cwd=away, env=env).stdout.split()
     assert "site-packages" in where[0] and str(REPO) not in where[0]  # the installed copy, not the clone
-    assert where[1].endswith("ems/checkpoints/ems-small")
+    assert where[1].endswith(f"ems/checkpoints/{SHIPPED.name}")  # the same default as in the clone
     out = run([str(ems), "generate", "--action", "walks forward:2", "--action", "waves with the left hand:2",
                "--out", "w.npz"], cwd=away, env=env)
     assert "wrote w.npz" in out.stdout and (away / "w.npz").stat().st_size > 1000
