@@ -30,7 +30,7 @@ without it); and z-driven oscillators in M_dec's queries (``decoder_oscillators`
 brings runs back slower). ``decoder_tokens`` (z as several
 memory tokens) is there to try; ``small`` keeps one.
 ``base``: ``small``'s recipe with twice the steps in each phase and twice the training sequences
-and prior steps (about 1.7 hours on 2 CPU cores; ``--resume`` continues an interrupted run).
+and prior steps (a little over 2 hours on 2 CPU cores, see ``checkpoints_stub/ems-base``; ``--resume`` continues an interrupted run).
 ``tiny``: seconds; for tests and notebooks.
 """
 from __future__ import annotations

@@ -13,7 +13,7 @@ from pathlib import Path
 from .errors import EmsError
 
 #: the shipped models, best first (by their model cards' measurements); the first one present is the default
-MODELS = ("ems-small",)
+MODELS = ("ems-small", "ems-base")
 RECOGNIZER = "recognizer"
 
 
