@@ -36,13 +36,17 @@ def shipped(name: str) -> Path:
     return folder
 
 
+def best_shipped() -> Path | None:
+    """The first model of :data:`MODELS` that this installation has, or None."""
+    return next((shipped_dir() / n for n in MODELS if (shipped_dir() / n / "model.safetensors").is_file()), None)
+
+
 def default_checkpoint() -> Path:
     """``$EMS_CHECKPOINT`` if set, else the best shipped model."""
     if os.environ.get("EMS_CHECKPOINT"):
         return Path(os.environ["EMS_CHECKPOINT"])
-    for name in MODELS:
-        if (shipped_dir() / name / "model.safetensors").is_file():
-            return shipped_dir() / name
+    if best_shipped() is not None:
+        return best_shipped()
     raise EmsError(f"no shipped checkpoint in {shipped_dir()} (this installation has none): pass --checkpoint "
                    "FOLDER (a folder with config.json and model.safetensors) or set EMS_CHECKPOINT")
 

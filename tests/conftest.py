@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ems.shipped import MODELS
+from ems.shipped import MODELS, best_shipped
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("EMS_TEST_SHARED_DATA", REPO.parent / "shared" / "data"))
@@ -76,8 +76,7 @@ def _isolated_cache(monkeypatch, tmp_path_factory):
 
 
 #: the default shipped checkpoint (the first of ``ems.shipped.MODELS`` in checkpoints_stub/)
-SHIPPED = REPO / "checkpoints_stub" / next(
-    (n for n in MODELS if (REPO / "checkpoints_stub" / n / "model.safetensors").is_file()), MODELS[0])
+SHIPPED = REPO / "checkpoints_stub" / (best_shipped() or Path(MODELS[0])).name
 
 
 @pytest.fixture(scope="session")
