@@ -3,7 +3,7 @@ steps along its path, overlaid, each pose coloured by the atomic action it belon
 the earlier it is, so the order and the place of every action read at a glance.
 
 The poses are the shaded bodies of :mod:`ems.views.mesh` (mannequin parts, rigid; or the SMPL
-mesh, skinned), all in one pyrender scene over the floor, seen from the side of the path's main
+mesh, skinned), all in one pyrender scene over the floor of :mod:`ems.views.floor`, seen from the side of the path's main
 direction and a little above, framed to hold the whole path. :func:`save_trail_png` puts several
 motions (factorized EMS beside the full description) side by side, each with its caption and a
 key of its actions in their colours.
@@ -38,10 +38,56 @@ def _segment_of(segments, t: float) -> int:
     return len(segments) - 1 if segments and t >= segments[-1].end else 0
 
 
+def _across(path: np.ndarray, facing: np.ndarray, step: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The picture's horizontal axis and the way to the camera (unit x, z vectors) for poses at
+    ``path`` (N, 2) facing ``facing`` (N, 2): of 36 directions, the one along which consecutive
+    poses move furthest apart, each move counted up to ``step`` metres (a body's width: more
+    does not separate them better), so that a walk that turns is seen across, not end-on, in
+    every part; the camera on the side the body mostly faces (ties: the +z side, as the videos)."""
+    moves = np.diff(path, axis=0)
+    angles = np.linspace(0, np.pi, 36, endpoint=False)
+    axes = np.stack([np.cos(angles), np.sin(angles)], 1)
+    spread = np.minimum(np.abs(moves @ axes.T), step).sum(0) if len(moves) else np.zeros(len(axes))
+    main = axes[int(np.argmax(spread))] if spread.max() > 0.3 else np.array([1.0, 0.0])
+    side = np.array([-main[1], main[0]])
+    towards = float((facing @ side).mean())
+    if towards < -0.1 or (abs(towards) <= 0.1 and side @ np.array([np.sin(0.6), np.cos(0.6)]) < 0):
+        side = -side
+    return main, side
+
+
+def _framing(points: np.ndarray, centre_xz: np.ndarray, side: np.ndarray, yfov: float, aspect: float,
+             fill: float = 0.9) -> tuple[np.ndarray, np.ndarray, float]:
+    """Eye, target and distance of the nearest camera, from ``side`` and a little above, that
+    holds every point (the shown poses' joints, with room for the heads) within ``fill`` of the
+    picture, the points' box centred (near poses are larger, so the box is measured as seen)."""
+    from .mesh import _look_at
+
+    points = np.r_[points, points + [0.0, 0.15, 0.0]]
+    direction = np.array([side[0] * 0.9, 0.44, side[1] * 0.9])
+    direction /= np.linalg.norm(direction)
+    t = np.tan(yfov / 2)
+    for distance in np.geomspace(2.0, 80.0, 80):
+        target = np.array([centre_xz[0], 0.55, centre_xz[1]])
+        for _ in range(3):  # centre the points' box: move the target by its offset as seen
+            pose = _look_at(target + distance * direction, target)
+            cam = (points - pose[:3, 3]) @ pose[:3, :3]
+            if (cam[:, 2] > -0.1).any():
+                break
+            u, v = cam[:, 0] / -cam[:, 2] / (t * aspect), cam[:, 1] / -cam[:, 2] / t
+            du, dv = (u.min() + u.max()) / 2, (v.min() + v.max()) / 2
+            target = target + pose[:3, :3] @ [du * distance * t * aspect, dv * distance * t, 0.0]
+        else:
+            if max(np.ptp(u), np.ptp(v) * 1.0) / 2 <= fill and abs(du) < 0.05 and abs(dv) < 0.05:
+                return target + distance * direction, target, distance
+    return target + distance * direction, target, distance
+
+
 def trail_image(motion, width: int = 800, height: int = 400, every: float = 0.5, body: Body | None = None,
                 ) -> np.ndarray:
     """(height, width, 3) uint8: poses of ``motion`` every ``every`` seconds along its path."""
-    from .mesh import _checker, _look_at, pose, posed_surface, require
+    from .floor import floor_image, over, rays
+    from .mesh import _look_at, pose, posed_surface, require
 
     if not every > 0:
         raise EmsError(f"every must be a positive number of seconds, got {every}")
@@ -51,10 +97,7 @@ def trail_image(motion, width: int = 800, height: int = 400, every: float = 0.5,
     surface = posed_surface(motion, body, glob, positions)
     frames = np.unique(np.r_[np.arange(0, motion.num_frames, max(1, int(round(every * motion.fps)))),
                              motion.num_frames - 1])
-    scene = pyrender.Scene(bg_color=[1.0, 1.0, 1.0, 1.0], ambient_light=[0.4, 0.4, 0.4])
-    lo, hi = positions[..., [0, 2]].min((0, 1)) - 1.5, positions[..., [0, 2]].max((0, 1)) + 1.5
-    for m in _checker(pyrender, lo, hi):
-        scene.add(m)
+    scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.4, 0.4, 0.4])
     segments = list(motion.segments)
     for n, f in enumerate(frames):
         k = _segment_of(segments, f / motion.fps)
@@ -66,29 +109,25 @@ def trail_image(motion, width: int = 800, height: int = 400, every: float = 0.5,
                                                       roughnessFactor=0.8)
         scene.add(pyrender.Mesh([pyrender.Primitive(positions=vertices, normals=normals, indices=body.faces,
                                                     material=material, mode=pyrender.constants.GLTF.TRIANGLES)]))
-    # the camera: beside the path's main direction, a little above, far enough to hold it all
-    path = positions[:, 0, [0, 2]]
+    # the camera: from the side that spreads the poses across the picture, a little above, far
+    # enough to hold them all
+    path = positions[frames, 0][:, [0, 2]]
     centre_xz = (path.min(0) + path.max(0)) / 2
-    spread = path - path.mean(0)
-    main = np.linalg.svd(spread, full_matrices=False)[2][0] if np.ptp(path, 0).max() > 0.3 else np.array([1.0, 0])
-    side = np.array([-main[1], main[0]])  # perpendicular to the path, in x, z
-    if side @ np.array([np.sin(0.6), np.cos(0.6)]) < 0:  # look from the +z side, as the videos do
-        side = -side
+    main, side = _across(path, glob[frames, 0, :, 2][:, [0, 2]])
     yfov = np.radians(30.0)
-    extent = max(np.ptp(positions[..., [0, 2]] @ main), 1.0)
-    half_width = 0.5 * extent + 0.6
-    distance = max(half_width / np.tan(yfov / 2) / (width / height), 1.9 / np.tan(yfov / 2))
-    target = np.array([centre_xz[0], 0.55, centre_xz[1]])
-    eye = target + distance * np.array([side[0] * 0.9, 0.44, side[1] * 0.9])
-    scene.add(pyrender.PerspectiveCamera(yfov=yfov, aspectRatio=width / height), pose=_look_at(eye, target))
+    eye, target, distance = _framing(positions[frames].reshape(-1, 3), centre_xz, side, yfov, width / height)
+    camera = _look_at(eye, target)
+    scene.add(pyrender.PerspectiveCamera(yfov=yfov, aspectRatio=width / height), pose=camera)
     scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0),
-              pose=_look_at(target + np.array([1.0, 4.0, 2.5]), target))
+              pose=_look_at(target + np.array([0.0, 4.0, 0.0]) + 2.5 * np.r_[side[0], 0, side[1]]
+                            + np.r_[main[0], 0, main[1]], target))  # from above, in front, a little right
     renderer = pyrender.OffscreenRenderer(width, height)
     try:
-        colour, _ = renderer.render(scene)
+        picture, _ = renderer.render(scene, flags=pyrender.RenderFlags.RGBA)
     finally:
         renderer.delete()
-    return colour
+    haze = (distance + 4.0, distance + 16.0)  # the floor fades out well behind the path
+    return over(picture, floor_image(rays(camera[:3, :3], float(eye[1]), yfov, width, height, haze), eye))
 
 
 def save_trail_png(motions: Sequence, path, *, captions: Sequence[str] = (), width: int = 800, height: int = 400,
