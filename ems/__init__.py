@@ -12,19 +12,20 @@ Where things are (the layout follows the paper; docs/model.md has the map and th
 * ``ems.data``        BVH, the Bandai-Namco datasets, the preparation cache, multi-action sequences,
                       training samples and typed batches, HumanML3D / KIT-ML and BABEL + AMASS loaders
 * ``ems.augment``     synthetic samples: mirroring and speed change (section 3.3)
+* ``ems.tracks``      simultaneous actions: a gesture layered over body parts (after STMC; not in the paper)
 * ``ems.model``       the networks of Figure 2 (``ems.EMS``: N_avae + N_cvae) and the transition prior
 * ``ems.losses``      each loss term; ``ems.objective``: eq. 3 with its weights, the training phases
 * ``ems.methods``     EMS and the baselines of tables 1, 2 and 4 as one interface
 * ``ems.train``       the training loop; ``ems.generate``: generation and editing; ``ems.evaluate``
-* ``ems.views``       stick-figure videos, timelines, animated GLB; ``ems.export``: .npz / .bvh files
+* ``ems.views``       stick-figure and shaded-body videos, timelines, stills, animated GLB; ``ems.export``: .npz / .bvh
 """
 from .errors import EmsError
 from .features import FEATURE_SIZE, MODEL_FPS, FeatureTransform
-from .motion import Motion, Segment
+from .motion import Motion, Segment, Track
 from .skeleton import JOINT_NAMES, Skeleton
 
 __version__ = "0.1.0"
-__all__ = ["EMS", "EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment",
+__all__ = ["EMS", "EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment", "Track",
            "JOINT_NAMES", "Skeleton", "__version__"]
 
 

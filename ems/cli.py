@@ -7,6 +7,7 @@
     ems generate      --action "walks forward:3" --action "waves with the left hand:2" ... --out FILE
     ems generate      --full "a person walks forward, then ..." --seconds 11 --out FILE
     ems generate      --json timeline.json --seed 3 --out FILE.mp4
+    ems generate      --action "walks forward:4" --while "waves with the left hand:0.5:3.5:left_arm" --out FILE
     ems generate      --edit prev.npz --index 2 --action "turns left:2" --out FILE
     ems train         --config small --data-dir DIR --out runs/small   |   ems train --resume runs/small
     ems train-prior   --config small --data-dir DIR --out runs/prior
@@ -82,7 +83,12 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--action", action="append", metavar="TEXT:SECONDS",
                       help="an atomic action and its duration; repeat in order (factorized EMS)")
     what.add_argument("--full", metavar="TEXT", help="a whole description decoded at once (needs --seconds)")
-    what.add_argument("--json", metavar="FILE", help='a timeline {"texts": [...], "durations": [...]}')
+    what.add_argument("--json", metavar="FILE", help='a timeline {"texts": [...], "durations": [...]} and optionally '
+                      '"tracks": [{"text", "start", "end", "parts"}, ...]')
+    gen.add_argument("--while", dest="tracks", action="append", metavar="TEXT:START:END[:PARTS]",
+                     help="an action layered over body parts from START to END seconds of the timeline, e.g. "
+                          "'waves with the left hand:1:4:left_arm'; PARTS: left_arm, right_arm, both_arms, "
+                          "upper_body, legs, joined by + (default: from the text); repeat for more")
     gen.add_argument("--seconds", type=float, help="duration of --full")
     gen.add_argument("--edit", metavar="PREV.npz", help="regenerate one action of this motion (with --index and one --action)")
     gen.add_argument("--index", type=int, help="which action --edit replaces (0-based)")
@@ -143,8 +149,33 @@ def parse_action(item: str) -> tuple[str, float]:
         raise EmsError(f"--action '{item}': '{seconds}' is not a number of seconds") from None
 
 
+def parse_track(item: str):
+    """``TEXT:START:END[:PARTS]`` -> a track tuple (checked later by :func:`ems.tracks.check_tracks`)."""
+    from .tracks import PARTS
+
+    fields = str(item).rsplit(":", 3)
+    parts = None
+    if len(fields) == 4 and not _is_number(fields[3]):
+        parts = fields.pop()
+    elif len(fields) == 4:  # a ':' inside the text: put it back
+        fields = [fields[0] + ":" + fields[1], fields[2], fields[3]]
+    if len(fields) != 3 or not fields[0].strip() or not all(_is_number(f) for f in fields[1:]):
+        raise EmsError(f"--while needs TEXT:START:END[:PARTS], e.g. 'waves with the left hand:1:4:left_arm' "
+                       f"(PARTS: {', '.join(PARTS)}), got '{item}'")
+    return fields[0].strip(), float(fields[1]), float(fields[2]), parts
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def read_timeline(path) -> list[tuple[str, float]]:
-    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves)."""
+    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves); its
+    ``tracks`` are read by :func:`read_tracks`."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -159,6 +190,15 @@ def read_timeline(path) -> list[tuple[str, float]]:
     return list(zip(data["texts"], data["durations"]))
 
 
+def read_tracks(path) -> list:
+    """The optional ``"tracks"`` of a JSON timeline (a list of objects; [] if absent)."""
+    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    tracks = data.get("tracks", [])
+    if not isinstance(tracks, list):
+        raise EmsError(f'{path}: "tracks" must be a list of {{"text", "start", "end", "parts"}} objects')
+    return tracks
+
+
 def cmd_generate(args) -> int:
     from .export import MOTION_SUFFIXES, load_motion, save
     from .io import check_output_path
@@ -171,12 +211,19 @@ def cmd_generate(args) -> int:
     if args.edit and (args.index is None or not args.action or len(args.action) != 1):
         raise EmsError("--edit needs --index I and exactly one --action TEXT:SECONDS")
     actions = [parse_action(a) for a in args.action] if args.action else None
+    tracks = [parse_track(t) for t in args.tracks or []]
     if args.json:
         actions = read_timeline(args.json)
+        tracks += read_tracks(args.json)
+    if tracks and (args.full is not None or args.edit):
+        raise EmsError("--while layers actions over a factorized timeline (--action or --json), not over "
+                       f"{'--full' if args.full is not None else '--edit'}")
     if actions:
         from .limits import check_actions
+        from .tracks import check_tracks
 
         actions = check_actions(actions)  # every text and duration, before the model is loaded
+        tracks = check_tracks(tracks, sum(s for _, s in actions))
     rig = _read_rig(args, out)  # a bad rig fails before the model is loaded
     _check_view(args, out)
     previous = load_motion(args.edit) if args.edit else None
@@ -184,7 +231,7 @@ def cmd_generate(args) -> int:
     if actions:
         from .text.vocab import describe_far
 
-        for text, matches in model.far_texts([text for text, _ in actions]):
+        for text, matches in model.far_texts([text for text, _ in actions] + [t.text for t in tracks]):
             print(f"ems: warning: {describe_far(text, matches)}", file=sys.stderr)
     t = time.perf_counter()
     if previous is not None:
@@ -197,12 +244,15 @@ def cmd_generate(args) -> int:
                                      plant_feet=args.plant_feet)
         caption = "full description"
     else:
-        motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic, plant_feet=args.plant_feet)
-        caption = f"EMS, {len(actions)} actions"
+        motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic, plant_feet=args.plant_feet,
+                                tracks=tracks)
+        caption = f"EMS, {len(actions)} actions" + (f", {len(tracks)} layered" if tracks else "")
     seconds = time.perf_counter() - t
     save(motion, out, args.fps, caption, rig=rig, rig_map=args.rig_map, rig_units=args.rig_units, view=args.view)
     on = f", on {args.rig}" if rig is not None else ""
-    print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions{on}, generated in {seconds:.2f} s)")
+    layered = f", {len(motion.tracks)} layered" if motion.tracks else ""
+    print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions{layered}{on}, "
+          f"generated in {seconds:.2f} s)")
     return 0
 
 

@@ -9,6 +9,8 @@ key                shape / dtype                    meaning
 ``fps``            () float64                       frames per second
 ``joint_names``    (22,) str                        SMPL joint names
 ``segments``       (K,) [text U512, start, end f8]  atomic actions, seconds
+``tracks``         (T,) [text, start, end, parts]   actions layered over body parts (optional;
+                                                    parts U128 joined by "+", ems.tracks)
 ``rotations``      (F, 22, 4) float32               local rotations vs the T-pose, (w, x, y, z)
 ``root``           (F, 3) float32                   pelvis positions, metres
 ``offsets``        (22, 3) float32                  the skeleton's rest offsets, metres
@@ -34,13 +36,14 @@ from .data.bvh import Bvh, read_bvh, write_bvh
 from .data.humanoid import bvh_to_motion  # noqa: F401  (part of this module's interface)
 from .errors import EmsError
 from .io import atomic_write_bytes, check_output_path
-from .motion import Motion, Segment
+from .motion import Motion, Segment, Track
 from .skeleton import JOINT_NAMES, PARENTS, Skeleton
 
 NPZ_KEYS = ("joints", "fps", "joint_names", "segments")
 NPZ_SUFFIXES, BVH_SUFFIXES = (".npz",), (".bvh", ".bvh.gz")
 MOTION_SUFFIXES = NPZ_SUFFIXES + BVH_SUFFIXES
 SEGMENT_DTYPE = np.dtype([("text", "U512"), ("start", "f8"), ("end", "f8")])
+TRACK_DTYPE = np.dtype([("text", "U512"), ("start", "f8"), ("end", "f8"), ("parts", "U128")])
 _END_SITES_CM = {"head": (0, 10, 0), "left_wrist": (8, 0, 0), "right_wrist": (-8, 0, 0),
                  "left_foot": (0, 0, 5), "right_foot": (0, 0, 5)}
 
@@ -53,6 +56,9 @@ def save_npz(path, motion: Motion) -> Path:
                   joint_names=np.array(JOINT_NAMES), segments=segs,
                   offsets=np.asarray(motion.skeleton.offsets, dtype=np.float32),
                   parents=np.asarray(motion.skeleton.parents))
+    if motion.tracks:
+        arrays["tracks"] = np.array([(t.text, t.start, t.end, "+".join(t.parts)) for t in motion.tracks],
+                                    dtype=TRACK_DTYPE)
     if motion.has_rotations:
         arrays.update(rotations=motion.quaternions.astype(np.float32),
                       root=motion.root.astype(np.float32))
@@ -76,12 +82,14 @@ def load_npz(path) -> Motion:
         raise EmsError(f"{path} lacks {missing}: it is not an ems motion file")
     try:
         segments = [Segment(str(t), float(a), float(b)) for t, a, b in data["segments"].tolist()]
+        tracks = [Track(str(t), float(a), float(b), tuple(str(p).split("+")))
+                  for t, a, b, p in data["tracks"].tolist()] if "tracks" in data else []
         skeleton = Skeleton(data["offsets"].astype(np.float64)) if "offsets" in data else None
         if "rotations" in data:
             return Motion.from_quaternions(data["rotations"], data["root"], fps=float(data["fps"]),
-                                           skeleton=skeleton, segments=segments, name=path.stem)
+                                           skeleton=skeleton, segments=segments, name=path.stem, tracks=tracks)
         return Motion(joints=data["joints"], fps=float(data["fps"]), skeleton=skeleton,
-                      segments=segments, name=path.stem)
+                      segments=segments, name=path.stem, tracks=tracks)
     except (ValueError, TypeError) as e:
         raise EmsError(f"{path} has malformed motion arrays ({e})") from None
 

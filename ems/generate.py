@@ -31,21 +31,41 @@ def _frames(model, seconds: float) -> int:
 
 
 @torch.no_grad()
-def generate(model, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True) -> Motion:
+def generate(model, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True,
+             tracks=()) -> Motion:
     """Factorized generation: one continuous :class:`Motion` with one segment per action.
-    ``plant_feet``: pin planted feet (:mod:`ems.contact`); False gives the decoder's raw output."""
+    ``plant_feet``: pin planted feet (:mod:`ems.contact`); False gives the decoder's raw output.
+    ``tracks``: actions layered over body parts while the timeline plays (:mod:`ems.tracks`;
+    :class:`ems.motion.Track`, dicts or (text, start, end, parts) tuples): each generated alone
+    from its own text and duration (seeded by :func:`ems.tracks.track_seed`), its parts' local
+    rotations eased in over the main motion before the feet are planted."""
+    from .tracks import check_tracks, frame_span, layer, track_seed
+
     actions = check_actions(actions)
+    tracks = check_tracks(tracks, sum(s for _, s in actions))
     model.eval()
+    method = method_of(model.cfg)
     texts = [atomic_text(t) or t for t, _ in actions]
     # boundaries at the rounded cumulative times: each within half a frame of the exact sum
-    ends = np.round(np.cumsum([s for _, s in actions]) * model.transform.fps).astype(int)
+    fps = model.transform.fps
+    ends = np.round(np.cumsum([s for _, s in actions]) * fps).astype(int)
     durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
-    feats = method_of(model.cfg).generate(model, texts, durations, seed, deterministic)
-    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet)
+    feats = method.generate(model, texts, durations, seed, deterministic)
+    raw = None
+    if tracks:
+        layers = []
+        for k, track in enumerate(tracks):
+            a, b = frame_span(track, fps, len(feats))
+            own = method.generate(model, [atomic_text(track.text) or track.text], [b - a], track_seed(seed, k),
+                                  deterministic)
+            layers.append((track, model.transform.denormalize(own)))
+        raw = layer(model.transform.denormalize(feats), layers, fps)
+    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet, raw=raw,
+                   tracks=tracks)
 
 
 def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
-            raw=None, frames: slice | None = None) -> Motion:
+            raw=None, frames: slice | None = None, tracks=()) -> Motion:
     """The motion of decoded features, with one segment per action; ``plant_feet`` (limited to
     ``frames``) pins planted feet (:mod:`ems.contact`) and re-encodes the result as features, so
     that the returned motion is exactly the decoding of its own features."""
@@ -57,7 +77,7 @@ def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic
     fps = model.transform.fps
     bounds = np.concatenate([[0], np.cumsum(durations)]) / fps
     segments = [Segment(t, float(bounds[i]), float(bounds[i + 1])) for i, t in enumerate(texts)]
-    return Motion.from_features(raw, model.transform, segments=segments,
+    return Motion.from_features(raw, model.transform, segments=segments, tracks=tracks,
                                 generation={"seed": seed, "deterministic": deterministic, "plant_feet": plant_feet})
 
 
@@ -118,12 +138,16 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     a, b = bounds[index], bounds[index + 1]
     new_text = check_text(text, f"action {index}") if text is not None else segs[index].text
     new_seconds = check_seconds(seconds, f"action {index}") if seconds is not None else (b - a) / fps
+    P = model.cfg.window
+    for k, t in enumerate(motion.tracks, 1):  # a layered track would be lost where the edit decodes anew
+        if t.start < (b + P) / fps and t.end > (a - P) / fps:
+            raise EmsError(f"action {index} overlaps track {k} ('{t.text}', {t.start:g}-{t.end:g} s), which an edit "
+                           "would not keep: generate the whole timeline again with the changed action and its tracks")
     texts = [s.text for s in segs]
     texts[index] = new_text
     mu, logvar = model.encode_text([context(prompt_heads([atomic_text(t) or t for t in texts]), index)])
     D = _frames(model, new_seconds)
     T = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))[0]
-    P = model.cfg.window
     old_t = torch.as_tensor(old, dtype=T.dtype, device=T.device)
     prev = old_t[max(0, a - P):a]
     nxt = old_t[b:b + P]
@@ -138,8 +162,10 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     raw = np.concatenate([old_raw[:a - pp], changed, old_raw[b + pn:]])  # the rest: the very same numbers
     durations = [bounds[k + 1] - bounds[k] for k in range(len(segs))]
     durations[index] = D
+    shift = (D - (b - a)) / fps  # the tracks after the action move with the actions after it
+    tracks = [t if t.end <= a / fps else t.shifted(shift) for t in motion.tracks]
     new = _motion(model, None, texts, durations, seed, deterministic, plant_feet, raw=raw,
-                  frames=slice(a - pp, a - pp + len(changed)))  # feet are pinned in the changed frames only
+                  frames=slice(a - pp, a - pp + len(changed)), tracks=tracks)  # feet pinned in the changed frames only
     return _placed_like(new, Motion.from_features(old_raw, model.transform), motion)
 
 
@@ -156,7 +182,7 @@ def _placed_like(new: Motion, decoded: Motion, original: Motion) -> Motion:
     rotations = new.rotations.copy()
     rotations[:, 0] = R @ rotations[:, 0]
     # the same motion up to where it stands: its features are the new motion's, exactly
-    return Motion(rotations, new.root @ R.T + shift, fps=new.fps, segments=new.segments,
+    return Motion(rotations, new.root @ R.T + shift, fps=new.fps, segments=new.segments, tracks=new.tracks,
                   known_features=new.known_features, generation=new.generation)
 
 

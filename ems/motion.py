@@ -47,6 +47,28 @@ class Segment:
         return Segment(self.text, self.start + dt, self.end + dt)
 
 
+@dataclass(frozen=True)
+class Track:
+    """An action layered over part of the body while the main timeline plays (:mod:`ems.tracks`):
+    its text, its time span in seconds from the timeline's start, and the body parts it owns
+    (names of :data:`ems.tracks.PARTS`)."""
+
+    text: str
+    start: float
+    end: float
+    parts: tuple[str, ...]
+
+    @property
+    def duration(self) -> float:
+        return self.end - self.start
+
+    def shifted(self, dt: float) -> "Track":
+        return Track(self.text, self.start + dt, self.end + dt, self.parts)
+
+    def to_json(self) -> dict:
+        return {"text": self.text, "start": self.start, "end": self.end, "parts": list(self.parts)}
+
+
 def as_segments(items: Iterable) -> tuple[Segment, ...]:
     """Segments from Segment-like objects (``.text``, ``.start``, ``.end``) or (text, start, end) tuples."""
     return tuple(s if isinstance(s, Segment) else
@@ -59,11 +81,12 @@ class Motion:
 
     def __init__(self, rotations: np.ndarray | None = None, root: np.ndarray | None = None, *,
                  fps: float, skeleton: Skeleton | None = None, segments: Sequence = (),
-                 joints: np.ndarray | None = None, name: str = "",
+                 joints: np.ndarray | None = None, name: str = "", tracks: Sequence[Track] = (),
                  known_features: tuple | None = None, generation: dict | None = None):
         """``known_features``: ``(transform, features)`` these rotations were decoded from, returned by
         :meth:`features` as they are (bit for bit) for a transform of the same settings.
-        ``generation``: how a generated motion was made (seed, deterministic, plant_feet), else None."""
+        ``generation``: how a generated motion was made (seed, deterministic, plant_feet), else None.
+        ``tracks``: the body-part tracks layered over it (:class:`Track`), shown beside its segments."""
         if rotations is None and joints is None:
             raise ValueError("a Motion needs rotations and root positions, or joint positions")
         if rotations is not None:
@@ -86,6 +109,7 @@ class Motion:
         self._has_rotations = rotations is not None  # the primary form; views computed later don't change it
         self._skeleton = skeleton
         self.segments = as_segments(segments)
+        self.tracks = tuple(tracks)
         self.name = name
         self.generation = generation
         self._known_features = known_features
@@ -95,10 +119,11 @@ class Motion:
     # -- construction ----------------------------------------------------------------------
     @classmethod
     def from_features(cls, features: np.ndarray, transform, *, skeleton: Skeleton | None = None,
-                      segments: Sequence = (), name: str = "", generation: dict | None = None) -> "Motion":
+                      segments: Sequence = (), name: str = "", generation: dict | None = None,
+                      tracks: Sequence[Track] = ()) -> "Motion":
         """The motion described by raw (unnormalised) features, starting at the origin."""
         rotations, root = transform.motion_parts(features)
-        return cls(rotations, root, fps=transform.fps, skeleton=skeleton, segments=segments, name=name,
+        return cls(rotations, root, fps=transform.fps, skeleton=skeleton, segments=segments, name=name, tracks=tracks,
                    known_features=(transform, np.asarray(features, dtype=np.float64)), generation=generation)
 
     @classmethod
@@ -107,7 +132,8 @@ class Motion:
 
     def _replace(self, *, rotations=None, root=None, joints=None, **kw) -> "Motion":
         """A new motion with some parts replaced (the others shared with this one)."""
-        args = dict(fps=self.fps, skeleton=self._skeleton, segments=self.segments, name=self.name) | kw
+        args = dict(fps=self.fps, skeleton=self._skeleton, segments=self.segments, name=self.name,
+                    tracks=self.tracks) | kw
         if rotations is None and joints is None:
             if self.has_rotations:
                 rotations, root = self.rotations, self.root
@@ -117,6 +143,9 @@ class Motion:
 
     def with_segments(self, segments: Sequence) -> "Motion":
         return self._replace(segments=as_segments(segments))
+
+    def with_tracks(self, tracks: Sequence[Track]) -> "Motion":
+        return self._replace(tracks=tuple(tracks))
 
     # -- views -----------------------------------------------------------------------------
     @property
@@ -203,11 +232,12 @@ class Motion:
         pos = resample_times(self.num_frames, self.fps, fps)
         end = len(pos) / fps
         segs = [Segment(s.text, s.start, min(s.end, end)) for s in self.segments if s.start < end]
+        tracks = [Track(t.text, t.start, min(t.end, end), t.parts) for t in self.tracks if t.start < end]
         if self.has_rotations:
             q = interpolate_quats(self.quaternions, pos)
             return self._replace(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps,
-                                 segments=segs)
-        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps, segments=segs)
+                                 segments=segs, tracks=tracks)
+        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps, segments=segs, tracks=tracks)
 
     def crop(self, start: int, end: int | None = None) -> "Motion":
         """Frames ``start:end``, with segments clipped and shifted to the new start."""
@@ -217,9 +247,12 @@ class Motion:
         t0, t1 = start / self.fps, end / self.fps
         segs = [Segment(s.text, max(s.start, t0) - t0, min(s.end, t1) - t0)
                 for s in self.segments if s.end > t0 and s.start < t1]
+        tracks = [Track(t.text, max(t.start, t0) - t0, min(t.end, t1) - t0, t.parts)
+                  for t in self.tracks if t.end > t0 and t.start < t1]
         if self.has_rotations:
-            return self._replace(rotations=self.rotations[start:end], root=self.root[start:end], segments=segs)
-        return self._replace(joints=self.joints[start:end], segments=segs)
+            return self._replace(rotations=self.rotations[start:end], root=self.root[start:end], segments=segs,
+                                 tracks=tracks)
+        return self._replace(joints=self.joints[start:end], segments=segs, tracks=tracks)
 
     def placed(self, position=(0.0, 0.0), heading: float = 0.0) -> "Motion":
         """Rigidly moved on the ground so that frame 0's root is at ``position`` (x, z) and its

@@ -110,7 +110,7 @@ def test_editor_callbacks_return_the_whole_page():
         out = app.on_example(name)
         check_rows(rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]))  # every example is valid
     out = app.on_example("no such example")
-    assert "Unknown example" in _message(out) and len(out) == app.EDITOR_OUTPUTS
+    assert "Unknown example" in _message(out) and len(out) == app.PAGE_OUTPUTS
     said_plot_save = app.on_refresh(None, len(FIG1), *_values(FIG1))
     assert said_plot_save[1] == "waves with the left hand" and said_plot_save[MAX_ROWS] is not None
     assert json.loads(open(said_plot_save[-1]).read())["texts"][1] == "waves with the left hand"
@@ -355,3 +355,48 @@ def test_a_rig_upload_adds_the_motions_on_it_to_the_downloads(fig1_result, tmp_p
     assert "the uploaded rig, line 3: the hierarchy ends before its joints are closed" in _message(out)
     out = app.on_rig(b"", fig1_result)
     assert "empty" in _message(out)
+
+
+# ----------------------------------------------------------------------------- "while" rows (ems.tracks)
+
+WALK_TURN = 'Walk and turn while waving (a "while" row)'
+
+
+def test_while_rows_layer_a_gesture_and_join_the_paragraph(shipped_model, tmp_path):
+    from ems.demo.timeline import (MAX_TRACK_ROWS, TRACK_FIELDS, TrackRow, example_tracks, timeline_from_json,
+                                   track_rows_from_values, values_from_track_rows)
+    from ems.skeleton import joint
+
+    rows, tracks = [Row(*r) for r in EXAMPLES[WALK_TURN]], example_tracks(WALK_TURN)
+    out = app.on_example(WALK_TURN)  # the example sets the while rows too, before the message
+    assert len(out) == app.PAGE_OUTPUTS
+    assert track_rows_from_values(out[-1 - MAX_TRACK_ROWS * len(TRACK_FIELDS):-1])[:2] == \
+        [TrackRow(t.text, str(t.start), str(t.end), t.part) for t in tracks]
+    values = _values(rows) + values_from_track_rows(tracks)
+    res = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values)[4]
+    fact = res.factorized
+    assert [t.parts for t in fact.tracks] == [("left_arm",), ("right_arm",)]
+    assert "walks forward while waves with the left hand" in res.description  # the full side reads the pair
+    lw = fact.joints[:, joint("left_wrist"), 1]
+    fps = fact.fps
+    assert lw[int(1.5 * fps):int(3.5 * fps)].mean() - lw[0] > 0.3  # the hand is up while walking
+    # the timeline file keeps them; opening it gives the same rows and while rows back
+    said = app.on_refresh(None, len(rows), *values)
+    assert said[MAX_ROWS + 1] == ""  # no message about the while rows
+    saved = json.loads(open(said[-1]).read())
+    assert [t["text"] for t in saved["tracks"]] == [t.text for t in tracks]
+    assert timeline_from_json(open(said[-1]).read())[1][0] == TrackRow("waves with the left hand", 0.5, 4.0, "left_arm")
+    # a bad while row: one message under the while rows, and on Generate
+    bad = values_from_track_rows([TrackRow("waves with the left hand", 8, 12, "left_arm")])
+    assert "must lie within the timeline's 0-9.5 s" in app.on_refresh(None, len(rows), *_values(rows), *bad)[MAX_ROWS + 1]
+    msg = _message(app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *_values(rows), *bad))
+    assert '"while" row 1' in msg and "0-9.5 s" in msg
+    missing = values_from_track_rows([TrackRow("waves", "", 2, "")])
+    assert "give its start" in _message(app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True,
+                                                        *_values(rows), *missing))
+    # ↻ with changed while rows: generate the whole timeline again
+    with pytest.raises(EmsError, match='"while" rows changed'):
+        regenerate_row(shipped_model, res, rows, 2, tracks=[], root=tmp_path)
+    # the API takes the tracks of a timeline JSON and says what it layered
+    _, _, info = app.api_generate(shipped_model, json.dumps(saved), 0, True)
+    assert [t["parts"] for t in info["tracks"]] == [["left_arm"], ["right_arm"]]

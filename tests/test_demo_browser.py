@@ -212,6 +212,11 @@ def test_the_page_in_a_browser(served, bandai_dir):
         page.wait_for_function(
             "() => [...document.querySelectorAll('#row-1-composed textarea, #row-1-composed input')]"
             ".some(e => e.value === 'waves with the right hand')", timeout=30_000)
+        # a "while" row: the left hand waves over the first walk (its part from the text)
+        page.fill("#while-0-text textarea, #while-0-text input", "waves with the left hand")
+        page.fill("#while-0-start textarea, #while-0-start input", "0.5")
+        page.fill("#while-0-end textarea, #while-0-end input", "3")
+        page.wait_for_timeout(1000)  # the editor's refresh settles
         page.click("#generate")
         page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
                                timeout=120_000)
@@ -224,6 +229,7 @@ def test_the_page_in_a_browser(served, bandai_dir):
         page.wait_for_selector("#full-3d canvas", timeout=30_000)
         message = page.inner_text("#message")
         assert "then waves with the right hand" in message and "finally, bows" in message  # the edited timeline
+        assert "walks forward while waves with the left hand" in message  # the full side reads the while row
         # downloads: GLB, BVH and npz of each result, then the mp4s once the videos are made
         page.wait_for_function("() => document.querySelector('#factorized-files')?.innerText.replace(/\\s/g, '').includes('.mp4')",
                                timeout=120_000)

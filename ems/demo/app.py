@@ -18,9 +18,10 @@ from ..text.describe import CONTENTS, STYLES
 from .loading import DemoModel
 from .results import (Result, check_rig, error_markdown, generate_both, regenerate_row, render_video,
                       results_root, status_markdown, timeline_plot, write_on_rig)
-from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, Row, add_row, example_rows,
-                       composed_preview, move_row, remove_row, rows_from_json, rows_from_values, timeline_json,
-                       values_from_rows)
+from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, TRACK_FIELDS, Row,
+                       TrackRow, add_row, check_rows, check_track_rows, composed_preview, example_rows, example_tracks,
+                       move_row, remove_row, rows_from_values, split_values, timeline_from_json, timeline_json,
+                       track_rows_from_values, values_from_rows, values_from_track_rows)
 
 INTRO = """# EMS: compose a motion from atomic actions
 List what the person does and for how long, one row per atomic action, then **Generate**. Left: the
@@ -28,7 +29,9 @@ factorized EMS motion (each action from its own text, refined and connected to i
 connection net). Right: what the same model makes of the whole description at once, as one paragraph
 (the paper's "Ours (full)"). The label above each body names the action playing; the body's left
 limbs are blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it
-was, which a full-description model cannot do. Model `{model}` (trained on 2 CPU cores on the
+was, which a full-description model cannot do. **While** rows layer an action over one body part as the rows
+play (waving while walking): the factorized side generates it on its own and hands that part its motion;
+the full side reads it joined into the paragraph ("walks forward while waves with the left hand"). Model `{model}` (trained on 2 CPU cores on the
 Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**)."""
 SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both", "both")]
 SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
@@ -42,10 +45,10 @@ SUGGESTIONS = [t for texts in CONTENTS.values() for t in texts[:2]]
 KEEP_TIMELINES = 64
 
 
-def saved_timeline(rows: list[Row]) -> str | None:
+def saved_timeline(rows: list[Row], tracks: list[TrackRow] = ()) -> str | None:
     """A file holding the rows' timeline JSON (named by its content), or None if a row is invalid."""
     try:
-        text = timeline_json(rows)
+        text = timeline_json(rows, tracks)
     except EmsError:
         return None
     folder = results_root() / "timelines"
@@ -97,6 +100,8 @@ def guarded(n_outputs: int):
 # visibilities, message]; the generation callbacks [factorized viewer, full viewer, factorized
 # files, full files, the Result kept in the session, message].
 EDITOR_OUTPUTS = 1 + MAX_ROWS * len(FIELDS) + MAX_ROWS + 1
+#: opening an example or a file also sets the "while" rows (their values before the message)
+PAGE_OUTPUTS = EDITOR_OUTPUTS + MAX_TRACK_ROWS * len(TRACK_FIELDS)
 RESULT_OUTPUTS = 6
 
 
@@ -121,24 +126,46 @@ def on_move(k, step, n, *vals):
     return show(move_row(rows_from_values(n, vals), k, step))
 
 
-@guarded(EDITOR_OUTPUTS)
+def show_page(rows: list[Row], tracks: list[TrackRow], note: str = "") -> list:
+    """:func:`show` with the "while" rows' values before the message."""
+    out = show(rows, note)
+    return out[:-1] + values_from_track_rows(tracks) + out[-1:]
+
+
+@guarded(PAGE_OUTPUTS)
 def on_example(name):
-    return show(example_rows(name))
+    return show_page(example_rows(name), example_tracks(name))
 
 
-@guarded(EDITOR_OUTPUTS)
+@guarded(PAGE_OUTPUTS)
 def on_upload(data):
-    rows = rows_from_json(data)
-    return show(rows, f"Opened a timeline of {len(rows)} rows.")
+    rows, tracks = timeline_from_json(data)
+    layered = f' and {len(tracks)} "while" rows' if tracks else ""
+    return show_page(rows, tracks, f"Opened a timeline of {len(rows)} rows{layered}.")
+
+
+def _while_note(rows: list[Row], tracks: list[TrackRow]) -> str:
+    """What is wrong with the "while" rows, or "" (nothing, or rows not valid yet: they say so)."""
+    try:
+        total = sum(s for _, s in check_rows(rows))
+    except EmsError:
+        return ""
+    try:
+        check_track_rows(tracks, total)
+    except EmsError as e:
+        return error_markdown(e)
+    return ""
 
 
 def on_refresh(model, n, *vals):
     """Per row the text the model reads (or what is wrong, or that it is far from everything the
-    model was trained on), the timeline plot, the saved JSON."""
-    rows = rows_from_values(n, vals)
+    model was trained on), the timeline plot, what is wrong with the "while" rows, the saved JSON."""
+    row_values, track_values = split_values(vals)
+    rows, tracks = rows_from_values(n, row_values), track_rows_from_values(track_values)
     model = model.current() if isinstance(model, DemoModel) else model
     said = composed_preview(rows, model.nearest if model is not None else None)
-    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows), saved_timeline(rows)]
+    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows, tracks), _while_note(rows, tracks),
+            saved_timeline(rows, tracks)]
 
 
 def viewer(res: Result, which: str):
@@ -153,8 +180,9 @@ def viewer(res: Result, which: str):
 
 @guarded(RESULT_OUTPUTS)
 def on_generate(model, n, seed, mode, plant, *vals):
-    res = generate_both(_loaded(model), rows_from_values(n, vals), seed, mode == MODES[1], bool(plant),
-                        smpl=_smpl(model))
+    row_values, track_values = split_values(vals)
+    res = generate_both(_loaded(model), rows_from_values(n, row_values), seed, mode == MODES[1], bool(plant),
+                        smpl=_smpl(model), tracks=track_rows_from_values(track_values))
     return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
             status_markdown(res)]
 
@@ -166,8 +194,9 @@ def on_regenerate(model, k, res, n, seed, plant, *vals):
 
     edits = (res.edits if res is not None else 0) + 1
     edit_seed = (int(float(seed or 0)) + 1000 * edits) % 2**31
-    new, note = regenerate_row(_loaded(model), res, rows_from_values(n, vals), k, edit_seed, bool(plant),
-                               smpl=_smpl(model))
+    row_values, track_values = split_values(vals)
+    new, note = regenerate_row(_loaded(model), res, rows_from_values(n, row_values), k, edit_seed, bool(plant),
+                               smpl=_smpl(model), tracks=track_rows_from_values(track_values))
     new.edits = edits
     return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new,
             status_markdown(new, f"{note} (seed {edit_seed})")]
@@ -254,11 +283,12 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     import gradio as gr
 
     try:
-        res = generate_both(_loaded(model), rows_from_json(timeline), seed, bool(deterministic), smpl=_smpl(model))
+        rows, tracks = timeline_from_json(timeline)
+        res = generate_both(_loaded(model), rows, seed, bool(deterministic), smpl=_smpl(model), tracks=tracks)
     except EmsError as e:
         raise gr.Error(str(e)) from None
     info = {"texts": [t for t, _ in res.actions], "durations": [s for _, s in res.actions],
-            "description": res.description, "seconds": res.seconds,
+            "tracks": [t.to_json() for t in res.tracks], "description": res.description, "seconds": res.seconds,
             "frames": {"factorized": res.factorized.num_frames, "full": res.full.num_frames},
             "segments": [[s.text, s.start, s.end] for s in res.factorized.segments]}
     return str(res.folder / "factorized.glb"), str(res.folder / "full.glb"), info
@@ -308,6 +338,21 @@ def build(gr, model: DemoModel):
             row_buttons.append((up, down, rm))
         with gr.Row():
             add = gr.Button("+ Add row", elem_id="add-row")
+        gr.Markdown('**While** (optional): an action layered over one body part from its start to its end second, '
+                    "as the rows play; the rest of the body keeps the rows' motion.")
+        track_values = []
+        tracks0 = values_from_track_rows(example_tracks(DEFAULT_EXAMPLE))
+        for i in range(MAX_TRACK_ROWS):
+            v = tracks0[i * len(TRACK_FIELDS):(i + 1) * len(TRACK_FIELDS)]
+            with gr.Row(equal_height=True, elem_id=f"while-{i}"):
+                track_values += [
+                    gr.Dropdown(SUGGESTIONS, value=v[0], label=f"while {i + 1}: action", scale=4, min_width=200,
+                                allow_custom_value=True, filterable=True, elem_id=f"while-{i}-text"),
+                    gr.Textbox(v[1], label="start (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-start"),
+                    gr.Textbox(v[2], label="end (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-end"),
+                    gr.Dropdown(PART_CHOICES, value=v[3], label="body part", scale=2, min_width=140,
+                                allow_custom_value=True, elem_id=f"while-{i}-part")]
+        while_note = gr.Markdown(elem_id="while-note")
         plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
         with gr.Row(equal_height=True):
             seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
@@ -345,27 +390,28 @@ def build(gr, model: DemoModel):
 
         # ---- the timeline editor
         editor = [n_rows, *values, *containers, message]
-        rows_in = [n_rows, *values]
-        refreshed = [*composed, plot, save]
+        page_out = [n_rows, *values, *containers, *track_values, message]  # an example or a file: "while" rows too
+        rows_in = [n_rows, *values, *track_values]
+        refreshed = [*composed, plot, while_note, save]
         for i, (up, down, rm) in enumerate(row_buttons):
             for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
                                (rm, partial(on_remove, i))):
                 button.click(fn, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
         add.click(on_add, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
-        load_example.click(on_example, [example], editor, **page).then(refresh, rows_in, refreshed, **page)
-        upload.upload(on_upload, [upload], editor, **page).then(refresh, rows_in, refreshed, **page)
-        for comp in values:
+        load_example.click(on_example, [example], page_out, **page).then(refresh, rows_in, refreshed, **page)
+        upload.upload(on_upload, [upload], page_out, **page).then(refresh, rows_in, refreshed, **page)
+        for comp in [*values, *track_values]:
             comp.change(refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
 
         # ---- generation: both 3D results first, then the videos
         results = [fact3d, full3d, fact_files, full_files, last, message]
         downloads = [fact_files, full_files]
-        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values], results,
+        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values, *track_values], results,
                  concurrency_id="model", **page).then(on_rig_files, [last, rig], [*downloads, message], **page) \
             .then(on_preview, [last], [video], concurrency_id="render", **page) \
             .then(on_video_files, [last], downloads, concurrency_id="render", **page)
         for i, again in enumerate(regen):
-            again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values], results,
+            again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values, *track_values], results,
                         concurrency_id="model", **page).then(on_rig_files, [last, rig], [*downloads, message], **page) \
                 .then(on_preview, [last], [video], concurrency_id="render", **page) \
                 .then(on_video_files, [last], downloads, concurrency_id="render", **page)

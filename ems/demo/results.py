@@ -14,7 +14,7 @@ from pathlib import Path
 from ..errors import EmsError
 from ..text import full_description
 from ..limits import MAX_ACTION_SECONDS
-from .timeline import Row, check_row, check_rows
+from .timeline import Row, TrackRow, check_row, check_rows, check_track_rows
 
 @dataclass
 class Result:
@@ -27,6 +27,7 @@ class Result:
     folder: Path
     seconds: dict
     edits: int = 0  # rows regenerated since the last Generate (each edit draws a new seed)
+    tracks: tuple = ()  # the "while" rows layered over the factorized motion (ems.motion.Track)
 
     def files(self, which: str) -> list[str]:
         """The downloads of one motion: GLB, BVH, npz, and the BVH on the user's rig once there is one."""
@@ -112,15 +113,22 @@ def _write_files(motion, folder: Path, stem: str, smpl=None) -> None:
 
 
 def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
-                  root: Path | None = None, folder: Path | None = None, smpl=None) -> Result:
+                  root: Path | None = None, folder: Path | None = None, smpl=None,
+                  tracks: list[TrackRow] = ()) -> Result:
     """Factorized EMS and the full description, with their GLB / BVH / npz files (in ``folder``,
     else a new :func:`work_folder` under ``root``); the GLBs wear the SMPL body of model file
-    ``smpl`` if given (:func:`ems.views.body.default_body`)."""
+    ``smpl`` if given (:func:`ems.views.body.default_body`). ``tracks``: "while" rows, layered
+    over the factorized motion (:mod:`ems.tracks`) and joined into the full description's
+    paragraph ("... walks forward while waves with the left hand, ..."), so both sides are asked
+    for the same thing."""
+    from ..tracks import paragraph_with_tracks
+
     actions = check_rows(rows)
+    layered = check_track_rows(list(tracks), sum(s for _, s in actions))
     seed = _seed(seed)
-    description = full_description([t for t, _ in actions])
+    description = full_description(paragraph_with_tracks(actions, layered))
     t0 = time.perf_counter()
-    fact = model.generate(actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
+    fact = model.generate(actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=layered)
     t1 = time.perf_counter()
     full = model.generate_full(description, sum(s for _, s in actions), seed=seed, deterministic=deterministic,
                                plant_feet=plant_feet)
@@ -130,13 +138,14 @@ def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, p
     _write_files(full, folder, "full", smpl)
     t3 = time.perf_counter()
     return Result(fact, full, actions, description, folder,
-                  {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2})
+                  {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2}, tracks=tuple(layered))
 
 
 def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, plant_feet: bool = True,
-                   root: Path | None = None, smpl=None) -> tuple[Result, str]:
+                   root: Path | None = None, smpl=None, tracks: list[TrackRow] = ()) -> tuple[Result, str]:
     """Replace row ``k`` of the last factorized motion only (``model.regenerate``); the other
-    rows must be as they were generated. Returns the new result and what changed."""
+    rows and the "while" rows must be as they were generated. Returns the new result and what
+    changed."""
     if previous is None:
         raise EmsError("Generate first; then a row can be regenerated on its own.")
     actions = check_rows(rows)
@@ -144,6 +153,9 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
     if len(actions) != len(old) or any(a != b for i, (a, b) in enumerate(zip(actions, old)) if i != k):
         raise EmsError(f"Rows other than row {k + 1} changed since the last Generate; click Generate to make "
                        "the whole timeline again (regenerating a row keeps every other row as it was).")
+    if tuple(check_track_rows(list(tracks), sum(s for _, s in old))) != tuple(previous.tracks):
+        raise EmsError('The "while" rows changed since the last Generate; click Generate to make the whole '
+                       "timeline again.")
     text, seconds = actions[k]
     seed = _seed(seed)
     t0 = time.perf_counter()
@@ -155,7 +167,7 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
         if (previous.folder / f"full.{ext}").is_file():
             shutil.copy2(previous.folder / f"full.{ext}", folder / f"full.{ext}")
     result = Result(fact, previous.full, actions, previous.description, folder,
-                    {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1})
+                    {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1}, tracks=previous.tracks)
     return result, _what_changed(previous.factorized, fact, k, model.transform)
 
 
@@ -206,8 +218,9 @@ def render_video(result: Result, which: str, size: int = 300) -> str:
     return str(path)
 
 
-def timeline_plot(rows: list[Row]):
-    """The rows as a timeline (a matplotlib figure); invalid rows are drawn as typed."""
+def timeline_plot(rows: list[Row], tracks: list[TrackRow] = ()):
+    """The rows as a timeline (a matplotlib figure), the "while" rows as a second lane; invalid
+    rows are drawn as typed, "while" rows only once they are valid."""
     from ..views.render import plot_timeline
 
     segs, t = [], 0.0
@@ -222,7 +235,14 @@ def timeline_plot(rows: list[Row]):
             text = f"(row {k}: fix me) {r.text or ''}".strip()
         segs.append((text, t, t + s))
         t += s
-    return plot_timeline(segs, total=max(t, 1.0), title=f"{len(rows)} rows, {t:.1f} s")
+    lanes = []
+    for k, row in enumerate(tracks, 1):
+        try:
+            lanes += check_track_rows([row], t) if row.used else []
+        except EmsError:
+            pass
+    extra = f", {len(lanes)} while" if lanes else ""
+    return plot_timeline(segs, total=max(t, 1.0), title=f"{len(rows)} rows{extra}, {t:.1f} s", tracks=lanes)
 
 
 def status_markdown(result: Result, extra: str = "") -> str:

@@ -1,5 +1,6 @@
 """The demo's timeline: rows of (atomic action text, seconds) with optional controls (body side,
-speed, style) that compose into the text the model receives; the checks that give each bad row
+speed, style) that compose into the text the model receives; "while" rows, actions layered over
+a body part from a start to an end second (:mod:`ems.tracks`); the checks that give each bad row
 one clear message; moving, adding and removing rows; the timeline JSON of ``ems generate --json``.
 """
 from __future__ import annotations
@@ -9,7 +10,9 @@ from dataclasses import asdict, dataclass
 
 from ..errors import EmsError
 from ..limits import MAX_FULL_SECONDS, check_seconds, check_text
+from ..motion import Track
 from ..text.describe import compose
+from ..tracks import PARTS, check_tracks
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
 MAX_TOTAL_SECONDS = MAX_FULL_SECONDS  # the full-description side decodes the whole timeline at once
@@ -27,8 +30,18 @@ EXAMPLES = {  # in the training vocabulary (ems.text.describe.CONTENTS)
     "Run, kick, punch": [
         ("runs forward", 3, "", "", ""), ("kicks", 2, "right", "", ""), ("throws a punch", 2, "", "", "angry"),
         ("walks backward", 3, "", "", "")],
+    "Walk and turn while waving (a \"while\" row)": [
+        ("a person walks forward", 4, "", "", ""), ("walks and turns left", 2.5, "", "", ""),
+        ("walks forward", 3, "", "", "")],
 }
 DEFAULT_EXAMPLE = next(iter(EXAMPLES))
+#: the "while" rows of the examples that have some: (text, start, end, body part)
+EXAMPLE_TRACKS = {"Walk and turn while waving (a \"while\" row)": [("waves with the left hand", 0.5, 4.0, "left_arm"),
+                                                                    ("raises the right hand", 5.0, 8.5, "right_arm")]}
+MAX_TRACK_ROWS = 3  # "while" rows on the page
+TRACK_FIELDS = ("text", "start", "end", "part")
+PART_CHOICES = [("from the text", "")] + [(p.replace("_", " ") + (" and root" if p == "legs" else ""), p)
+                                          for p in PARTS]
 
 
 @dataclass
@@ -46,6 +59,63 @@ class Row:
         return compose(self.text, side=self.side or None, speed=self.speed or None, style=self.style or None)
 
 
+
+
+@dataclass
+class TrackRow:
+    """A "while" row as the page holds it: an action layered over a body part (empty text: unused)."""
+
+    text: str = ""
+    start: float | str | None = ""
+    end: float | str | None = ""
+    part: str = ""   # "" = from the text (ems.tracks.parts_for), else a name of ems.tracks.PARTS
+
+    @property
+    def used(self) -> bool:
+        return bool(str(self.text or "").strip())
+
+
+def example_tracks(name: str = DEFAULT_EXAMPLE) -> list[TrackRow]:
+    """The "while" rows of one of :data:`EXAMPLES` (none for most)."""
+    return [TrackRow(*t) for t in EXAMPLE_TRACKS.get(name, [])]
+
+
+def track_rows_from_values(values) -> list[TrackRow]:
+    """The page's "while" rows from their flat list of values (``TRACK_FIELDS`` per row)."""
+    values, k = list(values), len(TRACK_FIELDS)
+    return [TrackRow(*values[i * k:(i + 1) * k]) for i in range(min(MAX_TRACK_ROWS, len(values) // k))]
+
+
+def values_from_track_rows(tracks: list[TrackRow]) -> list:
+    """The page's flat list of values for ``MAX_TRACK_ROWS`` "while" rows (empty ones after)."""
+    out = []
+    for i in range(MAX_TRACK_ROWS):
+        t = tracks[i] if i < len(tracks) else TrackRow()
+        out += [t.text, "" if t.start is None else str(t.start), "" if t.end is None else str(t.end), t.part]
+    return out
+
+
+def split_values(values) -> tuple[list, list]:
+    """The page's values: the rows' (``MAX_ROWS`` x ``FIELDS``), then the "while" rows' (if any)."""
+    values = list(values)
+    n = MAX_ROWS * len(FIELDS)
+    return values[:n], values[n:]
+
+
+def check_track_rows(tracks: list[TrackRow], total_seconds: float) -> list[Track]:
+    """The used "while" rows as :class:`ems.motion.Track` over a timeline of ``total_seconds``,
+    or one clear EmsError naming the row."""
+    used = [(k, t) for k, t in enumerate(tracks, 1) if t.used]
+    for k, t in used:
+        bad = sorted({c for c in str(t.text) if not (c.isascii() and c.isprintable())})
+        if bad:
+            raise EmsError(f'"While" row {k}: the text has characters the model was not trained on '
+                           f"({' '.join(bad)}); describe the motion in plain English.")
+        for name, value in (("start", t.start), ("end", t.end)):
+            if value is None or str(value).strip() == "":
+                raise EmsError(f'"While" row {k}: give its {name}, in seconds from the timeline\'s start.')
+    return check_tracks([(t.text, t.start, t.end, t.part or None) for _, t in used], total_seconds,
+                        label=lambda n: f'"while" row {used[n - 1][0]}')
 
 
 def example_rows(name: str = DEFAULT_EXAMPLE) -> list[Row]:
@@ -143,11 +213,35 @@ def move_row(rows: list[Row], k: int, step: int) -> list[Row]:
     return rows
 
 
-def timeline_json(rows: list[Row]) -> str:
-    """The timeline as ``ems generate --json`` reads it, plus the rows' controls."""
+def timeline_json(rows: list[Row], tracks: list[TrackRow] = ()) -> str:
+    """The timeline as ``ems generate --json`` reads it, plus the rows' controls; with its
+    "while" rows as ``"tracks"``."""
     actions = check_rows(rows)
-    return json.dumps({"texts": [t for t, _ in actions], "durations": [s for _, s in actions],
-                       "rows": [asdict(r) for r in rows]}, indent=2)
+    doc = {"texts": [t for t, _ in actions], "durations": [s for _, s in actions], "rows": [asdict(r) for r in rows]}
+    layered = check_track_rows(list(tracks), sum(s for _, s in actions))
+    if layered:
+        doc["tracks"] = [t.to_json() for t in layered]
+    return json.dumps(doc, indent=2)
+
+
+def timeline_from_json(data: bytes | str) -> tuple[list[Row], list[TrackRow]]:
+    """Rows and "while" rows from a timeline JSON (``{"texts": [...], "durations": [...]}``;
+    ``rows`` and ``tracks`` if present)."""
+    rows = rows_from_json(data)
+    doc = json.loads(data)
+    tracks = doc.get("tracks", [])
+    if not isinstance(tracks, list) or not all(isinstance(t, dict) for t in tracks):
+        raise EmsError('The timeline file\'s "tracks" must be a list of {"text", "start", "end", "parts"} objects.')
+    if len(tracks) > MAX_TRACK_ROWS:
+        raise EmsError(f'The timeline file has {len(tracks)} tracks; this page holds {MAX_TRACK_ROWS} "while" rows '
+                       "(use `ems generate --json` for more).")
+    out = []
+    for t in tracks:
+        parts = t.get("parts") or ""
+        out.append(TrackRow(t.get("text", ""), t.get("start", ""), t.get("end", ""),
+                            "+".join(parts) if isinstance(parts, list) else str(parts)))
+    check_track_rows(out, sum(s for _, s in check_rows(rows)))
+    return rows, out
 
 
 def rows_from_json(data: bytes | str) -> list[Row]:

@@ -127,12 +127,14 @@ class EMS(nn.Module):
         return self.decoder(z, lengths)
 
     # -- generation (ems.generate) --------------------------------------------------------------
-    def generate(self, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True):
+    def generate(self, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True,
+                 tracks=()):
         """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`
-        (``plant_feet``: foot contact cleanup, :mod:`ems.contact`)."""
+        (``plant_feet``: foot contact cleanup, :mod:`ems.contact`; ``tracks``: actions layered
+        over body parts meanwhile, ``[(text, start, end, parts), ...]``, :mod:`ems.tracks`)."""
         from ..generate import generate
 
-        return generate(self, actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
+        return generate(self, actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=tracks)
 
     def generate_full(self, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False,
                       plant_feet: bool = True):

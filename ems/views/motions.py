@@ -23,7 +23,7 @@ def motion_panel(motion, caption: str = "", view: str = "stick", body=None) -> P
 
         image = MeshView(motion, body)
     return Panel(motion.joints, motion.skeleton.parents, caption=caption or motion.name,
-                 segments=motion.segments, left=LEFT, right=RIGHT, view=image)
+                 segments=motion.segments, left=LEFT, right=RIGHT, view=image, tracks=getattr(motion, "tracks", ()))
 
 
 def render_motions(motions: Sequence, path, *, captions: Sequence[str] = (), fps: float | None = None,

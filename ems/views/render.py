@@ -56,12 +56,21 @@ class Panel:
     #: an image source drawn instead of the stick figure: ``view.image(frame, size)`` -> (size,
     #: size, 3) uint8 (the shaded body of :class:`ems.views.mesh.MeshView`)
     view: object = None
+    #: actions layered over body parts (``.text/.start/.end/.parts``, :class:`ems.motion.Track`):
+    #: a second, hatched lane under the timeline's blocks
+    tracks: Sequence = ()
 
 
 def _segments(segments) -> list[tuple[str, float, float]]:
     from ..motion import as_segments
 
     return [(s.text, s.start, s.end) for s in as_segments(segments)]
+
+
+def _tracks(tracks) -> list[tuple[str, float, float, str]]:
+    """(text, start, end, parts as words) of each track."""
+    return [(str(t.text), float(t.start), float(t.end), " + ".join(p.replace("_", " ") for p in t.parts))
+            for t in tracks]
 
 
 def current_segment(segments, t: float) -> int:
@@ -93,7 +102,8 @@ def _check(panels) -> list[Panel]:
                 (par == np.arange(len(par))).any() or not (par < 0).any():
             raise EmsError(f"{name}: parents must give, for each of the {j.shape[1]} joints, its "
                            f"parent's index or -1 for a root; got {len(par)}: {par.tolist()[:24]}.")
-        out.append(Panel(j, par, str(p.caption), _segments(p.segments), list(p.left), list(p.right), p.view))
+        out.append(Panel(j, par, str(p.caption), _segments(p.segments), list(p.left), list(p.right), p.view,
+                         _tracks(p.tracks)))
     return out
 
 
@@ -203,20 +213,30 @@ class _PanelView:
         tax = fig.add_axes([(x0 + 6 * fs) / W, cur / H, (s - 12 * fs) / W, (tl - 3 * fs) / H])
         tax.set_xlim(0, self.total), tax.set_ylim(0, 1), tax.set_xticks([]), tax.set_yticks([])
         [sp.set_color("#999999") for sp in tax.spines.values()]
+        low = 0.42 if self.p.tracks else 0.0  # with tracks: the main blocks above, the tracks' lane below
         for k, (text, a, b) in enumerate(self.p.segments):
-            tax.add_patch(Rectangle((a, 0), b - a, 1, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
+            tax.add_patch(Rectangle((a, low), b - a, 1 - low, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
             n = int((b - a) / self.total * (s - 12 * fs) / 5.0 / fs)  # characters that fit the block
             if n >= 3:
-                tax.text((a + b) / 2, 0.5, _clip(text, n), ha="center", va="center",
-                         fontsize=7.5 * fs, clip_on=True)
-        self.hi = tax.add_patch(Rectangle((0, 0.02), 0, 0.96, fill=False, ec="black", lw=2 * fs))
+                tax.text((a + b) / 2, (1 + low) / 2, _clip(text, n), ha="center", va="center",
+                         fontsize=(7.5 if not low else 6.5) * fs, clip_on=True)
+        for k, (text, a, b, parts) in enumerate(self.p.tracks):
+            tax.add_patch(Rectangle((a, 0.03), b - a, 0.36, fc="#eceff3", ec="#6b7280", lw=0.8, hatch="///"))
+            n = int((b - a) / self.total * (s - 12 * fs) / 4.6 / fs)
+            if n >= 3:
+                tax.text((a + b) / 2, 0.21, _clip(f"{text} ({parts})", n), ha="center", va="center",
+                         fontsize=6 * fs, clip_on=True, bbox=dict(boxstyle="square,pad=0.1", fc="#eceff3", ec="none"))
+        self.hi = tax.add_patch(Rectangle((0, low + 0.02), 0, 0.96 - low, fill=False, ec="black", lw=2 * fs))
         self.playhead = tax.axvline(0, color="black", lw=1.5 * fs)
         self.now = fig.text((x0 + 8 * fs) / W, cur / 2 / H, "", ha="left", va="center",
                             fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", ec="none"))
         self.clock = fig.text((x0 + s - 8 * fs) / W, cur / 2 / H, "", ha="right", va="center",
                               fontsize=8 * fs, color="#555555")
-        # each action's label, shortened once to leave room for the clock on the right
-        self.labels = [_fit(self.now, text, s - 100 * fs) for text, *_ in self.p.segments]
+        # each action's label, shortened once to leave room for the clock on the right; with the
+        # tracks playing meanwhile ("+ waves with the left hand") where they do
+        self.room = s - 100 * fs
+        self.labels = [_fit(self.now, text, self.room) for text, *_ in self.p.segments]
+        self.layered: dict[tuple, str] = {}
         self.now.set_text("")
         moving = [self.hi, self.playhead, self.now, self.clock]
         if self.p.view is not None:
@@ -252,7 +272,11 @@ class _PanelView:
         if k >= 0:
             text, a, b = self.p.segments[k]
             self.hi.set_x(a), self.hi.set_width(b - a)
-            self.now.set_text(self.labels[k])
+            playing = tuple(n for n, (_, ta, tb, _) in enumerate(self.p.tracks) if ta <= t < tb)
+            if playing and (k, playing) not in self.layered:
+                joined = " + ".join([text] + [self.p.tracks[n][0] for n in playing])
+                self.layered[(k, playing)] = _fit(self.now, joined, self.room)
+            self.now.set_text(self.layered[(k, playing)] if playing else self.labels[k])
             self.now.get_bbox_patch().set_facecolor(BLOCKS[k % len(BLOCKS)])
         self.clock.set_text(f"{t:4.1f} / {self.total:.1f} s")
 
@@ -379,22 +403,34 @@ def save_frame_png(panels: Sequence[Panel] | Panel, frame: int, path, *, size: i
     return _atomic(path, (".png",), lambda tmp: Image.fromarray(img).save(tmp, format="PNG"))
 
 
-def plot_timeline(segments, path=None, *, total: float | None = None, title: str = "") -> Figure:
-    """A static plot of atomic actions, one row each; saved (PNG, SVG or PDF) if ``path`` is given."""
-    segs = _segments(segments)
-    total = max([total or 0.0] + [e for *_, e in segs]) or 1.0
-    fig = Figure(figsize=(8, 0.9 + 0.38 * max(len(segs), 1)), dpi=100)
+def plot_timeline(segments, path=None, *, total: float | None = None, title: str = "", tracks=()) -> Figure:
+    """A static plot of atomic actions, one row each, and under a line the ``tracks`` layered
+    over body parts meanwhile (hatched, each with its parts), one row each; saved (PNG, SVG or
+    PDF) if ``path`` is given."""
+    segs, lanes = _segments(segments), _tracks(tracks)
+    total = max([total or 0.0] + [e for *_, e in segs] + [t[2] for t in lanes]) or 1.0
+    rows = max(len(segs), 1) + len(lanes) + (0.3 if lanes else 0)
+    fig = Figure(figsize=(8, 0.9 + 0.38 * rows), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
-    for k, (text, a, b) in enumerate(segs):
-        ax.barh(k, b - a, left=a, height=0.7, color=BLOCKS[k % len(BLOCKS)], edgecolor="#555555")
+    bars = [(k, text, a, b, dict(color=BLOCKS[k % len(BLOCKS)], edgecolor="#555555"))
+            for k, (text, a, b) in enumerate(segs)]
+    first = max(len(segs), 1) + 0.3
+    bars += [(first + n, f"while: {text} [{parts}]", a, b, dict(color="#eceff3", edgecolor="#6b7280", hatch="///"))
+             for n, (text, a, b, parts) in enumerate(lanes)]
+    for y, text, a, b, style in bars:
+        ax.barh(y, b - a, left=a, height=0.7, **style)
         label = f"{text}  ({a:.1f}-{b:.1f} s)"
+        box = dict(boxstyle="square,pad=0.1", fc="#eceff3", ec="none") if "hatch" in style else None
         if a < total / 2:  # labels start at their block, or end at it in the right half
-            ax.text(a + 0.01 * total, k, label, va="center", fontsize=9)
+            ax.text(a + 0.01 * total, y, label, va="center", fontsize=9, bbox=box)
         else:
-            ax.text(b - 0.01 * total, k, label, va="center", ha="right", fontsize=9)
-    ax.set_yticks([]), ax.set_ylim(max(len(segs), 1) - 0.4, -0.6), ax.set_xlim(0, total)
-    ax.set_xlabel("time (s)"), ax.set_title(title or f"{len(segs)} atomic actions", fontsize=10)
+            ax.text(b - 0.01 * total, y, label, va="center", ha="right", fontsize=9, bbox=box)
+    if lanes:
+        ax.axhline(first - 0.65, color="#999999", lw=0.8, ls="--")
+    ax.set_yticks([]), ax.set_ylim(max(first + len(lanes) - 1, len(segs) - 1, 0) + 0.6, -0.6), ax.set_xlim(0, total)
+    what = f"{len(segs)} atomic actions" + (f", {len(lanes)} layered over body parts" if lanes else "")
+    ax.set_xlabel("time (s)"), ax.set_title(title or what, fontsize=10)
     fig.tight_layout()
     if path is not None:
         fmt = Path(path).suffix.lower()[1:]

@@ -1,0 +1,134 @@
+"""Do simultaneous actions hold as body-part tracks (ems.tracks), where one text fails?
+
+For each pair (a main action and a gesture at once) and each seed, three motions of 4 s:
+
+- **tracks**: ``EMS.generate([(main, 4)], tracks=[(gesture, 0.5, 3.5, parts)])``;
+- **one text**: the pair said in one atomic action, as the paper's prompts would ("a person
+  walks forward while waving the left hand"), ``EMS.generate([(text, 4)])``;
+- **main alone**: ``EMS.generate([(main, 4)])``, the reference for the jerk.
+
+Both controls of a pair must hold in one motion: the main's (ground speed > 0.5 m/s for a walk,
+> 1.5 m/s for a run, heading change > 45 degrees for a left turn) and the gesture's (the named
+wrist, or both, rising > 0.3 m above where it starts). The target is >= 90 % of seeds as tracks.
+The transitions: peak jerk and area under the jerk curve (``ems.metrics.transition_jerk``, 0.5 s
+either side) at the track's start and end frames, tracks against the main alone at the same
+frames and seed (a ratio near 1: the layering adds no jolt).
+
+    python benchmarks/tracks.py --seeds 10
+
+writes benchmarks/results/tracks.json and prints a table. Torch runs on one thread.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ems.metrics import heading_change, planar_speed, transition_jerk
+from ems.skeleton import joint
+from ems.tracks import frame_span
+from ems.motion import Track
+
+LW, RW = joint("left_wrist"), joint("right_wrist")
+SECONDS, SPAN = 4.0, (0.5, 3.5)
+TARGET = 0.9
+
+#: (name, main text, main control, gesture text, its parts, wrists that must rise, the one-text phrasings)
+PAIRS = [
+    ("walk + wave left", "a person walks forward", "walk", "waves with the left hand", ("left_arm",), (LW,),
+     ["a person walks forward while waving the left hand",
+      "walks forward and waves with the left hand at the same time"]),
+    ("walk + raise left", "a person walks forward", "walk", "raises the left hand", ("left_arm",), (LW,),
+     ["a person raises the left hand while walking"]),
+    ("walk + raise both hands", "a person walks forward", "walk", "raises both hands", ("both_arms",), (LW, RW),
+     ["a person walks forward while raising both hands"]),
+    ("run + wave right", "a person runs forward", "run", "waves with the right hand", ("right_arm",), (RW,),
+     ["a person runs forward while waving the right hand"]),
+    ("turn left + raise right", "a person turns left", "turn", "raises the right hand", ("right_arm",), (RW,),
+     ["a person turns left while raising the right hand"]),
+]
+
+
+def main_holds(control: str, joints: np.ndarray, fps: float) -> tuple[bool, float]:
+    if control == "turn":
+        value = heading_change(joints)
+        return value > 45.0, value
+    value = planar_speed(joints, fps)
+    return value > (1.5 if control == "run" else 0.5), value
+
+
+def rise(joints: np.ndarray, wrist: int) -> float:
+    return float(joints[:, wrist, 1].max() - joints[0, wrist, 1])
+
+
+def judge(control, wrists, joints, fps) -> dict:
+    ok_main, value = main_holds(control, joints, fps)
+    rises = [rise(joints, w) for w in wrists]
+    return {"main": value, "rise": min(rises), "both": bool(ok_main and min(rises) > 0.3)}
+
+
+def summary(records) -> dict:
+    return {"both_hold": float(np.mean([r["both"] for r in records])),
+            "main_mean": float(np.mean([r["main"] for r in records])),
+            "rise_mean": float(np.mean([r["rise"] for r in records]))}
+
+
+def run(model, seeds: int) -> dict:
+    fps = model.transform.fps
+    out = []
+    for name, main, control, gesture, parts, wrists, phrasings in PAIRS:
+        track = Track(gesture, *SPAN, parts)
+        layered, single, jerk = [], {p: [] for p in phrasings}, {"tracks": [], "main_alone": []}
+        for seed in range(seeds):
+            alone = model.generate([(main, SECONDS)], seed=seed).joints
+            with_track = model.generate([(main, SECONDS)], seed=seed, tracks=[track]).joints
+            layered.append(judge(control, wrists, with_track, fps))
+            for p in phrasings:
+                single[p].append(judge(control, wrists, model.generate([(p, SECONDS)], seed=seed).joints, fps))
+            edges = list(frame_span(track, fps, len(alone)))
+            jerk["tracks"].append(transition_jerk(with_track, edges, fps))
+            jerk["main_alone"].append(transition_jerk(alone, edges, fps))
+        pj = {k: float(np.mean([j["peak_jerk"] for j in v])) for k, v in jerk.items()}
+        auj = {k: float(np.mean([j["area_under_jerk"] for j in v])) for k, v in jerk.items()}
+        out.append({"pair": name, "main": main, "gesture": gesture, "parts": list(parts), "control": control,
+                    "tracks": summary(layered), "one_text": {p: summary(r) for p, r in single.items()},
+                    "edge_peak_jerk": pj, "edge_area_under_jerk": auj,
+                    "peak_jerk_ratio": pj["tracks"] / pj["main_alone"],
+                    "area_under_jerk_ratio": auj["tracks"] / auj["main_alone"]})
+    return {"seeds": seeds, "seconds": SECONDS, "track_span": list(SPAN), "target": TARGET, "pairs": out,
+            "all_pairs_meet_target": all(p["tracks"]["both_hold"] >= TARGET for p in out)}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--checkpoint", help="a checkpoint folder (default: the shipped default model)")
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "tracks.json"))
+    args = ap.parse_args(argv)
+    import ems
+
+    torch.set_num_threads(1)
+    model = ems.EMS.from_pretrained(args.checkpoint) if args.checkpoint else ems.EMS.from_pretrained()
+    result = run(model, args.seeds)
+    result["checkpoint"] = args.checkpoint or "shipped default"
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_suffix(".tmp")
+    tmp.write_text(json.dumps(result, indent=2))
+    tmp.replace(out)
+    print(f"{'pair':26s} {'as tracks':>10s} {'one text':>10s}   main / rise (tracks)   edge jerk PJ, AUJ ratio")
+    for p in result["pairs"]:
+        one = max(s["both_hold"] for s in p["one_text"].values())
+        t = p["tracks"]
+        print(f"{p['pair']:26s} {t['both_hold']:10.0%} {one:10.0%}   {t['main_mean']:6.2f} / {t['rise_mean']:.2f} m"
+              f"       {p['peak_jerk_ratio']:.2f}, {p['area_under_jerk_ratio']:.2f}")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
