@@ -3,7 +3,8 @@
 Generates a 12 s timeline with the shipped model (walk 3 s, wave 2 s, walk and turn left 3 s, walk
 quickly 4 s), resamples it to 30 fps (360 frames) and measures, median of ``--repeats``:
 
-- the renderer alone: ``MeshView.image`` for every frame at 400 x 400 (frames per second);
+- the renderer alone: ``MeshView.image`` for every frame at 400 x 400 (frames per second), and
+  of that the floor alone (``MeshView.floor``: drawn per pixel in numpy, ``ems.views.floor``);
 - the whole mp4 (``ems.views.render_motions(..., view="mesh", size=400)``: the pictures, the
   timeline under them and H.264 encoding), against the stick-figure mp4 of the same motion made in
   the same run (the ratio is what carries to another machine).
@@ -46,6 +47,7 @@ def main() -> None:
     view = MeshView(motion)
     view.image(0, args.size)  # the GL context and shaders, once
     alone = timed(lambda: [view.image(i, args.size) for i in range(frames)], args.repeats)
+    floor = timed(lambda: [view.floor(i, args.size) for i in range(frames)], args.repeats)
     view.close()
     with tempfile.TemporaryDirectory() as tmp:
         mesh = timed(lambda: render_motions([motion], Path(tmp) / "mesh.mp4", size=args.size, view="mesh"),
@@ -56,7 +58,10 @@ def main() -> None:
                     "opengl": os.environ.get("PYOPENGL_PLATFORM", "egl")},
         "motion_seconds": round(motion.duration, 2), "frames": frames, "fps": args.fps, "size": args.size,
         "renderer_alone": {"seconds": round(statistics.median(alone), 3), "all": [round(t, 3) for t in alone],
-                           "frames_per_second": round(frames / statistics.median(alone), 1)},
+                           "frames_per_second": round(frames / statistics.median(alone), 1),
+                           "ms_per_frame": round(1000 * statistics.median(alone) / frames, 1)},
+        "floor_alone": {"seconds": round(statistics.median(floor), 3), "all": [round(t, 3) for t in floor],
+                        "ms_per_frame": round(1000 * statistics.median(floor) / frames, 1)},
         "mesh_mp4": {"seconds": round(statistics.median(mesh), 3), "all": [round(t, 3) for t in mesh]},
         "stick_mp4": {"seconds": round(statistics.median(stick), 3), "all": [round(t, 3) for t in stick]},
         "goal": "12 s at 30 fps in <= 15 s",
@@ -68,7 +73,8 @@ def main() -> None:
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(out)
     print(f"{frames} frames ({motion.duration:.1f} s at {args.fps:g} fps), {args.size} px: renderer alone "
-          f"{result['renderer_alone']['seconds']:.2f} s ({result['renderer_alone']['frames_per_second']:.0f} frames/s); "
+          f"{result['renderer_alone']['seconds']:.2f} s ({result['renderer_alone']['frames_per_second']:.0f} frames/s, "
+          f"the floor {result['floor_alone']['ms_per_frame']:.1f} ms a frame); "
           f"mesh mp4 {result['mesh_mp4']['seconds']:.2f} s, stick mp4 {result['stick_mp4']['seconds']:.2f} s "
           f"({result['mesh_over_stick']} x)")
     print(f"wrote {out}")

@@ -8,7 +8,8 @@ Which texts: the canonical description of every (content, style) label of the tr
 each in the four places an atomic action can take in a sequence ("The person X", "The person
 firstly X", "then X", "finally, X", by ``ems.text.prompt_heads`` as generation forms them), every
 phrasing of every label as the single action "The person X" (what ``EMS.nearest`` compares
-with), plus the full descriptions of the demo's and README's examples. Writes
+with), plus the full descriptions of the demo's and README's examples (those with "while" rows
+both with and without them joined in, :func:`ems.tracks.paragraph_with_tracks`). Writes
 ``checkpoints_stub/text-features/ENCODER.safetensors`` (float16; read by ``ems.text.encoder``).
 """
 from __future__ import annotations
@@ -24,7 +25,7 @@ README_FULL = "a person walks forward, waves with the left hand, turns around an
 
 def known_atomic_texts(ds) -> list[str]:
     """Atomic action texts the shipped models know: every label's canonical text and phrase, and the examples."""
-    from ems.demo.timeline import EXAMPLES, Row, check_rows
+    from ems.demo.timeline import EXAMPLE_TRACKS, EXAMPLES, Row, check_rows
     from ems.text import atomic_text, bare_label, describe
 
     combos = sorted({(i.content, i.style) for i in (ds.info(n) for n in ds.names())})
@@ -33,6 +34,7 @@ def known_atomic_texts(ds) -> list[str]:
     texts |= {bare_label(c).replace("-", " ") for c, _ in combos}
     for rows in EXAMPLES.values():
         texts |= {t for t, _ in check_rows([Row(*r) for r in rows])}
+    texts |= {t[0] for tracks in EXAMPLE_TRACKS.values() for t in tracks}
     texts |= set(README_ACTIONS)
     return sorted({atomic_text(t) for t in texts})
 
@@ -43,7 +45,7 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoint", help="a checkpoint whose encoder the pack is for (default: the shipped one)")
     args = ap.parse_args(argv)
     from ems.data.bandai import BandaiNamco
-    from ems.demo.timeline import EXAMPLES, Row, check_rows
+    from ems.demo.timeline import EXAMPLES, Row, check_rows, check_track_rows, example_tracks
     from ems.model.ems import EMS
     from ems.limits import check_text
     from ems.text import full_description, prompt_heads
@@ -59,8 +61,16 @@ def main(argv=None) -> int:
     for a in atoms:  # "The person X"; "The person firstly X", "then X", "finally, X"
         strings |= set(prompt_heads([a])) | set(prompt_heads([a, a, a]))
     phrasings = {prompt_heads([t])[0] for _, t in known_phrasings()}
-    fulls = {check_text(t, "the description", 2000) for t in [README_FULL] + [
-        full_description([t for t, _ in check_rows([Row(*r) for r in rows])]) for rows in EXAMPLES.values()]}
+    from ems.tracks import paragraph_with_tracks
+
+    fulls = {README_FULL}
+    for name, rows in EXAMPLES.items():
+        actions = check_rows([Row(*r) for r in rows])
+        fulls.add(full_description([t for t, _ in actions]))
+        tracks = check_track_rows(example_tracks(name), sum(s for _, s in actions))
+        if tracks:
+            fulls.add(full_description(paragraph_with_tracks(actions, tracks)))
+    fulls = {check_text(t, "the description", 2000) for t in fulls}
     strings = sorted(strings | phrasings | fulls)
     features = dict(zip(strings, (x.half() for x in encoder.encode(strings))))  # exact: float16 values
     out = pack_path(encoder.name)

@@ -134,4 +134,4 @@ def plant_feet(motion, *, max_height: float = 0.10, still_speed: float = 0.25, f
         keep[frames] = False
         rotations[keep] = motion.rotations[keep]
     return Motion(rotations, motion.root, fps=motion.fps, skeleton=motion._skeleton, segments=motion.segments,
-                  name=motion.name, generation=motion.generation)
+                  name=motion.name, generation=motion.generation, tracks=motion.tracks)

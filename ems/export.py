@@ -38,6 +38,7 @@ from .errors import EmsError
 from .io import atomic_write_bytes, check_output_path
 from .motion import Motion, Segment, Track
 from .skeleton import JOINT_NAMES, PARENTS, Skeleton
+from .tracks import PARTS
 
 NPZ_KEYS = ("joints", "fps", "joint_names", "segments")
 NPZ_SUFFIXES, BVH_SUFFIXES = (".npz",), (".bvh", ".bvh.gz")
@@ -84,6 +85,9 @@ def load_npz(path) -> Motion:
         segments = [Segment(str(t), float(a), float(b)) for t, a, b in data["segments"].tolist()]
         tracks = [Track(str(t), float(a), float(b), tuple(str(p).split("+")))
                   for t, a, b, p in data["tracks"].tolist()] if "tracks" in data else []
+        unknown = sorted({p for t in tracks for p in t.parts} - set(PARTS))
+        if unknown:
+            raise ValueError(f"its tracks name unknown body parts {unknown}")
         skeleton = Skeleton(data["offsets"].astype(np.float64)) if "offsets" in data else None
         if "rotations" in data:
             return Motion.from_quaternions(data["rotations"], data["root"], fps=float(data["fps"]),

@@ -24,6 +24,7 @@ from .methods.base import sample_latent
 from .methods.ems import connect, keep_action_root
 from .motion import Motion, Segment
 from .text import atomic_text, context, prompt_heads
+from .tracks import check_tracks, frame_span, layer, overlapping, track_seed
 
 
 def _frames(model, seconds: float) -> int:
@@ -39,8 +40,6 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     :class:`ems.motion.Track`, dicts or (text, start, end, parts) tuples): each generated alone
     from its own text and duration (seeded by :func:`ems.tracks.track_seed`), its parts' local
     rotations eased in over the main motion before the feet are planted."""
-    from .tracks import check_tracks, frame_span, layer, track_seed
-
     actions = check_actions(actions)
     tracks = check_tracks(tracks, sum(s for _, s in actions))
     model.eval()
@@ -139,10 +138,10 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     new_text = check_text(text, f"action {index}") if text is not None else segs[index].text
     new_seconds = check_seconds(seconds, f"action {index}") if seconds is not None else (b - a) / fps
     P = model.cfg.window
-    for k, t in enumerate(motion.tracks, 1):  # a layered track would be lost where the edit decodes anew
-        if t.start < (b + P) / fps and t.end > (a - P) / fps:
-            raise EmsError(f"action {index} overlaps track {k} ('{t.text}', {t.start:g}-{t.end:g} s), which an edit "
-                           "would not keep: generate the whole timeline again with the changed action and its tracks")
+    for k in overlapping(motion.tracks, (a - P) / fps, (b + P) / fps):  # the edit would lose them there
+        t = motion.tracks[k]
+        raise EmsError(f"action {index} overlaps track {k + 1} ('{t.text}', {t.start:g}-{t.end:g} s), which an edit "
+                       "would not keep: generate the whole timeline again with the changed action and its tracks")
     texts = [s.text for s in segs]
     texts[index] = new_text
     mu, logvar = model.encode_text([context(prompt_heads([atomic_text(t) or t for t in texts]), index)])

@@ -69,6 +69,18 @@ class Track:
         return {"text": self.text, "start": self.start, "end": self.end, "parts": list(self.parts)}
 
 
+def as_tracks(items: Iterable) -> tuple[Track, ...]:
+    """Tracks from Track objects or (text, start, end, parts) tuples (parts: names, or one name);
+    the parts are checked where tracks are layered (:func:`ems.tracks.check_tracks`)."""
+    out = []
+    for t in items:
+        if not isinstance(t, Track):
+            text, start, end, parts = t
+            t = Track(str(text), float(start), float(end), (parts,) if isinstance(parts, str) else tuple(parts))
+        out.append(t)
+    return tuple(out)
+
+
 def as_segments(items: Iterable) -> tuple[Segment, ...]:
     """Segments from Segment-like objects (``.text``, ``.start``, ``.end``) or (text, start, end) tuples."""
     return tuple(s if isinstance(s, Segment) else
@@ -109,7 +121,7 @@ class Motion:
         self._has_rotations = rotations is not None  # the primary form; views computed later don't change it
         self._skeleton = skeleton
         self.segments = as_segments(segments)
-        self.tracks = tuple(tracks)
+        self.tracks = as_tracks(tracks)
         self.name = name
         self.generation = generation
         self._known_features = known_features
@@ -145,7 +157,7 @@ class Motion:
         return self._replace(segments=as_segments(segments))
 
     def with_tracks(self, tracks: Sequence[Track]) -> "Motion":
-        return self._replace(tracks=tuple(tracks))
+        return self._replace(tracks=as_tracks(tracks))
 
     # -- views -----------------------------------------------------------------------------
     @property

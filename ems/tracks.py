@@ -25,6 +25,7 @@ and the demo check a request before a model loads) and :func:`layer`; generation
 from __future__ import annotations
 
 import math
+import re
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -45,7 +46,7 @@ PARTS: dict[str, tuple[str, ...]] = {
 }
 #: the part that also owns the root (the pelvis's path through the world and its height)
 ROOT_PART = "legs"
-#: seconds over which a track eases in at its start and out at its end (at most a third of it)
+#: seconds over which a track eases in at its start and out at its end (at most half of it)
 BLEND_SECONDS = 0.4
 MAX_TRACKS = 16
 
@@ -56,14 +57,23 @@ def part_joints(parts: Iterable[str]) -> list[int]:
     return [j for j, n in enumerate(JOINT_NAMES) if n in names]
 
 
+#: words that make a text an arm's or the legs' (:func:`parts_for`)
+ARM_WORDS = {"hand", "hands", "arm", "arms", "wave", "waves", "waving", "raise", "raises", "raising", "point",
+             "points", "pointing", "clap", "claps", "clapping", "punch", "punches", "punching", "throws"}
+LEG_WORDS = {"leg", "legs", "foot", "feet", "kick", "kicks", "kicking", "steps", "stomps"}
+
+
 def parts_for(text: str) -> tuple[str, ...]:
-    """The body parts a track's text implies when none are given: an arm if it names one side,
-    both arms if it names hands or arms, else the upper body."""
-    words = set(text.lower().replace(",", " ").split())
-    left, right = "left" in words, "right" in words
-    if left != right:
-        return ("left_arm",) if left else ("right_arm",)
-    if words & {"hand", "hands", "arm", "arms", "both", "wave", "waves", "waving", "claps", "clap"}:
+    """The body parts a track's text implies when none are given: the legs (with the root) for a
+    leg's word (leg, foot, kick); for an arm's word (hand, arm, wave, raise, point, ...) the arm of
+    the side it names, or both arms if it names none or both; else the upper body."""
+    words = set(re.findall(r"[a-z]+", text.lower()))
+    if words & LEG_WORDS:
+        return ("legs",)
+    if words & ARM_WORDS:
+        left, right = "left" in words, "right" in words
+        if left != right:
+            return ("left_arm",) if left else ("right_arm",)
         return ("both_arms",)
     return ("upper_body",)
 
@@ -90,7 +100,7 @@ def _parts(value, what: str, text: str) -> tuple[str, ...]:
     if unknown or not parts:
         raise EmsError(f"{what}: unknown body part {', '.join(map(repr, unknown)) or repr(value)}; "
                        f"use one or more of {', '.join(PARTS)}")
-    return parts
+    return tuple(dict.fromkeys(parts))  # each once
 
 
 def as_track(item, what: str = "track") -> Track:
@@ -148,6 +158,11 @@ def check_tracks(tracks, total_seconds: float, label=lambda k: f"track {k}") -> 
     return out
 
 
+def overlapping(tracks: Sequence[Track], start: float, end: float) -> list[int]:
+    """Indices of the tracks that play at some time between ``start`` and ``end`` seconds."""
+    return [k for k, t in enumerate(tracks) if t.start < end and t.end > start]
+
+
 def track_seed(seed: int | None, k: int) -> int | None:
     """The seed track ``k`` (0-based) is sampled with: its own, derived from the timeline's."""
     return None if seed is None else int(seed) + 7919 * (k + 1)
@@ -155,8 +170,8 @@ def track_seed(seed: int | None, k: int) -> int | None:
 
 def weights(frames: int, fps: float, blend: float = BLEND_SECONDS) -> np.ndarray:
     """(frames,) how much the track owns its parts at each of its frames: 0 at its first and last
-    frame, rising and falling smoothly (smoothstep) over ``blend`` seconds, at most a third of it."""
-    w = max(1, min(int(round(blend * fps)), (frames - 1) // 3))
+    frame, rising and falling smoothly (smoothstep) over ``blend`` seconds, at most half of it."""
+    w = max(1, min(int(round(blend * fps)), (frames - 1) // 2))
     k = np.arange(frames, dtype=np.float64)
     x = np.clip(np.minimum(k, frames - 1 - k) / w, 0.0, 1.0)
     return x * x * (3 - 2 * x)

@@ -394,9 +394,29 @@ def test_while_rows_layer_a_gesture_and_join_the_paragraph(shipped_model, tmp_pa
     missing = values_from_track_rows([TrackRow("waves", "", 2, "")])
     assert "give its start" in _message(app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True,
                                                         *_values(rows), *missing))
-    # ↻ with changed while rows: generate the whole timeline again
+    # ↻ with changed while rows, on a row a while row overlaps, or changing a row's duration: the
+    # while rows would be lost or moved, so generate the whole timeline again; a row clear of them: fine
     with pytest.raises(EmsError, match='"while" rows changed'):
         regenerate_row(shipped_model, res, rows, 2, tracks=[], root=tmp_path)
-    # the API takes the tracks of a timeline JSON and says what it layered
+    with pytest.raises(EmsError, match="Row 1 overlaps the \"while\" row 'waves with the left hand'"):
+        regenerate_row(shipped_model, res, rows, 0, tracks=tracks, root=tmp_path)
+    clear = [Row(*r) for r in EXAMPLES[WALK_TURN]]
+    one = [tracks[0]]
+    res1 = generate_both(shipped_model, clear, 0, root=tmp_path, tracks=one)
+    clear[2] = Row("walks forward", 2.5)
+    with pytest.raises(EmsError, match="Row 3's duration changed"):
+        regenerate_row(shipped_model, res1, clear, 2, tracks=one, root=tmp_path)
+    clear[2] = Row("walks backward", 3)
+    new, note = regenerate_row(shipped_model, res1, clear, 2, tracks=one, root=tmp_path)
+    assert new.factorized.tracks == res1.factorized.tracks and "Row 3 regenerated" in note
+    # the API takes the tracks of a timeline JSON and says what it layered; a track the CLI would
+    # refuse is refused here too, with the same message
     _, _, info = app.api_generate(shipped_model, json.dumps(saved), 0, True)
     assert [t["parts"] for t in info["tracks"]] == [["left_arm"], ["right_arm"]]
+    import gradio as gr
+
+    for track, words in (({"text": "waves", "start": 0, "end": 2, "part": "left_arm"}, "unknown keys part"),
+                         ({"start": 0, "end": 2}, "needs text"),
+                         ({"text": "waves", "start": 0, "end": 2, "parts": [1]}, "unknown body part '1'")):
+        with pytest.raises(gr.Error, match=words):
+            app.api_generate(shipped_model, json.dumps(saved | {"tracks": [track]}), 0, True)

@@ -112,7 +112,7 @@ def test_a_copied_encoder_has_the_same_fingerprint(tmp_path):
 
 def test_readme_and_demo_examples_never_load_the_language_model(shipped_model, tmp_path, monkeypatch):
     from ems.demo.results import generate_both
-    from ems.demo.timeline import EXAMPLES, Row
+    from ems.demo.timeline import EXAMPLES, Row, example_tracks
 
     model, kept = shipped_model, shipped_model.text_features
     # a fresh, memory-only text encoder for this test; monkeypatch gives the shared model its own back
@@ -121,7 +121,9 @@ def test_readme_and_demo_examples_never_load_the_language_model(shipped_model, t
     model.generate([("a person walks forward", 3), ("the person waves with the left hand", 2),
                     ("turns around", 2), ("walks back quickly", 4)], seed=0)
     model.generate_full("a person walks forward, waves with the left hand, turns around and walks back quickly", 11)
-    for rows in EXAMPLES.values():
+    for name, rows in EXAMPLES.items():
         generate_both(model, [Row(*r) for r in rows], 0, root=tmp_path)
+        if example_tracks(name):  # and as the page opens it: with its "while" rows
+            generate_both(model, [Row(*r) for r in rows], 0, root=tmp_path, tracks=example_tracks(name))
     assert model.nearest("waves the left hand")[0].label == "wave-left-hand"
     assert model.text_features.encoded == 0 and model.text_features._model is None

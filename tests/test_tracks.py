@@ -24,8 +24,10 @@ def test_weights_ease_in_and_out_and_leave_the_edges_to_the_main_track():
     w = weights(11, 10.0, 0.3)
     s = lambda x: 3 * x * x - 2 * x ** 3  # noqa: E731
     np.testing.assert_allclose(w, [0, s(1 / 3), s(2 / 3), 1, 1, 1, 1, 1, s(2 / 3), s(1 / 3), 0])
-    # a short track eases over at most a third of itself: 7 frames -> 2 frames of easing
-    np.testing.assert_allclose(weights(7, 10.0, 1.0), [0, 0.5, 1, 1, 1, 0.5, 0])
+    # a short track eases over at most half of itself: 7 frames -> 3 frames of easing each way
+    np.testing.assert_allclose(weights(7, 10.0, 1.0), [0, s(1 / 3), s(2 / 3), 1, s(2 / 3), s(1 / 3), 0])
+    # the shortest (0.5 s at 12.5 fps: 6 frames) still eases: no frame jumps from 0 to 1
+    assert np.diff(weights(6, 12.5)).max() <= 0.5
 
 
 def _rz(a: float) -> np.ndarray:
@@ -84,6 +86,9 @@ def test_body_parts_and_what_a_text_implies():
     assert parts_for("waves with the left hand") == ("left_arm",)
     assert parts_for("raises the right arm") == ("right_arm",)
     assert parts_for("raises both hands") == ("both_arms",)
+    assert parts_for("waves.") == ("both_arms",)  # a gesture, no side: both arms (punctuation aside)
+    assert parts_for("kicks with the right leg") == ("legs",)
+    assert parts_for("turns left") == ("upper_body",)  # a side alone does not make it an arm's
     assert parts_for("bows") == ("upper_body",)
 
 
@@ -93,7 +98,7 @@ def test_track_lists_are_checked_with_one_clear_message_each():
                        Track("bows", 4.5, 6.0, ("upper_body",))], total_seconds=6.0)
     assert [t.parts for t in ok] == [("left_arm",), ("right_arm",), ("upper_body",)]
     assert check_tracks([{"text": "waves with the left hand", "start": 0, "end": 2}], 3.0)[0].parts == ("left_arm",)
-    assert check_tracks([("x", 0, 1, "left_arm+right_arm")], 3.0)[0].parts == ("left_arm", "right_arm")
+    assert check_tracks([("x", 0, 1, "left_arm+right_arm+left_arm")], 3.0)[0].parts == ("left_arm", "right_arm")
     for bad, message in [
         ([("waves", 1, 5, "left_arm")], "must lie within the timeline's 0-4 s"),
         ([("waves", 2, 1, "left_arm")], "its end after its start"),
@@ -156,6 +161,7 @@ def test_tracks_on_the_command_line_in_the_json_timeline_and_the_npz(shipped_mod
     assert "1 layered" in capsys.readouterr().out
     saved = load_motion(out)
     assert saved.tracks == (WAVE,)
+    assert saved.resample(30.0).crop(5).tracks[0].start == pytest.approx(WAVE.start - 5 / 30)  # carried along
     expected = shipped_model.generate(MAIN, seed=3, tracks=[WAVE])
     np.testing.assert_allclose(saved.joints, expected.joints, atol=1e-4)  # float32 on disk
     # the JSON timeline's optional "tracks", parts given as a list
@@ -175,6 +181,15 @@ def test_tracks_on_the_command_line_in_the_json_timeline_and_the_npz(shipped_mod
                  "waves:1:2", "--out", str(tmp_path / "bad.npz")]) == 2
     assert "--while layers actions over a factorized timeline" in capsys.readouterr().err
     assert not (tmp_path / "bad.npz").exists()
+    # an .npz whose tracks name a body part ems does not know is refused, not half read
+    import numpy as np_
+
+    from ems.export import TRACK_DTYPE
+    arrays = dict(np_.load(out, allow_pickle=False))
+    arrays["tracks"] = np_.array([("waves", 0.0, 1.0, "tail")], dtype=TRACK_DTYPE)
+    np_.savez(tmp_path / "odd.npz", **arrays)
+    with pytest.raises(EmsError, match="unknown body parts \\['tail'\\]"):
+        load_motion(tmp_path / "odd.npz")
 
 
 def test_an_edit_keeps_the_tracks_it_does_not_touch_and_refuses_one_it_would_lose(shipped_model):

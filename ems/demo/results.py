@@ -14,6 +14,7 @@ from pathlib import Path
 from ..errors import EmsError
 from ..text import full_description
 from ..limits import MAX_ACTION_SECONDS
+from ..tracks import overlapping
 from .timeline import Row, TrackRow, check_row, check_rows, check_track_rows
 
 @dataclass
@@ -157,6 +158,16 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
         raise EmsError('The "while" rows changed since the last Generate; click Generate to make the whole '
                        "timeline again.")
     text, seconds = actions[k]
+    if previous.tracks:
+        start = sum(s for _, s in old[:k])
+        P = model.cfg.window / model.transform.fps  # the connection frames an edit decodes again too
+        near = overlapping(previous.tracks, start - P, start + old[k][1] + P)
+        if near:
+            raise EmsError(f'Row {k + 1} overlaps the "while" row \'{previous.tracks[near[0]].text}\', whose motion '
+                           "regenerating the row alone would drop; click Generate to make the whole timeline again.")
+        if seconds != old[k][1]:
+            raise EmsError(f'Row {k + 1}\'s duration changed, which would move the "while" rows after it; click '
+                           "Generate to make the whole timeline again.")
     seed = _seed(seed)
     t0 = time.perf_counter()
     fact = model.regenerate(previous.factorized, k, text=text, seconds=seconds, seed=seed, plant_feet=plant_feet)

@@ -12,7 +12,7 @@ from ..errors import EmsError
 from ..limits import MAX_FULL_SECONDS, check_seconds, check_text
 from ..motion import Track
 from ..text.describe import compose
-from ..tracks import PARTS, check_tracks
+from ..tracks import PARTS, as_track, check_tracks
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
 MAX_TOTAL_SECONDS = MAX_FULL_SECONDS  # the full-description side decodes the whole timeline at once
@@ -235,11 +235,8 @@ def timeline_from_json(data: bytes | str) -> tuple[list[Row], list[TrackRow]]:
     if len(tracks) > MAX_TRACK_ROWS:
         raise EmsError(f'The timeline file has {len(tracks)} tracks; this page holds {MAX_TRACK_ROWS} "while" rows '
                        "(use `ems generate --json` for more).")
-    out = []
-    for t in tracks:
-        parts = t.get("parts") or ""
-        out.append(TrackRow(t.get("text", ""), t.get("start", ""), t.get("end", ""),
-                            "+".join(parts) if isinstance(parts, list) else str(parts)))
+    checked = [as_track(t, f"The timeline file's track {k}") for k, t in enumerate(tracks, 1)]  # as the CLI reads it
+    out = [TrackRow(t.text, t.start, t.end, "+".join(t.parts)) for t in checked]
     check_track_rows(out, sum(s for _, s in check_rows(rows)))
     return rows, out
 

@@ -33,7 +33,7 @@ BONE_RADIUS = {"left_hip": 0.085, "right_hip": 0.085, "spine1": 0.11, "spine2": 
 WOOD, LEFT_BLUE, RIGHT_ORANGE = (0.55, 0.36, 0.2), (0.06, 0.18, 0.65), (0.8, 0.26, 0.04)  # linear RGB
 
 
-def _capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices, normals and triangles of a capsule of radius ``r`` from point a to point b."""
     lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 * 2 + 1)
     lon = np.linspace(0, 2 * np.pi, n, endpoint=False)

@@ -8,8 +8,9 @@ filtered checkerboard: the fraction of the footprint on "light" tiles, so far ti
 grey instead of flickering), fading to the white background with distance. A soft shadow
 darkens the floor under the pelvis and each foot's contacts leave a dark elliptical print.
 
-A 400 x 400 frame took 40 ms on 2 cores with OpenGL on the CPU (Mesa's llvmpipe) drawing the
-floor, footprints and shadow, and takes 27 ms with them drawn here (about 3 ms of it).
+A 400 x 400 frame took 45 ms on 2 cores with OpenGL on the CPU (Mesa's llvmpipe) drawing the
+floor, footprints and shadow, and takes 27 ms with them drawn here (4.7 ms of it;
+``python benchmarks/mesh_render_speed.py``).
 """
 from __future__ import annotations
 

@@ -15,7 +15,7 @@ the stick figure's angle (yaw 35°, elevation 20°) and follows the body as
 
 Offscreen OpenGL on a CPU-only machine: Mesa's EGL (llvmpipe) by default, or OSMesa with
 ``PYOPENGL_PLATFORM=osmesa``; the platform must be chosen before PyOpenGL is imported, which
-:func:`require` does. A 400 x 400 frame takes ~26 ms on 2 cores
+:func:`require` does. A 400 x 400 frame takes ~27 ms on 2 cores
 (``python benchmarks/mesh_render_speed.py``).
 """
 from __future__ import annotations

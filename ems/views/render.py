@@ -27,6 +27,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon, Rectangle
+from matplotlib.transforms import Bbox
 
 from ..errors import EmsError
 from ..io import atomic_output
@@ -228,6 +229,7 @@ class _PanelView:
                          fontsize=6 * fs, clip_on=True, bbox=dict(boxstyle="square,pad=0.1", fc="#eceff3", ec="none"))
         self.hi = tax.add_patch(Rectangle((0, low + 0.02), 0, 0.96 - low, fill=False, ec="black", lw=2 * fs))
         self.playhead = tax.axvline(0, color="black", lw=1.5 * fs)
+        self.text_box = (x0, 0, x0 + s, cur)  # the row of the label and the clock, in pixels (origin lower left)
         self.now = fig.text((x0 + 8 * fs) / W, cur / 2 / H, "", ha="left", va="center",
                             fontsize=9 * fs, bbox=dict(boxstyle="round,pad=0.25", ec="none"))
         self.clock = fig.text((x0 + s - 8 * fs) / W, cur / 2 / H, "", ha="right", va="center",
@@ -316,13 +318,39 @@ class _Scene:
             a.set_animated(True)
         self.canvas.draw()
         self.background = self.canvas.copy_from_bbox(self.fig.bbox)
+        # the label and the clock change rarely (per action; per 0.1 s): each one's pixels are kept
+        # from the frame that last drew it, and put back while its text and colour stay the same
+        self.texts = {id(t): v.text_box for v in self.views for t in (v.now, v.clock)}
+        self.drawn: dict[int, tuple] = {}
+
+    def _draw_text(self, text) -> None:
+        patch = text.get_bbox_patch()
+        key = (text.get_text(), text.get_visible(), None if patch is None else tuple(patch.get_facecolor()))
+        kept = self.drawn.get(id(text))
+        if kept is not None and kept[0] == key:
+            self.canvas.restore_region(kept[1])
+            return
+        self.fig.draw_artist(text)
+        renderer = self.canvas.get_renderer()
+        box = text.get_window_extent(renderer)
+        if patch is not None and text.get_visible():
+            box = Bbox.union([box, patch.get_window_extent(renderer)])
+        x0, y0, x1, y1 = self.texts[id(text)]
+        box = Bbox.from_extents(max(box.x0 - 2, x0), max(box.y0 - 2, y0), min(box.x1 + 2, x1), min(box.y1 + 2, y1))
+        if box.width >= 1 and box.height >= 1:
+            self.drawn[id(text)] = (key, self.canvas.copy_from_bbox(box))
+        else:
+            self.drawn.pop(id(text), None)
 
     def frame(self, i: int) -> memoryview:
         self.canvas.restore_region(self.background)
         for v in self.views:
             v.update(i)
         for a in self.dynamic:
-            self.fig.draw_artist(a)
+            if id(a) in self.texts:
+                self._draw_text(a)
+            else:
+                self.fig.draw_artist(a)
         buffer = self.canvas.buffer_rgba()
         for v in self.views:
             if v.picture is not None:
@@ -428,7 +456,8 @@ def plot_timeline(segments, path=None, *, total: float | None = None, title: str
             ax.text(b - 0.01 * total, y, label, va="center", ha="right", fontsize=9, bbox=box)
     if lanes:
         ax.axhline(first - 0.65, color="#999999", lw=0.8, ls="--")
-    ax.set_yticks([]), ax.set_ylim(max(first + len(lanes) - 1, len(segs) - 1, 0) + 0.6, -0.6), ax.set_xlim(0, total)
+    bottom = first + len(lanes) - 0.4 if lanes else max(len(segs), 1) - 0.4
+    ax.set_yticks([]), ax.set_ylim(bottom, -0.6), ax.set_xlim(0, total)
     what = f"{len(segs)} atomic actions" + (f", {len(lanes)} layered over body parts" if lanes else "")
     ax.set_xlabel("time (s)"), ax.set_title(title or what, fontsize=10)
     fig.tight_layout()
