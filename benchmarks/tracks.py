@@ -12,7 +12,13 @@ Both controls of a pair must hold in one motion: the main's (ground speed > 0.5 
 wrist, or both, rising > 0.3 m above where it starts). The target is >= 90 % of seeds as tracks.
 The transitions: peak jerk and area under the jerk curve (``ems.metrics.transition_jerk``, 0.5 s
 either side) at the track's start and end frames, tracks against the main alone at the same
-frames and seed (a ratio near 1: the layering adds no jolt).
+frames and seed (a ratio near 1: the layering adds no jolt), and against EMS's own connection of
+the two as consecutive actions, ``[(main, 0.5), (gesture, 3), (main, 0.5)]``, at its boundaries
+(the fair reference where the track changes what the body does, as a walk on the legs of a
+standing wave); and foot skating
+(``ems.metrics.foot_skating``) of each, which matters where a track owns the legs. In the last
+pair the roles turn: the main action is the wave and the walk is the track, on the legs; its
+controls are the same two (it walks, the left hand rises).
 
     python benchmarks/tracks.py --seeds 10
 
@@ -28,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ems.metrics import heading_change, planar_speed, transition_jerk
+from ems.metrics import foot_skating, heading_change, planar_speed, transition_jerk
 from ems.skeleton import joint
 from ems.tracks import frame_span
 from ems.motion import Track
@@ -50,6 +56,9 @@ PAIRS = [
      ["a person runs forward while waving the right hand"]),
     ("turn left + raise right", "a person turns left", "turn", "raises the right hand", ("right_arm",), (RW,),
      ["a person turns left while raising the right hand"]),
+    # the other way round: the legs (and the root) take a walk under a standing wave
+    ("wave left + walk on the legs", "a person waves with the left hand", "walk", "walks forward", ("legs",), (LW,),
+     ["a person waves with the left hand while walking forward"]),
 ]
 
 
@@ -82,7 +91,9 @@ def run(model, seeds: int) -> dict:
     out = []
     for name, main, control, gesture, parts, wrists, phrasings in PAIRS:
         track = Track(gesture, *SPAN, parts)
-        layered, single, jerk = [], {p: [] for p in phrasings}, {"tracks": [], "main_alone": []}
+        layered, single, skating = [], {p: [] for p in phrasings}, {"tracks": [], "main_alone": [], "in_turn": []}
+        jerk = {"tracks": [], "main_alone": [], "in_turn": []}
+        in_turn = [(main, SPAN[0]), (gesture, SPAN[1] - SPAN[0]), (main, SECONDS - SPAN[1])]
         for seed in range(seeds):
             alone = model.generate([(main, SECONDS)], seed=seed).joints
             with_track = model.generate([(main, SECONDS)], seed=seed, tracks=[track]).joints
@@ -92,11 +103,19 @@ def run(model, seeds: int) -> dict:
             edges = list(frame_span(track, fps, len(alone)))
             jerk["tracks"].append(transition_jerk(with_track, edges, fps))
             jerk["main_alone"].append(transition_jerk(alone, edges, fps))
+            consecutive = model.generate(in_turn, seed=seed)
+            bounds = [int(round(s.start * fps)) for s in consecutive.segments[1:]]
+            jerk["in_turn"].append(transition_jerk(consecutive.joints, bounds, fps))
+            for key, joints in (("tracks", with_track), ("main_alone", alone), ("in_turn", consecutive.joints)):
+                skating[key].append(foot_skating(joints, fps))
         pj = {k: float(np.mean([j["peak_jerk"] for j in v])) for k, v in jerk.items()}
         auj = {k: float(np.mean([j["area_under_jerk"] for j in v])) for k, v in jerk.items()}
         out.append({"pair": name, "main": main, "gesture": gesture, "parts": list(parts), "control": control,
                     "tracks": summary(layered), "one_text": {p: summary(r) for p, r in single.items()},
                     "edge_peak_jerk": pj, "edge_area_under_jerk": auj,
+                    "foot_skating": {k: float(np.mean(v)) for k, v in skating.items()},
+                    "peak_jerk_ratio_in_turn": pj["tracks"] / pj["in_turn"],
+                    "area_under_jerk_ratio_in_turn": auj["tracks"] / auj["in_turn"],
                     "peak_jerk_ratio": pj["tracks"] / pj["main_alone"],
                     "area_under_jerk_ratio": auj["tracks"] / auj["main_alone"]})
     return {"seeds": seeds, "seconds": SECONDS, "track_span": list(SPAN), "target": TARGET, "pairs": out,
@@ -120,12 +139,16 @@ def main(argv=None) -> int:
     tmp = out.with_suffix(".tmp")
     tmp.write_text(json.dumps(result, indent=2))
     tmp.replace(out)
-    print(f"{'pair':26s} {'as tracks':>10s} {'one text':>10s}   main / rise (tracks)   edge jerk PJ, AUJ ratio")
+    print(f"{'pair':30s} {'as tracks':>9s} {'one text':>9s}  main / rise (tracks)  edge PJ, AUJ: / main alone,"
+          " / in turn   skating: tracks, main alone, in turn (m/s)")
     for p in result["pairs"]:
         one = max(s["both_hold"] for s in p["one_text"].values())
         t = p["tracks"]
-        print(f"{p['pair']:26s} {t['both_hold']:10.0%} {one:10.0%}   {t['main_mean']:6.2f} / {t['rise_mean']:.2f} m"
-              f"       {p['peak_jerk_ratio']:.2f}, {p['area_under_jerk_ratio']:.2f}")
+        fs = p["foot_skating"]
+        print(f"{p['pair']:30s} {t['both_hold']:9.0%} {one:9.0%}  {t['main_mean']:6.2f} / {t['rise_mean']:.2f} m"
+              f"      {p['peak_jerk_ratio']:.2f}, {p['area_under_jerk_ratio']:.2f} / "
+              f"{p['peak_jerk_ratio_in_turn']:.2f}, {p['area_under_jerk_ratio_in_turn']:.2f}"
+              f"         {fs['tracks']:.3f}, {fs['main_alone']:.3f}, {fs['in_turn']:.3f}")
     print(f"wrote {out}")
     return 0
 
