@@ -33,6 +33,7 @@ TIMELINE = [("a person walks forward", 3.0), ("waves with the left hand", 2.0), 
 
 def main() -> None:
     import ems
+    from ems.io import atomic_write_bytes
     from ems.views import render_motions
     from ems.views.mesh import MeshView
 
@@ -69,9 +70,7 @@ def main() -> None:
     result["mesh_over_stick"] = round(result["mesh_mp4"]["seconds"] / result["stick_mp4"]["seconds"], 2)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace(out)
+    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
     print(f"{frames} frames ({motion.duration:.1f} s at {args.fps:g} fps), {args.size} px: renderer alone "
           f"{result['renderer_alone']['seconds']:.2f} s ({result['renderer_alone']['frames_per_second']:.0f} frames/s, "
           f"the floor {result['floor_alone']['ms_per_frame']:.1f} ms a frame); "

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ems.io import atomic_write_bytes
 from ems.metrics import foot_skating, heading_change, planar_speed, transition_jerk
 from ems.skeleton import joint
 from ems.tracks import frame_span
@@ -136,9 +137,7 @@ def main(argv=None) -> int:
     result["checkpoint"] = args.checkpoint or "shipped default"
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace(out)
+    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
     print(f"{'pair':30s} {'as tracks':>9s} {'one text':>9s}  main / rise (tracks)  edge PJ, AUJ: / main alone,"
           " / in turn   skating: tracks, main alone, in turn (m/s)")
     for p in result["pairs"]:

@@ -173,9 +173,10 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_timeline(path) -> list[tuple[str, float]]:
-    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves); its
-    ``tracks`` are read by :func:`read_tracks`."""
+def read_timeline(path, with_tracks: bool = False):
+    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves) as
+    ``[(text, seconds), ...]``; with ``with_tracks``, also its optional ``"tracks"`` (a list of
+    objects, [] if absent, checked later by :func:`ems.tracks.check_tracks`)."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -187,16 +188,13 @@ def read_timeline(path) -> list[tuple[str, float]]:
         raise EmsError(f'{path} must hold {{"texts": [...], "durations": [...]}}')
     if len(data["texts"]) != len(data["durations"]):
         raise EmsError(f"{path}: {len(data['texts'])} texts but {len(data['durations'])} durations")
-    return list(zip(data["texts"], data["durations"]))
-
-
-def read_tracks(path) -> list:
-    """The optional ``"tracks"`` of a JSON timeline (a list of objects; [] if absent)."""
-    data = json.loads(Path(path).read_text(encoding="utf-8"))
+    actions = list(zip(data["texts"], data["durations"]))
+    if not with_tracks:
+        return actions
     tracks = data.get("tracks", [])
     if not isinstance(tracks, list):
         raise EmsError(f'{path}: "tracks" must be a list of {{"text", "start", "end", "parts"}} objects')
-    return tracks
+    return actions, tracks
 
 
 def cmd_generate(args) -> int:
@@ -213,8 +211,8 @@ def cmd_generate(args) -> int:
     actions = [parse_action(a) for a in args.action] if args.action else None
     tracks = [parse_track(t) for t in args.tracks or []]
     if args.json:
-        actions = read_timeline(args.json)
-        tracks += read_tracks(args.json)
+        actions, more = read_timeline(args.json, with_tracks=True)
+        tracks += more
     if tracks and (args.full is not None or args.edit):
         raise EmsError("--while layers actions over a factorized timeline (--action or --json), not over "
                        f"{'--full' if args.full is not None else '--edit'}")

@@ -137,11 +137,11 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     a, b = bounds[index], bounds[index + 1]
     new_text = check_text(text, f"action {index}") if text is not None else segs[index].text
     new_seconds = check_seconds(seconds, f"action {index}") if seconds is not None else (b - a) / fps
-    P = model.cfg.window
-    for k in overlapping(motion.tracks, (a - P) / fps, (b + P) / fps):  # the edit would lose them there
+    for k in tracks_an_edit_drops(model, motion, index):
         t = motion.tracks[k]
         raise EmsError(f"action {index} overlaps track {k + 1} ('{t.text}', {t.start:g}-{t.end:g} s), which an edit "
                        "would not keep: generate the whole timeline again with the changed action and its tracks")
+    P = model.cfg.window
     texts = [s.text for s in segs]
     texts[index] = new_text
     mu, logvar = model.encode_text([context(prompt_heads([atomic_text(t) or t for t in texts]), index)])
@@ -166,6 +166,16 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     new = _motion(model, None, texts, durations, seed, deterministic, plant_feet, raw=raw,
                   frames=slice(a - pp, a - pp + len(changed)), tracks=tracks)  # feet pinned in the changed frames only
     return _placed_like(new, Motion.from_features(old_raw, model.transform), motion)
+
+
+def tracks_an_edit_drops(model, motion: Motion, index: int) -> list[int]:
+    """Indices of ``motion``'s tracks that play over action ``index`` or the P frames on each side
+    of it, which :func:`regenerate` decodes anew (and so would lose the tracks' motion there)."""
+    fps = model.transform.fps
+    segs, P = motion.segments, model.cfg.window
+    a = int(round(segs[index].start * fps))
+    b = int(round(segs[index + 1].start * fps)) if index + 1 < len(segs) else int(round(motion.duration * fps))
+    return overlapping(motion.tracks, (a - P) / fps, (b + P) / fps)
 
 
 def _placed_like(new: Motion, decoded: Motion, original: Motion) -> Motion:

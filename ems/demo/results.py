@@ -14,7 +14,6 @@ from pathlib import Path
 from ..errors import EmsError
 from ..text import full_description
 from ..limits import MAX_ACTION_SECONDS
-from ..tracks import overlapping
 from .timeline import Row, TrackRow, check_row, check_rows, check_track_rows
 
 @dataclass
@@ -159,9 +158,9 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
                        "timeline again.")
     text, seconds = actions[k]
     if previous.tracks:
-        start = sum(s for _, s in old[:k])
-        P = model.cfg.window / model.transform.fps  # the connection frames an edit decodes again too
-        near = overlapping(previous.tracks, start - P, start + old[k][1] + P)
+        from ..generate import tracks_an_edit_drops
+
+        near = tracks_an_edit_drops(model, previous.factorized, k)
         if near:
             raise EmsError(f'Row {k + 1} overlaps the "while" row \'{previous.tracks[near[0]].text}\', whose motion '
                            "regenerating the row alone would drop; click Generate to make the whole timeline again.")
