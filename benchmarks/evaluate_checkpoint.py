@@ -11,6 +11,9 @@ runs, one after the other (each on the checkpoint given, results named after its
 * ``capture_test.py --seeds 10``: a classifier telling generated from real windows;
 * ``generation_speed.py``: latency and memory;
 * ``ems evaluate --split test --sequences 30``: FID / Acc by the shipped recogniser;
+* ``action_measures.py --seeds 10``: each HDM05 action by its physical measure against the real test actor;
+* ``vocabulary_threshold.py``: the warning threshold's two sides, and held-out absent actions that pass silently;
+* ``stories.py --seeds 10``: timelines across both datasets, their actions and joins;
 
 and ``write_model_card.py`` from their results. Everything lands in ``benchmarks/results/`` as
 ``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name); ``--skip-done`` reuses a result that is
@@ -42,7 +45,8 @@ def main(argv=None) -> int:
         return 2
     name, res = ck.name, HERE / "results"
     out = {kind: res / f"{kind}_{name}.json" for kind in
-           ("model_quality", "paraphrase_controls", "capture_test", "generation_speed", "evaluate_test")}
+           ("model_quality", "paraphrase_controls", "capture_test", "generation_speed", "evaluate_test",
+            "action_measures", "vocabulary_threshold", "stories")}
     py = [sys.executable]
     steps = [
         ("model_quality", py + [str(HERE / "model_quality.py"), "--checkpoint", str(ck), "--data-dir", args.data_dir,
@@ -53,6 +57,9 @@ def main(argv=None) -> int:
         ("generation_speed", py + [str(HERE / "generation_speed.py"), "--checkpoint", str(ck)]),
         ("evaluate_test", py + ["-m", "ems.cli", "evaluate", "--checkpoint", str(ck), "--data-dir", args.data_dir,
                                 "--split", "test", "--sequences", "30", "--json"]),
+        ("action_measures", py + [str(HERE / "action_measures.py"), "--checkpoint", str(ck), "--seeds", "10"]),
+        ("vocabulary_threshold", py + [str(HERE / "vocabulary_threshold.py"), "--checkpoint", str(ck)]),
+        ("stories", py + [str(HERE / "stories.py"), "--checkpoint", str(ck), "--seeds", "10"]),
     ]
     for kind, cmd in steps:
         if args.skip_done and out[kind].is_file():
@@ -66,7 +73,8 @@ def main(argv=None) -> int:
             return done.returncode
     card = py + [str(HERE / "write_model_card.py"), "--checkpoint", str(ck), "--quality", str(out["model_quality"]),
                  "--speed", str(out["generation_speed"]), "--capture", str(out["capture_test"]),
-                 "--paraphrases", str(out["paraphrase_controls"]), "--command", args.command]
+                 "--paraphrases", str(out["paraphrase_controls"]), "--actions", str(out["action_measures"]),
+                 "--vocabulary", str(out["vocabulary_threshold"]), "--command", args.command]
     card += ["--commit", args.commit] if args.commit else []
     for n in args.note:
         card += ["--note", n]

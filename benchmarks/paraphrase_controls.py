@@ -36,6 +36,10 @@ from ems.text.heldout import CONTROLS, HELDOUT, PAIRED_CONTROLS, HeldOutText, he
 
 SECONDS = {"side": 4.0, "speed": 5.0, "backwards": 5.0, "turn": 5.0, "locomotion": 5.0}
 TARGET = 0.9
+#: the controls judged here; the "action" records (held-out phrasings of the HDM05 actions) are
+#: judged by each action's physical measure against real clips, in benchmarks/action_measures.py
+JUDGED = {c: v for c, v in CONTROLS.items() if c in SECONDS}
+RECORDS = [r for r in HELDOUT if r.control in JUDGED]
 
 
 def measure(record: HeldOutText, joints: np.ndarray, fps: float) -> float:
@@ -66,7 +70,7 @@ def measure_all(model, seeds: int) -> dict[HeldOutText, list[float]]:
     """Each held-out record's measure for seeds 0 .. seeds-1."""
     fps = model.transform.fps
     out = {}
-    for record in HELDOUT:
+    for record in RECORDS:
         seconds = SECONDS[record.control]
         out[record] = [measure(record, model.generate([(record.text, seconds)], seed=k).joints, fps)
                        for k in range(seeds)]
@@ -76,7 +80,7 @@ def measure_all(model, seeds: int) -> dict[HeldOutText, list[float]]:
 def judge(values: dict[HeldOutText, list[float]]) -> dict[HeldOutText, list[bool]]:
     """Per record and seed: did the control hold? A pair's outcome counts for both its texts."""
     ok = {}
-    for control in CONTROLS:
+    for control in JUDGED:
         if control in PAIRED_CONTROLS:
             for first, second in pairs(control):
                 won = [a > b for a, b in zip(values[first], values[second])]
@@ -90,7 +94,7 @@ def judge(values: dict[HeldOutText, list[float]]) -> dict[HeldOutText, list[bool
 def summarise(values, ok, seeds: int) -> dict:
     """Per control (and value) success fractions over (text or pair, seed) judgements."""
     controls = {}
-    for control, expected_values in CONTROLS.items():
+    for control, expected_values in JUDGED.items():
         if control in PAIRED_CONTROLS:
             outcomes = [ok[first] for first, _ in pairs(control)]
             controls[control] = {"fraction": float(np.mean(outcomes)), "judgements": seeds * len(outcomes)}
@@ -103,7 +107,7 @@ def summarise(values, ok, seeds: int) -> dict:
     for c in controls.values():
         c["holds"] = c["fraction"] >= TARGET
     texts = [{"text": r.text, "control": r.control, "expected": r.expected,
-              "fraction": float(np.mean(ok[r])), "mean_measure": float(np.mean(values[r]))} for r in HELDOUT]
+              "fraction": float(np.mean(ok[r])), "mean_measure": float(np.mean(values[r]))} for r in RECORDS]
     return {"controls": controls, "texts": texts}
 
 
@@ -144,7 +148,7 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2))
     print(table(result))
-    print(f"\n{len(HELDOUT)} texts x {args.seeds} seeds in {result['wall_seconds']} s -> {out}")
+    print(f"\n{len(RECORDS)} texts x {args.seeds} seeds in {result['wall_seconds']} s -> {out}")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,9 @@ vocabulary warning (``ems.text.vocab.FAR``), chosen by measurement.
 
 Positives: the held-out paraphrases of trained actions (``ems.text.heldout``: verbs, directions,
 speed and body words training never uses), which the model performs. Negatives: actions absent
-from the data (``ems.text.vocab.ABSENT``: jumps, sits down, climbs stairs, ...), which it does not.
+from the data (``ems.text.vocab.ABSENT``: sits down, climbs stairs, crawls, ...), which it does not.
+Then, at the threshold in use (``FAR``), the share of a second, held-out set of absent actions
+(``ABSENT_HELDOUT``, never used to choose it) that would pass without a warning (goal <= 5 %).
 Each text's similarity is its best cosine similarity to every phrasing of every trained label, in
 two text spaces of the model: the frozen language model's sentence embedding (mean token
 feature) and T_enc's latent mean mu^t. Reported per space: the ROC AUC, the threshold with the
@@ -41,16 +43,17 @@ def best_threshold(pos: np.ndarray, neg: np.ndarray) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--checkpoint")
+    ap.add_argument("--out", default=str(HERE / "results" / "vocabulary_threshold.json"))
     args = ap.parse_args(argv)
     import torch
 
     from ems.model.ems import EMS
     from ems.text import atomic_text
-    from ems.text.heldout import HELDOUT
-    from ems.text.vocab import ABSENT, known_phrasings
+    from ems.text.heldout import HELDOUT, action_label
+    from ems.text.vocab import ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, model_phrasings
 
     model = EMS.from_pretrained(args.checkpoint)
-    phrasings = known_phrasings()
+    phrasings = model_phrasings(model.actions)  # only what this model was trained on
     form = lambda t: "The person " + atomic_text(t)
 
     def sentence(texts):
@@ -66,9 +69,11 @@ def main(argv=None) -> int:
         return mu.cpu().numpy()
 
     unit = lambda x: x / np.linalg.norm(x, axis=1, keepdims=True)
-    positives = sorted({h.text for h in HELDOUT})
+    # held-out phrasings of actions this model knows (an "action" record: of its own label)
+    positives = sorted({h.text for h in HELDOUT if h.control != "action" or action_label(h.expected)[0] in model.actions})
     result = {"benchmark": "vocabulary_threshold", "checkpoint": str(args.checkpoint or "shipped default"),
-              "positives": len(positives), "negatives": len(ABSENT), "known_phrasings": len(phrasings), "spaces": {}}
+              "actions": len(model.actions), "positives": len(positives), "negatives": len(ABSENT),
+              "known_phrasings": len(phrasings), "spaces": {}}
     for name, embed in (("sentence", sentence), ("sentence, no prompt head", bare), ("latent", latent)):
         known = unit(embed([t for _, t in phrasings]))
         score = lambda texts: (unit(embed(texts)) @ known.T).max(1)
@@ -81,9 +86,18 @@ def main(argv=None) -> int:
                                          for t in np.arange(0.5, 0.96, 0.05)},
                                   "lowest_positives": [[round(float(a), 3), b] for a, b in sorted(zip(pos, positives))[:5]],
                                   "highest_negatives": [[round(float(a), 3), b] for a, b in sorted(zip(neg, ABSENT))[-5:]]}
+        if name == "sentence":  # the space ems warns in: the held-out absent actions at the threshold in use
+            held, near = score(list(ABSENT_HELDOUT)), score(list(NEAR_MISSES))
+            result["warning"] = {
+                "threshold": FAR, "positives_kept": round(float((pos >= FAR).mean()), 3),
+                "absent_flagged": round(float((neg < FAR).mean()), 3),
+                "heldout_absent": len(ABSENT_HELDOUT),
+                "heldout_absent_silent": round(float((held >= FAR).mean()), 3),
+                "heldout_absent_silent_texts": [[round(float(a), 3), b] for a, b in sorted(zip(held, ABSENT_HELDOUT)) if a >= FAR],
+                "near_misses": {b: round(float(a), 3) for a, b in zip(near, NEAR_MISSES)}}
     from ems.io import atomic_write_bytes
 
-    atomic_write_bytes(HERE / "results" / "vocabulary_threshold.json", json.dumps(result, indent=2).encode())
+    atomic_write_bytes(Path(args.out), json.dumps(result, indent=2).encode())
     print(json.dumps(result, indent=2))
     return 0
 

@@ -41,10 +41,13 @@ def known_atomic_texts(ds) -> list[str]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data-dir", default=str(HERE.parent.parent / "shared" / "data" / "bandai-namco"))
+    ap.add_argument("--data-dir", action="append", help="the shipped models' data folders (default: the Bandai-Namco "
+                    "and HDM05 folders of ../shared/data)")
     ap.add_argument("--checkpoint", help="a checkpoint whose encoder the pack is for (default: the shipped one)")
     args = ap.parse_args(argv)
-    from ems.data.bandai import BandaiNamco
+    from ems.data.sources import open_motion_data
+    from ems.shipped import MODELS, checkpoint_meta, shipped
+    from ems.text.vocab import trained_actions
     from ems.demo.timeline import EXAMPLES, Row, check_rows, check_track_rows, example_tracks
     from ems.model.ems import EMS
     from ems.limits import check_text
@@ -56,11 +59,13 @@ def main(argv=None) -> int:
     model = EMS.from_pretrained(args.checkpoint)
     encoder = model.text_features
     encoder.persistent, encoder._stores = False, []  # neither read from nor write to any store
-    atoms = known_atomic_texts(BandaiNamco(args.data_dir))
+    shared = HERE.parent.parent / "shared" / "data"
+    atoms = known_atomic_texts(open_motion_data(args.data_dir or [shared / "bandai-namco", shared / "hdm05-subset"]))
     strings = set()
     for a in atoms:  # "The person X"; "The person firstly X", "then X", "finally, X"
         strings |= set(prompt_heads([a])) | set(prompt_heads([a, a, a]))
-    phrasings = {prompt_heads([t])[0] for _, t in known_phrasings()}
+    actions = sorted(set().union(*(trained_actions(checkpoint_meta(shipped(m))) for m in MODELS)))
+    phrasings = {prompt_heads([t])[0] for _, t in known_phrasings(actions)}  # what `nearest` compares against
     from ems.tracks import paragraph_with_tracks
 
     fulls = {README_FULL}

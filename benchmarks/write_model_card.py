@@ -129,6 +129,99 @@ def _clip_counts(q: dict) -> str:
     return ", ".join(f"{n} {g.replace('_', ' ')}" for g, n in counts.items()) + " clips" if counts else "all of them"
 
 
+#: what each data source is, its terms, and how a card cites it
+DATA = {
+    "bandai-namco": ("Bandai-Namco", "the Bandai-Namco Research Motion datasets 1 and 2",
+                     "**CC BY-NC 4.0**: non-commercial use only, with attribution to Bandai Namco Research "
+                     "(Kobayashi et al., arXiv:2306.08861)"),
+    "hdm05": ("HDM05", "232 clips of 11 actions of the HDM05 motion-capture database",
+              "**CC BY-SA 3.0**: attribution and share-alike; cite Müller, Röder, Clausen, Eberhardt, Krüger, Weber, "
+              "*Documentation Mocap Database HDM05*, Tech. Report CG-2007-2, Universität Bonn, 2007, and acknowledge "
+              "\"The data used in this project was obtained from HDM05\""),
+}
+
+
+def data_sources(tr: dict) -> list[tuple[str, object]]:
+    """(source key, the opened source) of each data folder the checkpoint was trained on."""
+    from ems.data.sources import open_source, source_key
+
+    dirs = tr.get("data_dir") or []
+    out = []
+    for d in ([dirs] if isinstance(dirs, str) else dirs):
+        try:
+            src = open_source(d)
+        except Exception:  # noqa: BLE001  (a card can be written where the data is not)
+            out.append((Path(d).name, None))
+            continue
+        out.append((source_key(src), src))
+    return out
+
+
+def data_lines(sources) -> list[str]:
+    """The card's opening: which data the model saw, and under which terms."""
+    known = [k for k, _ in sources if k in DATA] or ["bandai-namco"]
+    seen = " and ".join(DATA[k][1] for k in known)
+    lines = ["Text-to-motion model of *Elaborative Motion Synthesis* (Qian et al., ICCV 2023), trained by this",
+             f"project's own code on the train splits of {seen}.", ""]
+    if len(known) == 1:
+        lines += [f"License (the data's): {DATA[known[0]][2]}; and attribution to the EMS paper. The code is MIT."]
+    else:
+        lines += ["**License: CC BY-NC 4.0 and CC BY-SA 3.0** (the data's licenses; the model is used under both, so "
+                  "non-commercial use only). Which terms carry over to a model trained on data of both licenses is "
+                  "not settled; this card says what it saw:", ""]
+        lines += [f"* {DATA[k][0]} ({DATA[k][1]}): {DATA[k][2]}." for k in known]
+        lines += ["", "Attribution is also due to the EMS paper. The code is MIT."]
+    return lines
+
+
+def train_split_line(sources) -> str:
+    parts = []
+    for key, src in sources:
+        if src is None:
+            parts.append(key)
+            continue
+        names = src.names(split="train")
+        contents = {src.clips[n].content for n in names}
+        styles = {src.clips[n].style for n in names}
+        parts.append(f"{len(names):,} {DATA.get(key, (key,))[0]} clips "
+                     f"({len(contents)} actions{f', {len(styles)} styles' if len(styles) > 1 else ''})")
+    return " and ".join(parts)
+
+
+def action_lines(am: dict) -> list[str]:
+    """The HDM05 actions section: per action and seed, its physical measure against the real test actor."""
+    lines = ["", f"## The HDM05 actions (`python benchmarks/action_measures.py`, {am['seeds']} seeds)", "",
+             f"Each action's canonical text generated alone for the median length of the real test-actor "
+             f"(`{am['real_actor']}`) clips, and judged by one physical measure (`ems.action_measures`): within "
+             "0.6-1.6 x the real clips' median, or, where small is the goal, at most 2 x real + 0.10 m. Mirrored rows "
+             "are the mirror texts (swap_sides), measured on the other side.", "",
+             "| action | text | measure | generated (median) | real (median) | seeds passing |", "|---|---|---|---|---|---|"]
+    for r in am["rows"]:
+        if not r.get("canonical", True):
+            continue
+        gen = " / ".join(f"{v:.2f}" for v in r["generated_median"])
+        real = " / ".join(f"{v:.2f}" for v in r["real"]["median"])
+        unit = " / ".join(r["units"])
+        lines.append(f"| {r['label']} | {r['text']} | {' and '.join(r['measures'])} ({unit}) | {gen} | {real} | "
+                     f"{r['pass_share']:.0%} |")
+    lines += ["", f"Over all rows: {am['pass_share']:.0%} of (text, seed) judgements pass; "
+              f"{am['labels_passing_half']} rows pass in at least half the seeds."]
+    return lines
+
+
+def vocabulary_lines(v: dict) -> list[str]:
+    w = v.get("warning")
+    if not w:
+        return []
+    return ["", f"## Vocabulary (`python benchmarks/vocabulary_threshold.py`)", "",
+            f"The model knows {v['actions']} actions ({v['known_phrasings']} phrasings, mirrors included). At the "
+            f"warning threshold {w['threshold']:.2f} (sentence space): {w['positives_kept']:.0%} of the held-out "
+            f"paraphrases of known actions pass without a warning; {w['absent_flagged']:.0%} of the {v['negatives']} "
+            f"absent actions the threshold was chosen on are warned about; of {w['heldout_absent']} held-out absent "
+            f"actions, {w['heldout_absent_silent']:.0%} pass silently"
+            + (f" ({', '.join(t for _, t in w['heldout_absent_silent_texts'])})." if w['heldout_absent_silent_texts'] else ".")]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--checkpoint", required=True)
@@ -139,18 +232,17 @@ def main() -> None:
     ap.add_argument("--command", default="ems train --config small --data-dir ../shared/data/bandai-namco --out runs/small")
     ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
     ap.add_argument("--note", action="append", default=[], help="a line added under Training (e.g. about the run)")
+    ap.add_argument("--actions", help="benchmarks/action_measures.py's result (the HDM05 actions)")
+    ap.add_argument("--vocabulary", help="benchmarks/vocabulary_threshold.py's result")
     args = ap.parse_args()
     ck = Path(args.checkpoint)
     meta = json.loads((ck / "config.json").read_text())
     q = json.loads(Path(args.quality).read_text())
     cfg, tr = meta["config"], meta.get("training", {})
     c = q["controls"]
+    sources = data_sources(tr)
     lines = [
-        f"# EMS `{cfg['name']}` — model card", "",
-        "Text-to-motion model of *Elaborative Motion Synthesis* (Qian et al., ICCV 2023), trained by this",
-        "project's own code on the train split of the Bandai-Namco Research Motion datasets 1 and 2.", "",
-        "**License: CC BY-NC 4.0** (the data's license): non-commercial use only, with attribution to",
-        "Bandai Namco Research (Kobayashi et al., arXiv:2306.08861) and to the EMS paper. The code is MIT.", "",
+        f"# EMS `{cfg['name']}` — model card", "", *data_lines(sources), "",
         "## Files", "",
         "* `model.safetensors`: weights (no pickles); `config.json`: the full config, the feature transform with its",
         "  normalisation statistics, and training facts. Load with `ems.EMS.from_pretrained(folder)` — no network.",
@@ -234,8 +326,12 @@ def main() -> None:
                   f"(train and val; the test split has none), {fmt(d['same_direction'], 2)} decode moving the same way "
                   f"along their facing (mean displacement over the first 5 s: real {fmt(d['real_m'], 2)} m, decoded "
                   f"{fmt(d['decoded_m'], 2)} m)."]
+    if args.actions:
+        lines += action_lines(json.loads(Path(args.actions).read_text()))
     if args.paraphrases:
         lines += paraphrase_lines(json.loads(Path(args.paraphrases).read_text()))
+    if args.vocabulary:
+        lines += vocabulary_lines(json.loads(Path(args.vocabulary).read_text()))
     if args.capture:
         lines += capture_lines(json.loads(Path(args.capture).read_text()))
     if args.speed:
@@ -248,7 +344,8 @@ def main() -> None:
                          f"({r['full_seconds_of_motion']:.0f} s) |")
         lines += ["", f"t(128)/t(16) = {sp['t128_over_t16']}; peak memory {sp['peak_rss_mb']:.0f} MB."]
     lines += ["", "## Limitations", "",
-              "Trained on 2,247 clips of 3 actors, 24 action labels and 19 styles: actions outside that vocabulary",
+              f"Trained on {train_split_line(sources) or '2,247 clips of 3 actors, 24 action labels and 19 styles'}: "
+              "actions outside that vocabulary",
               "are not generated faithfully. The multi-action training sequences are synthetic joins of clips",
               "(see the project's docs/limitations.md on their foot sliding), so transitions inherit that.", ""]
     atomic_write_bytes(ck / "README.md", "\n".join(lines).encode())

@@ -9,8 +9,9 @@ Where things are (the layout follows the paper; docs/model.md has the map and th
 * ``ems.skeleton``    SMPL's 22 joints, forward / inverse kinematics
 * ``ems.features``    the per-frame representation (section 3.1) and its normalisation
 * ``ems.text``        descriptions from labels, prompt engineering and temporal segmentation (3.1)
-* ``ems.data``        BVH, the Bandai-Namco datasets, the preparation cache, multi-action sequences,
-                      training samples and typed batches, HumanML3D / KIT-ML and BABEL + AMASS loaders
+* ``ems.data``        BVH and ASF/AMC files, the data sources (Bandai-Namco, HDM05, capture folders,
+                      HumanML3D / KIT-ML) and their mix, the preparation cache, multi-action sequences,
+                      training samples and typed batches
 * ``ems.augment``     synthetic samples: mirroring and speed change (section 3.3)
 * ``ems.tracks``      simultaneous actions: a gesture layered over body parts (after STMC; not in the paper)
 * ``ems.model``       the networks of Figure 2 (``ems.EMS``: N_avae + N_cvae) and the transition prior

@@ -30,8 +30,9 @@ from .shipped import default_checkpoint, default_recognizer
 
 
 def _add_data_dir(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--data-dir", help="folder holding the Bandai-Namco datasets, or BVH files of any humanoid "
-                   "skeleton (default: $EMS_DATA_DIR)")
+    p.add_argument("--data-dir", action="append", help="folder holding the Bandai-Namco datasets, HDM05 clips, or "
+                   "BVH or ASF/AMC files of any humanoid skeleton (default: $EMS_DATA_DIR); give it again for "
+                   "several folders at once")
     p.add_argument("--labels", help="labels file of a BVH folder (default: its labels.csv or labels.json)")
     p.add_argument("--joint-map", help="JSON map of SMPL joint -> file joint for a skeleton ems cannot read alone")
     p.add_argument("--cache-dir", help="where prepared clips are cached (default: $EMS_CACHE_DIR or ~/.cache/ems)")
@@ -359,7 +360,7 @@ def cmd_evaluate(args) -> int:
 
 
 def _dataset(args):
-    from .data.capture import open_motion_data
+    from .data.sources import open_motion_data
 
     return open_motion_data(args.data_dir, cache_dir=args.cache_dir, labels=getattr(args, "labels", None),
                             joint_map=getattr(args, "joint_map", None))
@@ -391,6 +392,18 @@ def cmd_info(args) -> int:
     if args.json:
         print(json.dumps(s, indent=2))
         return 0
+    if "sources" not in s:
+        return _print_summary(s)
+    print(f"{s['clips']} clips, {s['hours']:.2f} h, in {len(s['sources'])} data folders, drawn in training by "
+          "shares " + ", ".join(f"{k} {v:.0%}" for k, v in s["shares"].items()))
+    for key, part in s["sources"].items():
+        print(f"\n== {key}")
+        _print_summary(part)
+    return 0
+
+
+def _print_summary(s: dict) -> int:
+    """What ``ems data info`` prints of one data source's summary."""
     print(f"{s['clips']} clips, {s['hours']:.2f} h, in {s['data_dir']}")
     for folder, found in s["skeletons"].items():
         for k in found:
@@ -463,8 +476,12 @@ def cmd_vocab(args) -> int:
     from .text.vocab import FAR, vocabulary_lines
 
     texts = [check_text(t, f"text {k}") for k, t in enumerate(args.texts, 1)]
-    if not texts:
-        print("\n".join(vocabulary_lines()))
+    if not texts:  # the checkpoint's config.json says what it knows: no model to load
+        from .shipped import checkpoint_meta
+        from .text.vocab import trained_actions
+
+        meta = checkpoint_meta(Path(args.checkpoint) if args.checkpoint else default_checkpoint())
+        print("\n".join(vocabulary_lines(trained_actions(meta))))
         return 0
     model = _load_model(args.checkpoint)
     for text in texts:

@@ -23,6 +23,7 @@ and prior steps (the shipped ``ems-base``; ``--resume`` continues an interrupted
 """
 from __future__ import annotations
 
+import copy
 import dataclasses
 import json
 from dataclasses import dataclass, field
@@ -89,6 +90,9 @@ class EMSConfig:
     train_sequences: int = 4000  # train sequences built (seeded) to draw atomic actions from
     mirror_or_speed: float = 0.5  # probability that a synthetic sample is a mirror (if a side is named)
     align_gait: bool = True  # start locomotion atoms at a left heel strike (docs/data.md)
+    # several data folders: the share of drawn clips per source ("bandai-namco", "hdm05", or a capture
+    # folder's name); a source not named gets a share by its number of actions (ems.data.sources)
+    data_shares: dict = field(default_factory=dict)
     # -- motion cache (section 3.2)
     cache_threshold: float = 0.8  # Theta: cosine similarity to ground truth needed to enter the cache
     # -- optimisation (section 4.3)
@@ -167,6 +171,10 @@ class EMSConfig:
             raise EmsError(f"text_token_dropout must be in [0, 1), got {self.text_token_dropout}")
         if self.autoencoder_crop_seconds <= 0:
             raise EmsError(f"autoencoder_crop_seconds must be > 0, got {self.autoencoder_crop_seconds}")
+        if not isinstance(self.data_shares, dict) or not all(
+                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
+                for k, v in self.data_shares.items()):
+            raise EmsError(f"data_shares must map source names to numbers >= 0, got {self.data_shares!r}")
         negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
         if negative:
             raise EmsError(f"loss weights must be >= 0: {', '.join(negative)}")
@@ -182,6 +190,7 @@ PRESETS = {
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
                   decoder_oscillators=16, autoencoder_random_crop=True, connection_keeps_root=True,
+                  data_shares={"hdm05": 0.3},
                   loss=dict(root=5.0, match=0.01, rec_text=0.0, velocity=1.0, joints=1.0, energy=2.0, trajectory=1.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,
                  steps=7, autoencoder_steps=2, text_steps=1, warmup_steps=1, eval_every=3, checkpoint_every=3, train_sequences=40,
@@ -195,7 +204,7 @@ def preset(name: str, **overrides) -> EMSConfig:
     """A named configuration with some fields overridden."""
     if name not in PRESETS:
         raise EmsError(f"unknown config '{name}': choose one of {', '.join(PRESETS)}")
-    d = {**PRESETS[name], **overrides}
+    d = {**copy.deepcopy(PRESETS[name]), **overrides}  # a config never shares a preset's dicts
     loss = d.pop("loss", None)
     cfg = EMSConfig(**d)
     if loss:
@@ -208,8 +217,9 @@ def preset(name: str, **overrides) -> EMSConfig:
 def add_arguments(p) -> None:
     """The arguments of ``ems train`` (an ``argparse`` parser); :func:`config_from_args` reads them."""
     p.add_argument("--config", default="small", help="preset: paper, base, small or tiny (default small)")
-    p.add_argument("--data-dir", help="the Bandai-Namco folder, or a folder of any humanoid BVH with a labels file "
-                   "(default: $EMS_DATA_DIR)")
+    p.add_argument("--data-dir", action="append", help="the Bandai-Namco folder, an HDM05 folder, or a folder of any "
+                   "humanoid BVH or ASF/AMC with a labels file (default: $EMS_DATA_DIR); give it again to train on "
+                   "several, mixed by the config's data_shares")
     p.add_argument("--labels", help="labels file of a BVH folder (default: its labels.csv or labels.json)")
     p.add_argument("--joint-map", help="JSON map of SMPL joint -> file joint for a skeleton ems cannot read alone")
     p.add_argument("--cache-dir", help="where prepared clips are cached")
@@ -231,13 +241,22 @@ def config_from_args(args) -> EMSConfig:
         overrides["seed"] = args.seed
     defaults = EMSConfig().to_dict()
     loss = dict(preset(args.config).loss.__dict__)
+    shares = dict(preset(args.config).data_shares)
     for item in args.set:
         key, sep, value = item.partition("=")
         if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
             loss[key[5:]] = float(value)
             continue
-        if not sep or key not in defaults or key == "loss":
-            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT), got '{item}'")
+        if key.startswith("data_shares.") and sep and key[12:]:  # a source's share, e.g. data_shares.hdm05=0.3
+            try:
+                shares[key[12:]] = float(value)
+            except ValueError:
+                raise EmsError(f"--set {key}: '{value}' is not a number") from None
+            overrides["data_shares"] = shares
+            continue
+        if not sep or key not in defaults or key in ("loss", "data_shares"):
+            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT, data_shares.SOURCE), "
+                           f"got '{item}'")
         kind = type(defaults[key])
         try:
             overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)

@@ -280,6 +280,12 @@ class Motion:
         j[..., [0, 2]] += np.asarray(position, dtype=np.float64)
         return self._replace(joints=j)
 
+    def raised(self, height: float) -> "Motion":
+        """Moved up by ``height`` metres (down when negative): e.g. onto a floor found below it."""
+        if self.has_rotations:
+            return self._replace(rotations=self.rotations, root=self.root + np.array([0.0, height, 0.0]))
+        return self._replace(joints=self.joints + np.array([0.0, height, 0.0]))
+
     def __repr__(self) -> str:
         what = "rotations" if self.has_rotations else "joints"
         return (f"Motion({self.name + ', ' if self.name else ''}{self.num_frames} frames at {self.fps:g} fps, "

@@ -119,8 +119,8 @@ class ActionRecognizer(nn.Module):
 
 def train_recognizer(dataset, prepared, steps: int = 1500, seed: int = 0, progress: bool = True,
                      out=None) -> ActionRecognizer:
-    """Train on random 2-6 s crops of real train clips; returns the recogniser with its
-    accuracy on real test clips in ``.meta``."""
+    """Train on random 2-6 s crops of real train clips (of several sources: drawn by their shares,
+    :mod:`ems.data.sources`); returns the recogniser with its accuracy on real test clips in ``.meta``."""
     from tqdm import tqdm
 
     from .metrics import top_k_accuracy
@@ -134,12 +134,14 @@ def train_recognizer(dataset, prepared, steps: int = 1500, seed: int = 0, progre
     model = ActionRecognizer(dataset.contents, transform)
     clips = [transform.normalize(f) for f in raw.values()]
     y_all = model.label_index([dataset.clips[n].content for n in train_names])
+    weights = getattr(dataset, "sampling_weights", None)  # a mix of sources: each by its share
+    p = weights(train_names) if weights is not None else None
     opt = torch.optim.AdamW(model.parameters(), lr=2e-3, weight_decay=0.01)
     started = time.perf_counter()
     bar = tqdm(range(steps), desc="recogniser", disable=not progress or None, mininterval=1.0)
     for step in bar:
         xs, ys = [], []
-        for k in rng.integers(len(clips), size=64):
+        for k in (rng.integers(len(clips), size=64) if p is None else rng.choice(len(clips), size=64, p=p)):
             f = clips[k]
             L = int(min(len(f), rng.integers(int(2 * fps), int(6 * fps) + 1)))
             s = int(rng.integers(0, len(f) - L + 1))

@@ -58,7 +58,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     from tqdm import tqdm
 
     from .data.atoms import AtomicSamples
-    from .data.capture import open_motion_data
+    from .data.sources import data_dirs, open_motion_data
 
     world, rank = _ddp()
     out = Path(out)
@@ -78,7 +78,8 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     torch.manual_seed(cfg.seed)
     started = time.perf_counter()
 
-    dataset = open_motion_data(data_dir, cache_dir=cache_dir, labels=labels, joint_map=joint_map)
+    dataset = open_motion_data(data_dir, cache_dir=cache_dir, labels=labels, joint_map=joint_map,
+                               shares=cfg.data_shares)
     prepared = dataset.prepared(fps=cfg.fps, progress=progress and rank == 0)
     train_names = dataset.names(split="train")
     transform = prepared.fit_transform(train_names)
@@ -122,12 +123,13 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         if rank != 0:
             return
         wall = round(time.perf_counter() - started + (meta.get("wall_seconds", 0) if resume else 0), 1)
-        extra = {"training": {"step": at_step, "data_dir": str(dataset.root), "wall_seconds": wall}}
+        extra = {"training": {"step": at_step, "data_dir": data_dirs(dataset), "wall_seconds": wall,
+                              "actions": sorted({dataset.clips[n].content for n in train_names})}}
         model.save_pretrained(out / "checkpoint", extra=extra)
         save_training_state(out, optimizer, at_step, rng, {
-            "config": cfg.to_dict(), "data_dir": str(dataset.root), "wall_seconds": wall,
+            "config": cfg.to_dict(), "data_dir": data_dirs(dataset), "wall_seconds": wall,
             **({"labels": str(dataset.labels_file) if dataset.labels_file else None, "joint_map": dataset.joint_map}
-               if dataset.source != "bandai-namco" else {})})
+               if dataset.source == "humanoid" else {})})
 
     bar = tqdm(total=cfg.steps, initial=step, desc=f"train {cfg.name}", disable=not progress or rank or None,
                mininterval=1.0)

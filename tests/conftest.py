@@ -1,7 +1,7 @@
 """Shared fixtures. The real data lives beside the checkout at ../shared/data (as in CI), or
 wherever ``EMS_TEST_SHARED_DATA`` says: that variable is read here and nowhere else, and every
 test takes its data paths from this module (``BANDAI``, ``D1``, ``D2``, ``clip_path``,
-``cfg_labels``, ``HUMANML3D_FIXTURE``) or from the ``bandai_dir`` fixture."""
+``cfg_labels``, ``HUMANML3D_FIXTURE``, ``HDM05``) or from the ``bandai_dir`` / ``hdm05_dir`` fixtures."""
 from __future__ import annotations
 
 import os
@@ -15,6 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("EMS_TEST_SHARED_DATA", REPO.parent / "shared" / "data"))
 BANDAI = SHARED_DATA / "bandai-namco"
 HUMANML3D_FIXTURE = SHARED_DATA / "fixtures" / "humanml3d"
+HDM05 = SHARED_DATA / "hdm05-subset"
 D2 = BANDAI / "Bandai-Namco-Research-Motiondataset-2" / "data"
 D1 = BANDAI / "Bandai-Namco-Research-Motiondataset-1" / "data"
 
@@ -39,6 +40,20 @@ def bandai_dir() -> Path:
     if not BANDAI.is_dir():
         pytest.skip(f"the Bandai-Namco data is not at {BANDAI} (set EMS_TEST_SHARED_DATA to the shared/data folder)")
     return BANDAI
+
+
+@pytest.fixture(scope="session")
+def hdm05_dir() -> Path:
+    if not HDM05.is_dir():
+        pytest.skip(f"the HDM05 subset is not at {HDM05} (set EMS_TEST_SHARED_DATA to the shared/data folder)")
+    return HDM05
+
+
+@pytest.fixture(scope="session")
+def hdm05(hdm05_dir, cache_dir):
+    from ems.data.hdm05 import HDM05 as Source
+
+    return Source(hdm05_dir, cache_dir=cache_dir)
 
 
 @pytest.fixture(scope="session")

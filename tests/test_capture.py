@@ -12,7 +12,8 @@ import pytest
 
 from ems.cli import main
 from ems.data.bvh import read_bvh, write_bvh
-from ems.data.capture import CaptureFolder, open_motion_data, words_of_file_name
+from ems.data.capture import CaptureFolder, words_of_file_name
+from ems.data.sources import open_motion_data
 from ems.data.retarget import bandai_joints
 from ems.errors import EmsError
 
@@ -89,7 +90,7 @@ def test_segments_paraphrases_and_splits_come_from_a_json_labels_file(capture, t
 
 
 @pytest.mark.parametrize("content, message", [
-    ("file,text\nmissing.bvh,walks\n", "not a .bvh file under"),
+    ("file,text\nmissing.bvh,walks\n", "not a .bvh or .amc file under"),
     ("name,words\nx,y\n", "must name the columns"),
     ("file,text,start,end\nmixamo/walk_01.bvh,walks,3,1\n", "0 <= start < end"),
     ("file,text,start,end\nmixamo/walk_01.bvh,walks,a,1\n", "must be a number"),

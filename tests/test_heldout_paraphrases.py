@@ -6,7 +6,8 @@ firstly", "then", "finally,"); its synthetic twin mirrors it (``swap_sides``) or
 (``add_speed`` with a fast or slow word); whole sequences are ``full_description`` paragraphs of
 those heads. We enumerate a superset of that: every content x paraphrase x style phrase, bare
 and with each subject, under every head, mirrored, and with every speed word through
-add_speed's own code path.
+add_speed's own code path. CONTENTS holds both datasets' labels (Bandai-Namco's and HDM05's),
+so the enumeration covers both (HDM05 clips have no style; every style is a superset).
 """
 from __future__ import annotations
 
@@ -18,8 +19,9 @@ import pytest
 
 from ems.text import CONTENTS, STYLES, add_speed, all_descriptions, atomic_text, names_side, prompt_heads
 from ems.text.describe import FAST_WORDS, SLOW_WORDS, SUBJECTS, swap_sides
-from ems.text.heldout import (CONTROLS, HELDOUT, HELDOUT_ONLY_WORDS, PAIRED_CONTROLS, HeldOutText,
-                              heldout_texts, pairs)
+from ems.text.describe import DATASET_CONTENTS
+from ems.text.heldout import (ACTION_LABELS, CONTROLS, HELDOUT, HELDOUT_ONLY_WORDS, MIRRORED_ACTION_LABELS,
+                              PAIRED_CONTROLS, HeldOutText, action_label, heldout_texts, pairs)
 from ems.errors import EmsError
 
 JOIN_WORDS = ("then", "finally", "firstly")  # how full_description's parts begin
@@ -100,10 +102,51 @@ def test_most_heldout_texts_use_a_word_training_never_does():
     assert len(new) >= 0.75 * len(HELDOUT)
 
 
-def test_each_control_value_has_8_to_15_texts():
+def test_each_control_value_has_8_to_15_texts_and_each_action_3_to_5():
     counts = Counter((r.control, r.expected) for r in HELDOUT)
     assert {(c, v) for c, values in CONTROLS.items() for v in values} == set(counts)
-    assert all(8 <= n <= 15 for n in counts.values()), counts
+    assert all(8 <= n <= 15 for (c, _), n in counts.items() if c != "action"), counts
+    assert all(3 <= n <= 5 for (c, _), n in counts.items() if c == "action"), counts
+
+
+def test_the_enumeration_holds_the_hdm05_phrasings_and_their_mirrors(training):
+    lines, words = training
+    assert " the person jogs in a circle to the left \n" in lines
+    assert " the person reaches up high with the left hand and takes something \n" in lines
+    assert {"jogs", "jogging", "squats", "sneaks"} <= words
+
+
+def test_jogs_is_a_training_word_now_and_the_run_texts_say_trots(training):
+    _, words = training
+    assert "jogs" in words and not {"jogs", "jogging", "jog"} & set(HELDOUT_ONLY_WORDS)
+    runs = [normalise(r.text) for r in heldout_texts("locomotion", "run")]
+    assert not any({"jogs", "jogging", "jog"} & set(t.split()) for t in runs)
+    assert sum("trots" in t.split() or "trotting" in t.split() or "trot" in t.split() for t in runs) >= 5
+
+
+def test_the_action_control_asks_for_every_hdm05_label_and_two_mirrors():
+    assert ACTION_LABELS == DATASET_CONTENTS["hdm05"] and set(ACTION_LABELS) <= set(CONTENTS)
+    assert MIRRORED_ACTION_LABELS == ("reach-up-left-hand", "put-down-left-hand")
+    assert CONTROLS["action"] == (*ACTION_LABELS, *MIRRORED_ACTION_LABELS)
+    assert [action_label(v) for v in ("squat", "reach-up-left-hand", "put-down-left-hand", "kick-right-leg")] == [
+        ("squat", False), ("reach-up-right-hand", True), ("put-down-right-hand", True), ("kick-left-leg", True)]
+    for bad in ("sit-down", "reach-up-both-hands"):
+        with pytest.raises(EmsError):
+            action_label(bad)
+
+
+@pytest.mark.parametrize("label", ["reach-up-right-hand", "put-down-right-hand"])
+def test_mirrored_action_texts_mirror_the_right_hand_ones(label):
+    right, left = heldout_texts("action", label), heldout_texts("action", swap_sides(label))
+    assert [swap_sides(r.text) for r in right] == [r.text for r in left]
+    assert all(re.search(r"\bright\b", r.text) and not re.search(r"\bleft\b", r.text) for r in right)
+    assert all(re.search(r"\bleft\b", r.text) and not re.search(r"\bright\b", r.text) for r in left)
+
+
+def test_action_texts_name_a_side_exactly_when_their_label_does():
+    wrong = [(r.text, r.expected) for r in heldout_texts("action")
+             if names_side(r.text) != names_side(r.expected)]
+    assert wrong == []
 
 
 def test_texts_are_unique():

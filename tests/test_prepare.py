@@ -35,7 +35,7 @@ def count_preparations(monkeypatch):
     real = prepare_module._prepare_one
 
     def counting(args):
-        calls.append(args[1][0])  # (source, job, fps): the clip's file
+        calls.append(args[0]["path"])  # (job, fps): the clip's file
         return real(args)
 
     monkeypatch.setattr(prepare_module, "_prepare_one", counting)

@@ -5,7 +5,7 @@ dependency. The layers, bottom to top (docs/model.md has the map):
 
 0. foundations: errors, io, rotations, skeleton, limits, config, shipped
 1. representation and text: features, motion, text
-2. data and motion operations: data, augment, contact, metrics, tracks
+2. data and motion operations: data, augment, contact, metrics, action_measures, tracks
 3. the model's parts: model.layers, model.prior, losses, objective, motion_cache
 4. the methods (EMS and the baselines): methods
 5. the model and its files: model.ems, checkpoint, prior_training
@@ -24,7 +24,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ems"
 LAYERS = [
     ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
     ("features", "motion", "text"),
-    ("data", "augment", "contact", "metrics", "tracks"),
+    ("data", "augment", "contact", "metrics", "action_measures", "tracks"),
     ("model.layers", "model.prior", "losses", "objective", "motion_cache"),
     ("methods",),
     ("model.ems", "model", "checkpoint", "prior_training"),

@@ -2,7 +2,10 @@
 from __future__ import annotations
 
 import doctest
+import hashlib
 import importlib
+import json
+import re
 
 import numpy as np
 import pytest
@@ -11,7 +14,18 @@ from ems.errors import EmsError
 from ems.text import (CONTENTS, STYLES, Label, add_speed, all_descriptions, atomic_text, compose,
                       describe, full_description, names_side, prompt_heads, segment_labels,
                       simultaneous, swap_sides, vocabulary)
-from ems.text.describe import _SPEED_RE, FAST_WORDS, SLOW_WORDS
+from ems.text.describe import _SPEED_RE, DATASET_CONTENTS, FAST_WORDS, SLOW_WORDS
+
+BANDAI, HDM05 = DATASET_CONTENTS["bandai-namco"], DATASET_CONTENTS["hdm05"]
+#: the HDM05 classes (shared/data/hdm05-subset/README.md) and their content labels, as fixed
+HDM05_CLASSES = {
+    "squat1Reps": "squat", "hopBothLegs1hops": "jump", "depositFloorR": "put-down-right-hand",
+    "grabHighR": "reach-up-right-hand", "kickLFront1Reps": "kick-left-leg",
+    "elbowToKnee1RepsLelbowStart": "elbow-to-knee", "lieDownFloor": "lie-down",
+    "jogLeftCircle4StepsRstart": "jog-circle-left", "rotateArmsBothBackward1Reps": "circle-arms-backward",
+    "sneak2StepsLStart": "sneak", "throwBasketball": "throw-ball"}
+#: the sided HDM05 labels with no twin in CONTENTS: their other side comes from mirrored samples
+UNTWINNED = ("put-down-right-hand", "reach-up-right-hand", "kick-left-leg", "jog-circle-left")
 
 from .conftest import D1, D2, cfg_labels
 
@@ -158,7 +172,68 @@ def test_negative_min_duration_is_an_error():
 def test_every_bandai_content_label_has_descriptions(bandai_dir):
     labels = cfg_labels("content")
     assert all(len(all_descriptions(label)) >= 3 for label in labels)
-    assert unprefixed(labels) == set(CONTENTS)  # no content of the data without texts, none made up
+    # no content of the data without texts, none made up
+    assert unprefixed(labels) == set(BANDAI) == set(CONTENTS) - set(HDM05)
+
+
+def test_the_labels_come_from_two_datasets():
+    assert HDM05 == tuple(HDM05_CLASSES.values())
+    assert len(BANDAI) == 25 and len(HDM05) == 11 and not set(BANDAI) & set(HDM05)
+    assert list(CONTENTS) == [*BANDAI, *HDM05]  # Bandai-Namco's first, in their old order
+
+
+def test_the_bandai_namco_phrasings_are_the_shipped_models():
+    # the shipped model was trained on exactly these texts: adding labels must not touch them
+    bandai = json.dumps({label: CONTENTS[label] for label in BANDAI})
+    assert hashlib.sha256(bandai.encode()).hexdigest() == (
+        "0d115ba60338682db0559e89987066b56c40b728da0742f5008931094aff1b4d")
+
+
+def test_each_hdm05_label_has_eight_to_ten_paraphrases():
+    assert {label: len(CONTENTS[label]) for label in HDM05 if not 8 <= len(CONTENTS[label]) <= 10} == {}
+
+
+def test_hdm05_canonical_phrasings():
+    assert [describe(label, subject="") for label in HDM05] == [
+        "squats down and stands up again", "jumps in place",
+        "puts an object down on the floor with the right hand",
+        "reaches up high with the right hand and takes something", "kicks forward with the left leg",
+        "touches an elbow to the opposite knee", "lies down on the floor", "jogs in a circle to the left",
+        "circles both arms backward", "sneaks forward in a crouch", "throws a basketball with both hands"]
+
+
+def test_no_phrasing_belongs_to_two_labels_even_mirrored():
+    owner: dict[str, str] = {}
+    clashes = []
+    for label, texts in CONTENTS.items():
+        # a mirrored text belongs to the twin label, or (no twin) to the label itself
+        mirrored = swap_sides(label) if swap_sides(label) in CONTENTS else label
+        for text, who in [*((t, label) for t in texts), *((swap_sides(t), mirrored) for t in texts)]:
+            if owner.setdefault(text, who) != who:
+                clashes.append((text, owner[text], who))
+    assert clashes == []
+
+
+@pytest.mark.parametrize("label", UNTWINNED)
+def test_untwinned_sided_labels_name_their_side_in_every_text_and_mirror_to_the_other(label):
+    side = "left" if "left" in label else "right"
+    other = "right" if side == "left" else "left"
+    assert swap_sides(label) not in CONTENTS
+    for text in CONTENTS[label]:
+        assert re.search(rf"\b{side}\b", text) and not re.search(rf"\b{other}\b", text), text
+        mirror = swap_sides(text)
+        assert re.search(rf"\b{other}\b", mirror) and not re.search(rf"\b{side}\b", mirror), mirror
+        assert mirror.replace(other, side) == text and swap_sides(mirror) == text
+
+
+def test_unsided_hdm05_texts_name_no_side_not_even_the_elbow_to_knee_start():
+    assert [t for label in HDM05 if label not in UNTWINNED for t in CONTENTS[label] if names_side(t)] == []
+    assert all("opposite" in t or "elbow-to-knee" in t or "cross" in t for t in CONTENTS["elbow-to-knee"])
+
+
+def test_the_left_leg_kick_is_not_the_sideless_kick():
+    assert all("left" in t for t in CONTENTS["kick-left-leg"]) and not any(names_side(t) for t in CONTENTS["kick"])
+    assert not set(CONTENTS["kick"]) & set(CONTENTS["kick-left-leg"])
 
 
 def test_every_bandai_style_label_is_known(bandai_dir):
@@ -265,8 +340,9 @@ def test_mirrored_templates_are_the_twin_labels_templates(left, right):
 def test_vocabulary_lists_every_control(bandai_dir):
     v = vocabulary()
     assert (v["sides"], v["speeds"]) == (["left", "right", "both"], ["slowly", "quickly", "fast"])
-    # the demo offers exactly the data's labels, each one usable
-    assert sorted(v["contents"]) == sorted(unprefixed(cfg_labels("content")))
+    # exactly the labels of the two datasets, each one usable
+    assert v["contents"] == list(CONTENTS) == [*BANDAI, *HDM05]
+    assert sorted(BANDAI) == sorted(unprefixed(cfg_labels("content")))
     assert sorted(v["styles"]) == sorted(unprefixed(cfg_labels("style")))
     assert all(describe(c, s) for c in v["contents"] for s in v["styles"])
     assert all(compose("waves", side=side) != "waves" for side in v["sides"])

@@ -8,7 +8,8 @@ Training draws atomic actions from multi-action sequences of the train split
   ``[last P frames of i-1 | i | first P frames of i+1]`` with the neighbours' P frames;
 * a synthetic twin (section 3.3), drawn fresh each time: the mirror image with "left" <->
   "right" swapped when the text names a side (with probability ``mirror_or_speed``), else a
-  speed change by a ratio from [0.3, 3] with "quickly" / "fast" / "slowly" added;
+  speed change by a ratio from [0.3, 3] with "quickly" / "fast" / "slowly" added (a jump is
+  never re-timed: :data:`NO_SPEED_TWIN`);
 
 and a share ``full_fraction`` of each batch are whole sequences with their full description,
 so that the same model can also decode a paragraph at once ("Ours (full)").
@@ -32,6 +33,9 @@ from .batch import TrainingBatch, pad
 from .sequences import SequenceBuilder
 
 LOCOMOTION = ("walk", "run", "dash")
+#: actions whose synthetic twin is never re-timed: a jump slowed or sped up breaks gravity, so its
+#: twin is its mirror image (the text unchanged: it names no side)
+NO_SPEED_TWIN = ("jump",)
 
 
 @dataclass
@@ -92,10 +96,10 @@ class AtomicSamples:
     def _norm(self, f: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(self.transform.normalize(f), dtype=torch.float32)
 
-    def _synthetic(self, raw: np.ndarray, text: str, rng: np.random.Generator):
+    def _synthetic(self, raw: np.ndarray, text: str, rng: np.random.Generator, content: str = ""):
         """A synthetic twin (features, text) of an atom (paper 3.3)."""
         motion = Motion.from_features(raw, self.transform)
-        if names_side(text) and rng.random() < self.cfg.mirror_or_speed:
+        if content in NO_SPEED_TWIN or (names_side(text) and rng.random() < self.cfg.mirror_or_speed):
             return mirror(motion).features(self.transform), swap_sides(text)
         low = max(SPEED_RANGE[0], len(raw) / self.max_frames)  # a slowed atom must still fit
         ratio = random_speed_ratio(rng, low)
@@ -134,7 +138,7 @@ class AtomicSamples:
             prev_real.append(a0 > a)
             connection_lengths.append(b - start)
             if self.cfg.synthetic:
-                f, t = self._synthetic(raw, seq.prompts[i], rng)
+                f, t = self._synthetic(raw, seq.prompts[i], rng, seq.contents[i])
                 syn.append(self._norm(moving_start(f)))  # as the original: no stop at frame 0
                 syn_texts.append((prev, t, nxt))  # the twin keeps the neighbours' texts (section 3.4)
         full = self.full_batch(n_full, rng, seed)

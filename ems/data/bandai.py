@@ -89,6 +89,12 @@ class ClipIndex:
 
     clips: dict
     root: Path
+    #: the shortest clip that sequences use (ems.data.sequences.MIN_CLIP_SECONDS; HDM05 allows its 0.5 s jumps)
+    min_clip_seconds: float = 1.0
+
+    def min_seconds(self, name: str) -> float:
+        """The shortest a clip of this source may be to enter a sequence."""
+        return self.min_clip_seconds
 
     def __len__(self) -> int:
         return len(self.clips)
@@ -171,9 +177,10 @@ class BandaiNamco(ClipIndex):
     # -- loading ---------------------------------------------------------------------------
     source = "bandai-namco"
 
-    def prepare_job(self, name: str) -> tuple:
-        """What :mod:`ems.data.prepare` needs to prepare the clip: its file."""
-        return (str(self.clips[name].path),)
+    def prepare_job(self, name: str) -> dict:
+        """What :mod:`ems.data.prepare` needs to prepare the clip (:func:`ems.data.files.clip_motion`'s
+        arguments): its file."""
+        return {"path": str(self.clips[name].path)}
 
     def bvh(self, name: str) -> Bvh:
         return read_bvh(self.info(name).path)

@@ -1,9 +1,11 @@
-"""A user's own capture: a folder of BVH files of any humanoid skeleton, with a labels file.
+"""A user's own capture: a folder of BVH or ASF/AMC files of any humanoid skeleton, with a labels file.
 
     my-capture/
         labels.csv          file,text[,start,end][,split]
         walk_01.bvh
         session2/long_take.bvh
+        cmu/07.asf          an Acclaim skeleton, and the motions that move it
+        cmu/07_01.amc
 
 The labels file (``labels.csv`` or ``labels.json`` in the folder, or any file given with
 ``--labels``) gives each clip its text: one row per clip, or several rows per file with
@@ -14,6 +16,8 @@ a list of objects, or ``{"walk_01.bvh": "walks forward", "long_take.bvh": [{"sta
 ``ems data info | preview | export | prepare``; its texts are then its file names' words
 ("walk_fast_01.bvh" -> "walk fast"), which ``ems data info`` says.
 
+An AMC file moves the ASF of its folder whose name begins its own (or the folder's only ASF;
+:func:`ems.data.files.find_asf`), at the rate its name ends in (``_120``), else 120 fps.
 Each file's skeleton is read by what its joints are (:mod:`ems.data.humanoid`), or by a joint
 map (``joint_map.json`` in the folder or ``--joint-map``); its up axis, units and frame rate
 from the file. Splits come from the ``split`` column, else from a hash of each clip's name:
@@ -34,7 +38,7 @@ from pathlib import Path
 from ..errors import DataNotFound, EmsError
 from ..motion import Motion
 from .bandai import SPLITS, ClipIndex, ClipInfo, resolve_data_dir
-from .bvh import read_bvh, read_bvh_header
+from .files import capture_length, find_asf, is_capture_file, read_capture, stem
 
 LABEL_FILES = ("labels.csv", "labels.json")
 JOINT_MAP_FILE = "joint_map.json"
@@ -45,7 +49,7 @@ MIN_CLIPS_FOR_SPLITS = 8
 
 def _clip_path_name(path: Path, root: Path) -> str:
     rel = path.relative_to(root).as_posix()
-    return rel[:-len(".bvh.gz")] if rel.endswith(".bvh.gz") else rel[:-len(".bvh")]
+    return rel[:len(rel) - len(path.name)] + stem(path)
 
 
 def words_of_file_name(name: str) -> str:
@@ -137,7 +141,7 @@ class CaptureClip(ClipInfo):
 
 
 class CaptureFolder(ClipIndex):
-    """The clips of a folder of humanoid BVH files (the same interface as
+    """The clips of a folder of humanoid BVH or ASF/AMC files (the same interface as
     :class:`~ems.data.bandai.BandaiNamco`)."""
 
     source = "humanoid"
@@ -147,9 +151,9 @@ class CaptureFolder(ClipIndex):
 
         self.root = resolve_data_dir(data_dir)
         self.cache_dir = cache_dir
-        files = sorted({*self.root.rglob("*.bvh"), *self.root.rglob("*.bvh.gz")})
+        files = sorted(f for f in self.root.rglob("*") if is_capture_file(f) and f.is_file())
         if not files:
-            raise DataNotFound(f"No .bvh or .bvh.gz files under {self.root}.")
+            raise DataNotFound(f"No .bvh, .bvh.gz or .amc files under {self.root}.")
         self.files = {_clip_path_name(f, self.root): f for f in files}
         map_file = Path(joint_map) if joint_map else self.root / JOINT_MAP_FILE
         self.joint_map = read_joint_map(map_file) if (joint_map or map_file.is_file()) else None
@@ -174,9 +178,9 @@ class CaptureFolder(ClipIndex):
         by_file: dict[str, list[Label]] = {}
         for lab in labels:
             key = lab.file[:-len(".gz")] if lab.file.endswith(".gz") else lab.file
-            key = key[:-len(".bvh")] if key.endswith(".bvh") else key
+            key = key[:len(key) - len(Path(key).name)] + stem(key)
             if key not in self.files:
-                raise EmsError(f"{self.labels_file}: labels name {lab.file!r}, which is not a .bvh file under "
+                raise EmsError(f"{self.labels_file}: labels name {lab.file!r}, which is not a .bvh or .amc file under "
                                f"{self.root} (file names are relative to that folder)")
             by_file.setdefault(key, []).append(lab)
         self.unlabelled = [n for n in self.files if n not in by_file]
@@ -206,18 +210,21 @@ class CaptureFolder(ClipIndex):
         return texts[int(rng.integers(len(texts)))] if rng is not None and len(texts) > 1 else texts[0]
 
     # -- loading -------------------------------------------------------------------------------
-    def prepare_job(self, name: str) -> tuple:
+    def prepare_job(self, name: str) -> dict:
+        """The clip's :func:`ems.data.files.clip_motion` arguments (its file, span and joint map)."""
         c = self.clips[name]
-        return (str(c.path), c.start, c.end, self.joint_map)
+        job = {"path": str(c.path), "start": c.start, "end": c.end, "joint_map": self.joint_map}
+        return job | ({"skeleton": str(find_asf(c.path))} if c.path.suffix.lower() == ".amc" else {})
 
     def bvh(self, name: str):
-        return read_bvh(self.info(name).path)
+        """The clip's file as arrays (:func:`ems.data.files.read_capture`)."""
+        return read_capture(self.info(name).path)
 
     def motion(self, name: str, fps: float | None = None) -> Motion:
         """The clip on the SMPL-22 skeleton (its span of the file), at the file's rate or ``fps``."""
-        from .humanoid import clip_motion
+        from .files import clip_motion
 
-        m = clip_motion(*self.prepare_job(self.info(name).name), name=name)
+        m = clip_motion(**self.prepare_job(self.info(name).name), name=name)
         return m if fps is None else m.resample(fps)
 
     def prepared(self, fps=None, workers=None, progress=False):
@@ -236,7 +243,7 @@ class CaptureFolder(ClipIndex):
             folder = Path(name).parent.as_posix()
             folder = folder if folder != "." else "."
             try:
-                _, r = smpl_joints(read_bvh(path), self.joint_map, source=str(path))
+                _, r = smpl_joints(read_capture(path), self.joint_map, source=str(path))
             except EmsError as e:
                 problems.append(str(e))
                 continue
@@ -249,7 +256,7 @@ class CaptureFolder(ClipIndex):
         durations, unreadable = {}, []
         for name, c in self.clips.items():
             try:
-                frames, frame_time = read_bvh_header(c.path)
+                frames, frame_time = capture_length(c.path)
             except EmsError as e:
                 unreadable.append(str(e))
                 continue
@@ -277,16 +284,3 @@ class CaptureFolder(ClipIndex):
             "styles": by(lambda c: c.style), "style_seconds": seconds(lambda c: c.style),
             "unreadable": unreadable + skeletons["unreadable"], "license": LICENSE_NOTE,
         }
-
-
-def open_motion_data(data_dir=None, cache_dir=None, labels=None, joint_map=None):
-    """The motion data in a folder: the Bandai-Namco datasets (their own labels), else a capture
-    folder of any humanoid BVH (:class:`CaptureFolder`)."""
-    root = resolve_data_dir(data_dir)
-    if labels is None and joint_map is None and not any((root / f).is_file() for f in (*LABEL_FILES, JOINT_MAP_FILE)):
-        from .bandai import BandaiNamco
-
-        ds = BandaiNamco(root, cache_dir=cache_dir)
-        if len(ds) and all(c.dataset.startswith("dataset-") for c in ds.clips.values()):
-            return ds
-    return CaptureFolder(root, cache_dir=cache_dir, labels=labels, joint_map=joint_map)

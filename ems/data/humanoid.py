@@ -242,12 +242,23 @@ def _as_index(j):
     return j if isinstance(j, (int, np.integer)) else j[0]
 
 
-def up_rotation(pelvis: np.ndarray, head: np.ndarray) -> tuple[np.ndarray, str]:
-    """The axis-aligned rotation that makes the spine (pelvis -> head, averaged) point along +y,
-    and the file's up axis (``"y"``, ``"z"``, ``"-z"``, ...)."""
-    u = np.mean(head - pelvis, axis=0)
-    k = int(np.argmax(np.abs(u)))
-    sign = 1.0 if u[k] > 0 else -1.0
+def up_rotation(pelvis: np.ndarray, head: np.ndarray, first: int | None = None,
+                feet: np.ndarray | None = None) -> tuple[np.ndarray, str]:
+    """The axis-aligned rotation that makes the body point along +y, and the file's up axis
+    (``"y"``, ``"z"``, ``"-z"``, ...).
+
+    The up axis is the one the body (head minus ``feet``, else minus the pelvis) points along in
+    most of the ``first`` frames (all when None): capture starts standing, while later frames may
+    bend over or lie down for most of a clip (HDM05's lie-downs and put-downs; an average over the
+    clip took a bent-over spine for the up axis in a tenth of them)."""
+    base = pelvis if feet is None else feet
+    d = (head - base)[: first or None]
+    k = np.argmax(np.abs(d), axis=1)
+    signs = np.sign(d[np.arange(len(d)), k])
+    votes = np.zeros((3, 2))
+    np.add.at(votes, (k, (signs > 0).astype(int)), 1)
+    k, positive = np.unravel_index(int(np.argmax(votes)), votes.shape)
+    sign = 1.0 if positive else -1.0
     axis = ("-" if sign < 0 else "") + "xyz"[k]
     up = np.zeros(3)
     up[k] = sign
@@ -304,7 +315,9 @@ def smpl_joints(bvh: Bvh, user_map: dict | None = None, source: str = "this BVH"
     mapping = map_skeleton(bvh, user_map, source)
     rot, pos = bvh.global_transforms()
     joints = mapping.positions(pos, rot)
-    R, up = up_rotation(joints[:, 0], joints[:, JOINT_NAMES.index("head")])
+    feet = 0.5 * (joints[:, JOINT_NAMES.index("left_ankle")] + joints[:, JOINT_NAMES.index("right_ankle")])
+    R, up = up_rotation(joints[:, 0], joints[:, JOINT_NAMES.index("head")], first=max(1, int(round(bvh.fps))),
+                        feet=feet)
     scale, unit = units(joints)
     return (joints @ R.T) * scale, Reading(mapping.convention, up, unit, bvh.fps)
 
@@ -347,17 +360,3 @@ def bvh_to_motion(bvh: Bvh, name: str = "", joint_map: dict | None = None) -> Mo
 def _humanoid_motion(bvh: Bvh, name: str, joint_map: dict | None) -> Motion:
     joints, _ = smpl_joints(bvh, joint_map, source=name or "this BVH")
     return Motion(joints=joints, fps=bvh.fps, name=name)
-
-
-def clip_motion(path: str, start: float | None, end: float | None, joint_map: dict | None,
-                name: str = "") -> Motion:
-    """A clip of a humanoid BVH on SMPL-22: the whole file, or its ``[start, end)`` seconds."""
-    from .bvh import read_bvh
-
-    m = bvh_to_motion(read_bvh(path), name=name or Path(path).name, joint_map=joint_map)
-    if start is None:
-        return m
-    a, b = int(round(start * m.fps)), min(m.num_frames, int(round(end * m.fps)))
-    if b - a < 2:
-        raise EmsError(f"{name or path}: the span {start:g}-{end:g} s holds fewer than 2 frames of the file")
-    return m.crop(a, b)

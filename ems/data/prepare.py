@@ -1,6 +1,6 @@
 """Fast preparation of every clip into the model's representation, cached on disk.
 
-Preparing a clip = read its BVH, retarget it onto SMPL-22, resample it to the model's frame
+Preparing a clip = read its file (:func:`ems.data.files.clip_motion`), retarget it onto SMPL-22, resample it to the model's frame
 rate (slerp) and compute its features. The results for all clips live in one ``.npz`` in the
 cache folder (``EMS_CACHE_DIR``, else ``$XDG_CACHE_HOME/ems`` or ``~/.cache/ems``), keyed by
 
@@ -29,6 +29,7 @@ from ..features import FEATURE_SIZE, FeatureTransform, MODEL_FPS
 from ..io import atomic_write_bytes
 from ..io import resolve_cache_dir
 from ..motion import Motion
+from .files import clip_motion
 
 #: bump when retargeting, resampling or features change in a way the settings do not show
 PREPARE_VERSION = 2
@@ -72,25 +73,25 @@ class PreparedClips:
         training split): what a model trained on them normalises with."""
         return FeatureTransform(fps=self.fps).fit([self.clip_features(n) for n in names])
 
+    @classmethod
+    def concat(cls, parts: list["PreparedClips"]) -> "PreparedClips":
+        """The clips of several preparations (of several data sources, at one frame rate) as one."""
+        if len({p.fps for p in parts}) != 1:
+            raise EmsError("prepared clips of different frame rates cannot be joined")
+        lengths = np.concatenate([p.lengths for p in parts])
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+        return cls([n for p in parts for n in p.names], starts, lengths,
+                   np.concatenate([p.quaternions for p in parts]), np.concatenate([p.root for p in parts]),
+                   np.concatenate([p.features for p in parts]), parts[0].fps, parts[0].transform)
+
     def motion(self, name: str) -> Motion:
         r = self._rows(name)
         return Motion.from_quaternions(self.quaternions[r], self.root[r], fps=self.fps, name=name)
 
 
 def _prepare_one(args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    source, job, fps = args
-    if source == "bandai-namco":
-        from .bvh import read_bvh
-        from .retarget import retarget
-
-        bvh = read_bvh(job[0])
-        rotations, root, skeleton = retarget(bvh)
-        m = Motion(rotations, root, fps=bvh.fps, skeleton=skeleton)
-    else:  # any humanoid BVH, a whole file or a span of it (ems.data.capture)
-        from .humanoid import clip_motion
-
-        m = clip_motion(*job)
-    m = m.resample(fps)
+    job, fps = args
+    m = clip_motion(**job).resample(fps)
     f = m.features(FeatureTransform(fps=fps))
     return m.quaternions.astype(np.float32), m.root.astype(np.float32), f.astype(np.float32)
 
@@ -102,18 +103,24 @@ def _settings(fps: float, source: str = "bandai-namco") -> dict:
 
 
 def _clip_key(dataset, name: str) -> str:
-    """The cache key of a clip: its file's content, and for a span or a joint map, those too."""
-    job = dataset.prepare_job(name)
-    key = file_hash(Path(job[0]))
-    if len(job) > 1:
-        key += hashlib.blake2b(json.dumps(job[1:], sort_keys=True).encode(), digest_size=8).hexdigest()
+    """The cache key of a clip: its file's content (and its skeleton file's), and the other
+    settings of its job (a span, a joint map, a frame rate, the floor)."""
+    job = dict(dataset.prepare_job(name))
+    key = file_hash(Path(job.pop("path")))
+    if job.get("skeleton"):
+        key += file_hash(Path(job["skeleton"]))[:16]
+    job.pop("name", None)
+    rest = {k: v for k, v in job.items() if v not in (None, False)}
+    if rest:
+        key += hashlib.blake2b(json.dumps(rest, sort_keys=True, default=str).encode(), digest_size=8).hexdigest()
     return key
 
 
 def prepare(dataset, fps: float | None = None, workers: int | None = None,
             cache_dir: str | os.PathLike | None = None, progress: bool = False) -> PreparedClips:
-    """Prepare every clip of a :class:`~ems.data.bandai.BandaiNamco` or a
-    :class:`~ems.data.capture.CaptureFolder`, reusing the cache."""
+    """Prepare every clip of a data source (:class:`~ems.data.bandai.BandaiNamco`,
+    :class:`~ems.data.hdm05.HDM05`, :class:`~ems.data.capture.CaptureFolder`), reusing the cache.
+    A source's ``prepare_job(name)`` gives the keyword arguments of :func:`clip_motion`."""
     fps = float(fps or MODEL_FPS)
     source = getattr(dataset, "source", "bandai-namco")
     settings = _settings(fps, source)
@@ -137,7 +144,7 @@ def prepare(dataset, fps: float | None = None, workers: int | None = None,
             cached = {}  # unreadable cache: rebuild it
     todo = [i for i, h in enumerate(hashes) if h not in cached]
     if todo:
-        jobs = [(source, dataset.prepare_job(names[i]), fps) for i in todo]
+        jobs = [(dataset.prepare_job(names[i]), fps) for i in todo]
         workers = workers or os.cpu_count() or 1
         iterator = None
         if workers > 1 and len(jobs) > 8:

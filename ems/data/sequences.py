@@ -30,7 +30,7 @@ from ..features import PLANAR_VELOCITY, VELOCITIES, ramp
 from ..motion import Motion, Segment
 from .bandai import SPLITS
 
-MIN_CLIP_SECONDS, MAX_CLIP_SECONDS = 1.0, 10.0
+MIN_CLIP_SECONDS, MAX_CLIP_SECONDS = 1.0, 10.0  # a source may allow shorter clips (its min_seconds: HDM05 0.4 s)
 LONG_SECONDS = 20.0
 MAX_TRANSITION_ACCEL = 3.0  # m/s^2: how fast a cross-fade may change the body's speed
 
@@ -87,10 +87,15 @@ class SequenceBuilder:
         split = "test" if kind == "long" else None if kind == "all" else kind  # all: every clip of the data
         fps = prepared.fps
         lengths = dict(zip(prepared.names, prepared.lengths))
+        shortest = getattr(dataset, "min_seconds", lambda name: MIN_CLIP_SECONDS)
         self.pool = [n for n in dataset.names(split=split)
-                     if n in lengths and MIN_CLIP_SECONDS <= lengths[n] / fps <= MAX_CLIP_SECONDS]
+                     if n in lengths and shortest(n) <= lengths[n] / fps <= MAX_CLIP_SECONDS]
         if len(self.pool) < 2:
             raise EmsError(f"the {split} split has too few clips ({len(self.pool)}) to build sequences")
+        # a mix of sources draws each by its share (ems.data.sources); one source draws uniformly
+        weights = getattr(dataset, "sampling_weights", None)
+        self.weights = weights(self.pool) if weights is not None else None
+        self._pool_index = {n: i for i, n in enumerate(self.pool)}
 
     def spec(self, index: int) -> SequenceSpec:
         """The recipe of sequence ``index``: clips drawn without repeats, never the same content
@@ -107,7 +112,11 @@ class SequenceBuilder:
             last = self.dataset.clips[clips[-1]].content if clips else None
             fresh = [n for n in self.pool if n not in clips]
             varied = [n for n in fresh if self.dataset.clips[n].content != last] or fresh
-            clips.append(varied[int(rng.integers(len(varied)))])
+            if self.weights is None:
+                clips.append(varied[int(rng.integers(len(varied)))])
+            else:
+                w = self.weights[[self._pool_index[n] for n in varied]]
+                clips.append(varied[int(rng.choice(len(varied), p=w / w.sum()))])
         texts = [self.dataset.describe(c, rng) for c in clips]
         return SequenceSpec(f"{self.kind}:{index}", tuple(clips), tuple(texts))
 

@@ -37,8 +37,12 @@ SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both",
 SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
 STYLE_CHOICES = [("as typed", "")] + [(s, s) for s in STYLES if s != "normal"] + [("normal (no style)", "normal")]
 MODES = ("sampled", "deterministic (z = μ)")
-#: offered while typing an action (any other text may be typed too): two phrasings of every trained action
-SUGGESTIONS = [t for texts in CONTENTS.values() for t in texts[:2]]
+
+
+def suggestions(actions) -> list[str]:
+    """Offered while typing an action (any other text may be typed too): two phrasings of every
+    action the model was trained on."""
+    return [t for label in actions for t in CONTENTS[label][:2]]
 
 
 #: saved timelines kept (one per distinct timeline the page showed; the oldest go first)
@@ -297,6 +301,7 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
 def build(gr, model: DemoModel):
     rows0 = example_rows(DEFAULT_EXAMPLE)
     refresh = partial(on_refresh, model)
+    offered = suggestions(model.actions)
     gr.set_static_paths([results_root()])  # results are served from where they are written, not copied
     with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
         n_rows = gr.State(len(rows0))
@@ -315,7 +320,7 @@ def build(gr, model: DemoModel):
         for i in range(MAX_ROWS):
             v = vals0[i * len(FIELDS):(i + 1) * len(FIELDS)]
             with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
-                text = gr.Dropdown(SUGGESTIONS, value=v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200,
+                text = gr.Dropdown(offered, value=v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200,
                                    allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
                 secs = gr.Textbox(str(v[1]), label="seconds", scale=1, min_width=70, max_lines=1,
                                   elem_id=f"row-{i}-seconds")
@@ -346,7 +351,7 @@ def build(gr, model: DemoModel):
             v = tracks0[i * len(TRACK_FIELDS):(i + 1) * len(TRACK_FIELDS)]
             with gr.Row(equal_height=True, elem_id=f"while-{i}"):
                 track_values += [
-                    gr.Dropdown(SUGGESTIONS, value=v[0], label=f"while {i + 1}: action", scale=4, min_width=200,
+                    gr.Dropdown(offered, value=v[0], label=f"while {i + 1}: action", scale=4, min_width=200,
                                 allow_custom_value=True, filterable=True, elem_id=f"while-{i}-text"),
                     gr.Textbox(v[1], label="start (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-start"),
                     gr.Textbox(v[2], label="end (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-end"),

@@ -32,14 +32,17 @@ class DemoModel:
         self.smpl: Path | None = None  # the SMPL model file the 3D results wear (None: the default body)
         self.loaded, self.ready = threading.Event(), threading.Event()
         if model is not None:
-            self.checkpoint, self.name = None, model.cfg.name
+            self.checkpoint, self.name, self.actions = None, model.cfg.name, model.actions
             self.loaded.set()
             self.ready.set()
         else:
             from ..shipped import checkpoint_meta, default_checkpoint
+            from ..text.vocab import trained_actions
 
             self.checkpoint = Path(checkpoint) if checkpoint else default_checkpoint()
-            self.name = checkpoint_meta(self.checkpoint)["config"].get("name", self.checkpoint.name)
+            meta = checkpoint_meta(self.checkpoint)
+            self.name = meta["config"].get("name", self.checkpoint.name)
+            self.actions = trained_actions(meta)  # what the page suggests, before the model is loaded
 
     def start(self, warm: bool = True) -> threading.Thread:
         """Load (if needed) and warm up in a background thread."""

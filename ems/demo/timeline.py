@@ -22,6 +22,11 @@ EXAMPLES = {  # in the training vocabulary (ems.text.describe.CONTENTS)
     "Walk, wave, turn, walk back (like the paper's figure 1)": [
         ("a person walks forward", 3, "", "", ""), ("waves", 3, "left", "", ""),
         ("walks and turns left", 2, "", "", ""), ("walks forward", 4, "", "quickly", "")],
+    "Walk, put the box down, squat, jump, lie down (both datasets)": [
+        ("a person walks forward", 3, "", "", ""), ("puts the box on the floor", 3, "", "", ""),
+        ("squats", 2, "", "", ""), ("jumps", 1.5, "", "", ""), ("lies down", 5, "", "", "")],
+    "Run, throw a ball, wave (both datasets)": [
+        ("runs", 3, "", "", ""), ("throws a ball", 3, "", "", ""), ("waves", 3, "right", "", "")],
     "Left hand, then right hand": [
         ("raises the left hand", 2.5, "", "", ""), ("waves with the right hand", 3, "", "", ""),
         ("raises both hands", 2.5, "", "", "")],

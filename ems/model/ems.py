@@ -161,14 +161,22 @@ class EMS(nn.Module):
         x = np.stack([f.mean(0).numpy() for f in feats]).astype(np.float64)
         return x / np.linalg.norm(x, axis=1, keepdims=True)
 
+    @property
+    def actions(self) -> tuple[str, ...]:
+        """The content labels this model was trained on: as its checkpoint records them, else (a
+        checkpoint from before they were recorded, or a new model) the Bandai-Namco labels."""
+        from ..text.vocab import trained_actions
+
+        return trained_actions(self.meta)
+
     def nearest(self, text: str, k: int = 3):
         """The ``k`` trained actions closest to an atomic ``text``: :class:`ems.text.vocab.Match`
         (label, a training phrasing, cosine similarity), best first. Below ``ems.text.vocab.FAR``
         the text is far from everything the model was trained on."""
-        from ..text.vocab import known_phrasings, rank
+        from ..text.vocab import model_phrasings, rank
 
         if getattr(self, "_known", None) is None:
-            phrasings = known_phrasings()
+            phrasings = model_phrasings(self.actions)
             self._known = (phrasings, self.sentence_embeddings([t for _, t in phrasings]))
         phrasings, known = self._known
         return rank(self.sentence_embeddings([text])[0], known, phrasings, k)

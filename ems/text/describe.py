@@ -1,9 +1,14 @@
-"""Natural-language descriptions of Bandai-Namco clips, and the text side of paper section 3.3.
+"""Natural-language descriptions of motion clips, and the text side of paper section 3.3.
 
 The paper (section 3.1) replaces bare action labels ("kick", "walk") by natural descriptions,
-so that the text encoder sees language, not tags. Bandai-Namco clips only carry a content
-label and a style label (``cfg/content_label.txt`` / ``style_label.txt``, each prefixed
-``dataset-N_``); :func:`describe` turns such a pair into a varied English sentence:
+so that the text encoder sees language, not tags. The content labels come from two datasets:
+the 25 of Bandai-Namco (clips carry a content label and a style label,
+``cfg/content_label.txt`` / ``style_label.txt``, each prefixed ``dataset-N_``) and 11 of
+HDM05 (one motion class per clip, whose content label ``ems.data.hdm05`` gives; its clips have
+no style, i.e. style "normal"). :data:`DATASET_CONTENTS` says which labels come from which
+dataset, so that a model's vocabulary can be limited to the labels it was trained on
+(:mod:`ems.text.vocab`). :func:`describe` turns a content and style pair into a varied English
+sentence:
 
 >>> describe("dataset-2_wave-left-hand", "active")
 'a person waves with the left hand energetically'
@@ -19,14 +24,24 @@ Choices, checked against the motion data (forward kinematics of the clips):
 - dataset-1 ``walk-back`` walks backwards (facing forward); ``walk-left`` / ``walk-right`` walk
   diagonally forward to the body's left / right without turning. dataset-2 ``walk-turn-left``
   turns about +90 degrees (counter-clockwise seen from above). ``left`` is the anatomical side.
+- HDM05 ``kickLFront1Reps`` (label ``kick-left-leg``) kicks forward with the left leg; it is
+  not Bandai's ``kick``, which names no side. ``jogLeftCircle4StepsRstart``
+  (``jog-circle-left``) jogs along a circle to the body's left (its mirror circles to the right).
+  ``elbowToKnee1RepsLelbowStart`` starts with the left elbow, but its label ``elbow-to-knee``
+  and its texts name no side (the exercise uses both, and a mirrored clip starts with the right).
 - A label that names no body side gets descriptions that name none either (dataset-1 ``bye``,
   ``byebye``, ``respond``, ``kick`` ... are performed with particular hands or feet, but the
-  label does not say which, and a mirrored clip would contradict a guessed side).
+  label does not say which, and a mirrored clip would contradict a guessed side). A label that
+  names a side ("right hand", "left leg", "circle to the left") names it in every text, written
+  so that ``swap_sides`` gives the mirrored clip's text (a mirrored right-hand reach is a
+  left-hand reach); such a label with no twin in :data:`CONTENTS` (``reach-up-right-hand``,
+  ``put-down-right-hand``, ``kick-left-leg``, ``jog-circle-left``) learns its other side only
+  from the mirrored samples.
 - No template and no style phrase contains a speed adverb: speed is said only by
   :func:`add_speed` / :func:`compose`, so that "slowly" always means what the clip does.
 - Templates of a left label and of its right twin are exact mirrors (``swap_sides``), so a
   mirrored sample's text is one the real data also uses.
-- Each label has 7-9 paraphrases (tenses, word orders, synonyms), and add_speed several fast and
+- Each label has 7-10 paraphrases (tenses, word orders, synonyms; HDM05's 8-10), and add_speed several fast and
   slow words (``FAST_WORDS`` / ``SLOW_WORDS``), so that the text side learns phrasings rather
   than strings. None of them uses a word of the held-out paraphrase set
   (:mod:`ems.text.heldout`), which measures whether the controls hold for words people type
@@ -43,13 +58,15 @@ import numpy as np
 from ..errors import EmsError
 
 __all__ = [
-    "CONTENTS", "STYLES", "SPEEDS", "SIDES", "describe", "all_descriptions", "vocabulary",
-    "swap_sides", "names_side", "add_speed", "compose", "bare_label",
+    "CONTENTS", "DATASET_CONTENTS", "STYLES", "SPEEDS", "SIDES", "describe", "all_descriptions",
+    "vocabulary", "swap_sides", "names_side", "add_speed", "compose", "bare_label",
 ]
 
 # Verb phrases in the third person singular, without a subject. The first is the canonical one.
-# Words of the held-out paraphrase set (ems.text.heldout.HELDOUT_ONLY_WORDS: "strolls", "jogs",
+# The labels of both datasets: Bandai-Namco's 25 (dataset-1, dataset-2), then HDM05's 11.
+# Words of the held-out paraphrase set (ems.text.heldout.HELDOUT_ONLY_WORDS: "strolls", "trots",
 # "palm", "his", "briskly", ...) must never appear here; tests/test_heldout_paraphrases.py checks.
+# The Bandai-Namco entries are unchanged since the shipped model was trained on them.
 CONTENTS: dict[str, tuple[str, ...]] = {
     # --- dataset-1 ---
     "walk": ("walks forward", "walks", "walks straight ahead", "walks ahead", "walks along",
@@ -139,6 +156,78 @@ CONTENTS: dict[str, tuple[str, ...]] = {
                             "lifts the right hand up", "puts the right hand up",
                             "raises the right arm", "lifts the right hand",
                             "is raising the right hand", "holds the right hand up"),
+    # --- HDM05 ---
+    "squat": ("squats down and stands up again", "does a squat", "does a deep squat",
+              "squats and rises again", "bends the knees deeply and stands up again",
+              "is doing a squat", "lowers into a squat and comes back up", "squats once",
+              "sinks down into a squat and stands again"),
+    "jump": ("jumps in place", "jumps", "jumps up off both feet", "does a jump in place",
+             "jumps once on the spot", "leaps straight up and lands again",
+             "springs up off both feet", "is jumping in place", "makes a small jump in place"),
+    "put-down-right-hand": ("puts an object down on the floor with the right hand",
+                            "bends down and puts something on the floor with the right hand",
+                            "places an object on the floor with the right hand",
+                            "sets something down on the floor with the right hand",
+                            "bends over and sets an object on the ground with the right hand",
+                            "with the right hand, puts something down on the floor",
+                            "is putting an object on the floor with the right hand",
+                            "uses the right hand to put an object down on the floor",
+                            "deposits an object on the floor with the right hand"),
+    "reach-up-right-hand": ("reaches up high with the right hand and takes something",
+                            "reaches up with the right hand", "reaches up high with the right hand",
+                            "grabs something from up high with the right hand",
+                            "stretches the right arm up and takes something",
+                            "reaches overhead with the right hand to take an object",
+                            "takes something from a high shelf with the right hand",
+                            "is reaching up with the right hand",
+                            "reaches for something high up with the right hand",
+                            "grabs an object overhead with the right hand"),
+    "kick-left-leg": ("kicks forward with the left leg", "kicks with the left leg",
+                      "kicks the left leg forward", "does a front kick with the left leg",
+                      "kicks once with the left foot", "is kicking forward with the left leg",
+                      "delivers a forward kick with the left leg",
+                      "swings the left leg forward in a kick", "kicks out in front with the left foot"),
+    "elbow-to-knee": ("touches an elbow to the opposite knee",
+                      "brings an elbow down to the opposite knee", "does an elbow-to-knee exercise",
+                      "touches each elbow to the opposite knee in turn",
+                      "lifts a knee to meet the opposite elbow",
+                      "is touching an elbow to the opposite knee", "does a standing cross crunch",
+                      "twists to touch an elbow to the opposite knee",
+                      "raises a knee and touches it with the opposite elbow"),
+    "lie-down": ("lies down on the floor", "lies down", "gets down and lies on the floor",
+                 "lies down flat on the floor", "lowers the body to lie on the floor",
+                 "goes from standing to lying on the floor", "is lying down on the floor",
+                 "lies down on the ground", "gets down onto the floor and lies flat",
+                 "ends up lying on the floor"),
+    "jog-circle-left": ("jogs in a circle to the left", "jogs around a circle to the left",
+                        "jogs along a curve to the left", "jogs in a circle, turning left",
+                        "runs in a small circle to the left", "is jogging in a circle to the left",
+                        "takes a few jogging steps around to the left",
+                        "jogs in a curve toward the left", "circles to the left at a jog",
+                        "goes around in a circle to the left, jogging"),
+    "circle-arms-backward": ("circles both arms backward", "rotates both arms backward",
+                             "swings both arms around backward",
+                             "makes a backward circle with both arms", "circles the arms backward once",
+                             "rolls both arms backward in a circle", "is circling both arms backward",
+                             "does a backward arm circle with both arms",
+                             "turns both arms in a circle backward"),
+    "sneak": ("sneaks forward in a crouch", "sneaks", "sneaks forward", "takes two sneaking steps",
+              "creeps forward in a crouch", "is sneaking forward", "creeps along stealthily",
+              "steals forward with crouched steps", "moves forward quietly in a crouch",
+              "sneaks ahead, bent low"),
+    "throw-ball": ("throws a basketball with both hands", "throws a ball with both hands",
+                   "throws a basketball", "throws the ball two-handed", "is throwing a basketball",
+                   "throws a basketball using both hands", "makes a two-handed throw of a basketball",
+                   "launches a ball with both hands", "gives a ball a two-handed throw"),
+}
+
+# Which content labels each dataset has (a model trained on some of them knows only those).
+# HDM05's motion classes map to these in ems.data.hdm05.CLASSES (squat1Reps -> squat, ...).
+_HDM05 = ("squat", "jump", "put-down-right-hand", "reach-up-right-hand", "kick-left-leg", "elbow-to-knee",
+          "lie-down", "jog-circle-left", "circle-arms-backward", "sneak", "throw-ball")
+DATASET_CONTENTS: dict[str, tuple[str, ...]] = {
+    "bandai-namco": tuple(label for label in CONTENTS if label not in _HDM05),
+    "hdm05": _HDM05,
 }
 
 # Adverbial phrases appended after the verb phrase. "normal" adds nothing.

@@ -19,23 +19,42 @@ Records are :class:`HeldOutText` ``(text, control, expected)``:
 - ``backwards``: backs up, retreats, moves in reverse. It must end behind its start, measured
   along its initial facing.
 - ``turn`` left / right: turns while strolling or pacing; heading change > 0 for left.
-- ``locomotion`` run / walk: jogs, sprints against strolls, paces; the i-th run and i-th walk
+- ``locomotion`` run / walk: trots, sprints against strolls, paces; the i-th run and i-th walk
   texts share their wording otherwise (:func:`pairs`). The run must be faster.
+- ``action``: one of the HDM05 actions (squat, jump, put-down, reach-up, kick with the left leg,
+  elbow-to-knee, lie-down, jog in a circle, arm circles, sneak, basketball throw) said in other
+  words ("she crouches down low and rises", "someone hurls a basketball"); ``expected`` is the
+  content label (:data:`ems.text.describe.CONTENTS`) whose motion it asks for. A sided label's
+  mirror is named by the label with its side swapped (``swap_sides``): ``reach-up-left-hand``
+  is the mirror of ``reach-up-right-hand``, ``put-down-left-hand`` of ``put-down-right-hand``;
+  no such label is in CONTENTS, training learns it from the mirrored samples, and
+  :func:`action_label` turns an expected value into (content label, mirrored). The left-hand
+  texts are the mirror images of the right-hand ones. 3-5 texts per value (the other controls
+  have 8-15). They ask which action a text names, not how a motion measures: the text side
+  (``EMS.nearest`` of a model trained on HDM05 names the expected label, whose phrasing names
+  the expected side) or a motion recogniser can judge them; the motion measures of
+  ``benchmarks/paraphrase_controls.py`` judge the other controls.
 
 How the words are split between training and this set:
 
 - Nothing training already said was taken away (the canonical paraphrases, which docs and
-  code use, and the phrasings of earlier checkpoints stay), and no word below was added to it.
+  code use, and the phrasings of earlier checkpoints stay), and no word below was added to it
+  (one word left this set for training instead, "jogs": see below).
   Training already used some of the words the project's issue lists: "sprints" (dash),
   "steps backward", "walks backwards", "walks in reverse" (walk-back), "raises the left arm",
   "dashes". Here such words only appear in texts training never produces: other verbs, word
   orders or determiners around them ("the woman steps backwards", "someone moves in reverse").
 - The set leans on words training never uses at all, :data:`HELDOUT_ONLY_WORDS`: the verbs
-  strolls, paces, jogs, ambles, backs up, retreats, backpedals, pivots; the body word palm;
-  the determiners his, her, their (training always says "the"); the speed words briskly,
+  strolls, paces, trots, ambles, backs up, retreats, backpedals, pivots, and for the actions
+  crouches, hops, lays, windmills, slinks, prowls, hurls, tosses, boots, stoops, fetch; the
+  body word palm; the determiners his, her, their (training always says "the"); the speed words briskly,
   hurriedly, leisurely, unhurriedly and "pace" ("at a slow pace"), while training's speed words
   are quickly, fast, rapidly, swiftly, speedily / slowly, "at a slow / low / reduced speed";
   and clockwise / counterclockwise for turns.
+- "jogs" was a held-out run word until HDM05's ``jog-circle-left`` ("jogs in a circle to the
+  left") made it a training word: people type "jogs" for that action, so training says it, and
+  the run texts now say "trots" (a word training never uses) where they said "jogs". A text
+  here that says "jogs" (an action text) is one training never produces, word by word.
 - Subjects vary ("he", "she", "a man", "the woman", "someone"), but the model never reads
   them: :func:`ems.text.prompts.atomic_text` strips a leading subject before the prompt head.
   So every text's verb phrase is new, not only its subject.
@@ -52,10 +71,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import EmsError
-from .describe import swap_sides
+from .describe import CONTENTS, DATASET_CONTENTS, swap_sides
 
 __all__ = ["HeldOutText", "CONTROLS", "PAIRED_CONTROLS", "HELDOUT_ONLY_WORDS", "HELDOUT",
-           "heldout_texts", "pairs"]
+           "ACTION_LABELS", "MIRRORED_ACTION_LABELS", "action_label", "heldout_texts", "pairs"]
+
+# The content labels the action control asks for (HDM05's), and the mirrors of its sided ones
+# that the held-out set also asks for (a mirrored label is the label with its side swapped).
+ACTION_LABELS: tuple[str, ...] = DATASET_CONTENTS["hdm05"]
+MIRRORED_ACTION_LABELS: tuple[str, ...] = tuple(
+    swap_sides(label) for label in ("reach-up-right-hand", "put-down-right-hand"))
 
 # The controls and the values each can expect.
 CONTROLS: dict[str, tuple[str, ...]] = {
@@ -64,6 +89,7 @@ CONTROLS: dict[str, tuple[str, ...]] = {
     "backwards": ("backwards",),
     "turn": ("left", "right"),
     "locomotion": ("run", "walk"),
+    "action": (*ACTION_LABELS, *MIRRORED_ACTION_LABELS),
 }
 # Controls judged by comparing the i-th text of the first value with the i-th of the second.
 PAIRED_CONTROLS: dict[str, tuple[str, str]] = {"speed": ("fast", "slow"), "locomotion": ("run", "walk")}
@@ -71,8 +97,10 @@ PAIRED_CONTROLS: dict[str, tuple[str, str]] = {"speed": ("fast", "slow"), "locom
 # Words that no text training can produce contains (tests/test_heldout_paraphrases.py).
 HELDOUT_ONLY_WORDS: tuple[str, ...] = (
     # verbs
-    "strolls", "strolling", "stroll", "paces", "pacing", "jogs", "jogging", "jog", "ambles",
+    "strolls", "strolling", "stroll", "paces", "pacing", "trots", "trotting", "trot", "ambles",
     "backs", "retreats", "backpedals", "pivots",
+    "crouches", "hops", "lays", "windmills", "slinks", "prowls", "hurls", "tosses", "boots",
+    "stoops", "fetch",
     # body words and determiners
     "palm", "his", "her", "their",
     # speed
@@ -150,17 +178,47 @@ _LEFT_TURNS = (
     "he rounds a corner to his left",
 )
 _RUN_WALK = (  # (run, walk): the same wording with a running and a walking verb
-    ("a man jogs forward", "a man strolls forward"),
-    ("she is jogging ahead", "she is strolling ahead"),
+    ("a man trots forward", "a man strolls forward"),
+    ("she is trotting ahead", "she is strolling ahead"),
     ("someone sprints across the room", "someone paces across the room"),
-    ("the woman jogs along", "the woman strolls along"),
-    ("he goes for a jog", "he goes for a stroll"),
+    ("the woman trots along", "the woman strolls along"),
+    ("he sets off at a trot", "he sets off at a stroll"),
     ("a person sprints straight on", "a person paces straight on"),
-    ("jogging, he moves forward", "strolling, he moves forward"),
-    ("the man jogs down the street", "the man strolls down the street"),
+    ("trotting, he moves forward", "strolling, he moves forward"),
+    ("the man trots down the street", "the man strolls down the street"),
     ("she dashes across the floor", "she ambles across the floor"),
-    ("someone jogs ahead of us", "someone strolls ahead of us"),
+    ("someone trots ahead of us", "someone strolls ahead of us"),
 )
+_ACTIONS: dict[str, tuple[str, ...]] = {  # HDM05's actions in words training never uses
+    "squat": ("she crouches down low and rises", "a man sinks onto his heels and gets back up",
+              "someone performs a full knee bend", "he dips down into a crouch and rises"),
+    "jump": ("he hops up off both feet", "a woman bounces up once on both feet",
+             "someone leaps into the air and lands where they started", "the man hops straight up"),
+    "put-down-right-hand": ("she lowers a box to the ground with her right hand",
+                            "a man stoops and leaves a parcel on the floor using his right hand",
+                            "someone crouches to drop off a bag on the ground with the right hand"),
+    "reach-up-right-hand": ("he fetches a can from the top shelf with his right hand",
+                            "she stretches her right arm overhead to fetch a cup",
+                            "someone retrieves a book from a high cupboard, right arm extended"),
+    "kick-left-leg": ("he boots a ball ahead with his left foot", "she punts with her left leg",
+                      "a man snaps his left leg out in front of him"),
+    "elbow-to-knee": ("someone brings their elbow across to meet the other knee",
+                      "she lifts her knee up to the opposite elbow",
+                      "he taps his elbow against the knee on the other side"),
+    "lie-down": ("a man lays himself down on the ground",
+                 "she reclines on the floor until flat on her back",
+                 "someone gets down and stretches out flat on the ground",
+                 "he settles onto the ground and lies on his back"),
+    "jog-circle-left": ("he trots around in a loop to his left", "a person jogs round in a ring to the left",
+                        "someone runs a small lap, curving leftward"),
+    "circle-arms-backward": ("she windmills both arms backwards",
+                             "a man swings his arms round and round to the rear",
+                             "someone whirls both arms in reverse circles"),
+    "sneak": ("someone slinks forward hunched over", "a man prowls ahead on tiptoe",
+              "he stalks forward quietly, bent double"),
+    "throw-ball": ("someone hurls a basketball", "she tosses the ball with both her hands",
+                   "a man heaves a basketball two-handed", "he lobs a basketball from his chest"),
+}
 
 
 def _build() -> tuple[HeldOutText, ...]:
@@ -173,6 +231,9 @@ def _build() -> tuple[HeldOutText, ...]:
     rows += [HeldOutText(swap_sides(t), "turn", "right") for t in _LEFT_TURNS]
     rows += [HeldOutText(run, "locomotion", "run") for run, _ in _RUN_WALK]
     rows += [HeldOutText(walk, "locomotion", "walk") for _, walk in _RUN_WALK]
+    rows += [HeldOutText(t, "action", label) for label, texts in _ACTIONS.items() for t in texts]
+    rows += [HeldOutText(swap_sides(t), "action", swap_sides(label))
+             for label, texts in _ACTIONS.items() if swap_sides(label) in MIRRORED_ACTION_LABELS for t in texts]
     return tuple(rows)
 
 
@@ -187,6 +248,17 @@ def heldout_texts(control: str | None = None, expected: str | None = None) -> li
         raise EmsError(f"expected value {expected!r} needs a control that has it: {CONTROLS}.")
     return [r for r in HELDOUT if (control is None or r.control == control)
             and (expected is None or r.expected == expected)]
+
+
+def action_label(expected: str) -> tuple[str, bool]:
+    """An ``action`` control's expected value as (content label, mirrored):
+    ``"squat"`` -> ``("squat", False)``, ``"reach-up-left-hand"`` -> ``("reach-up-right-hand", True)``."""
+    if expected in CONTENTS:
+        return expected, False
+    if swap_sides(expected) != expected and swap_sides(expected) in CONTENTS:
+        return swap_sides(expected), True
+    raise EmsError(f"{expected!r} is neither a content label nor the mirror of one (a sided label with its "
+                   "side swapped, e.g. 'reach-up-left-hand').")
 
 
 def pairs(control: str) -> list[tuple[HeldOutText, HeldOutText]]:

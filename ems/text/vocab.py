@@ -1,10 +1,19 @@
-"""What the shipped models know, and how close a typed text is to it.
+"""What a model knows, and how close a typed text is to it.
 
-The training texts are the phrasings of 25 content labels (:data:`ems.text.describe.CONTENTS`)
-with optional style words. A text far from all of them ("jumps", "sits down on a chair") is not
-performed: the model still makes *a* motion, usually a standing pose or a raised arm. So every
-entry point can say, for any atomic text, which trained actions it is closest to and how close,
-and warn when it is far from all of them.
+The training texts are the phrasings of the content labels (:data:`ems.text.describe.CONTENTS`:
+36 labels from two datasets, Bandai-Namco's 25 and HDM05's 11,
+:data:`ems.text.describe.DATASET_CONTENTS`) with optional style words, and their mirror images.
+A model knows the labels it was trained on: the shipped ``ems-small`` only Bandai-Namco's 25,
+so :func:`known_phrasings` and :func:`vocabulary_lines` take the labels to list (``labels``;
+None is every label in CONTENTS). A text far from all of them ("sits down on a chair",
+"rides a bicycle") is not performed: the model still makes *a* motion, usually a standing pose
+or a raised arm. So every entry point can say, for any atomic text, which trained actions it is
+closest to and how close, and warn when it is far from all of them.
+
+A sided label with no twin in CONTENTS (``reach-up-right-hand``, ``put-down-right-hand``,
+``kick-left-leg``, ``jog-circle-left``) is also known by its mirrored phrasings ("reaches up high
+with the left hand" for ``reach-up-right-hand``): training's mirrored samples (``swap_sides``)
+teach them under that label.
 
 Closeness is measured in a text space of the model (``ems.model.ems.EMS.nearest``): the
 cosine similarity of the frozen encoder's sentence embeddings (mean token feature) of the two
@@ -12,23 +21,54 @@ texts read as the single action "The person X", against every phrasing of every 
 similarity is that of its closest phrasing. ``benchmarks/vocabulary_threshold.py`` chose the
 space and the warning threshold :data:`FAR` by measurement: held-out paraphrases of trained
 actions (``ems.text.heldout``, words training never uses) against actions absent from the data
-(:data:`ABSENT`).
+(:data:`ABSENT`). :data:`ABSENT_HELDOUT`, other absent actions in other words, is never used to
+choose it: it measures how many absent actions pass the warning silently.
+
+Absent means that no clip of the 36 actions performs it, in either dataset. Actions that a
+trained clip performs as a part of its motion, or backwards, are in neither list
+(:data:`NEAR_MISSES`): for them neither "known" nor "absent" is the right answer. Picking up or
+lifting a box off the floor is put-down-right-hand backwards, taking something from a shelf is
+reach-up-right-hand, lowering the arms ends every raise and wave, standing up off the floor is
+lie-down backwards, bending over starts put-down and bow, and hopping on one foot or skipping
+rope is the jump on one foot or repeated. Stepping to the side is absent (walk-left /
+walk-right walk diagonally forward; no clip steps sideways), and so is kneeling (kneels down and
+stays).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterable
 
 import numpy as np
 
-from .describe import CONTENTS, STYLES
+from ..errors import EmsError
+from .describe import CONTENTS, DATASET_CONTENTS, STYLES, bare_label, names_side, swap_sides
 
-#: actions the Bandai-Namco data does not have (for measuring the threshold; never trained on)
-ABSENT = ("jumps", "jumps up and down", "sits down", "sits down on a chair", "stands up from a chair",
-          "climbs stairs", "walks up the stairs", "throws a ball", "catches a ball", "swims", "crawls on the floor",
-          "does a cartwheel", "lies down on the floor", "picks up a box", "drinks from a cup", "claps the hands",
-          "ties the shoelaces", "rides a bicycle", "plays the guitar", "squats down", "does push-ups",
-          "skips rope", "kneels down", "hops on one foot", "does a handstand", "stretches the back",
-          "answers the phone", "opens a door", "sweeps the floor", "lifts a heavy box")
+#: actions none of the 36 actions of either dataset performs (for measuring the threshold; never
+#: trained on), many from BABEL's most frequent action categories (sit, stand up, stairs, crawl,
+#: kneel, stretch, clap, drink, eat, balance, fall, exercise)
+ABSENT = ("sits down", "sits down on a chair", "stands up from a chair", "climbs stairs", "walks up the stairs",
+          "catches a ball", "swims", "crawls on the floor", "does a cartwheel", "drinks from a cup",
+          "claps the hands", "ties the shoelaces", "rides a bicycle", "plays the guitar", "does push-ups",
+          "kneels down", "does a handstand", "stretches the back", "answers the phone", "opens a door",
+          "sweeps the floor", "does sit-ups", "eats with a fork", "balances on one leg", "stumbles and falls",
+          "shakes hands with someone", "wipes the table", "does a yoga pose", "rolls on the floor",
+          "crosses the arms")
+
+#: other absent actions, in other words (none is in ABSENT): never used to choose the threshold,
+#: they measure the share of absent actions that pass the warning silently
+ABSENT_HELDOUT = ("takes a seat on a bench", "gets up out of an armchair", "goes down a staircase",
+                  "climbs a ladder", "crawls on hands and knees", "gets down on one knee", "steps to the side",
+                  "juggles three balls", "brushes the teeth", "combs the hair", "types on a keyboard",
+                  "stirs a pot of soup", "pours water into a glass", "applauds", "hugs someone",
+                  "does a somersault", "skates on ice", "paddles a canoe", "washes the hands",
+                  "buttons up a coat", "reads a book", "talks on a mobile phone", "does a backflip",
+                  "sits cross-legged on the floor", "hammers a nail", "digs with a shovel", "rows a boat",
+                  "plays the drums", "swings a golf club", "rides a horse")
+
+#: actions a trained clip performs as part of its motion or backwards: in neither list (see above)
+NEAR_MISSES = ("picks up a box", "lifts a heavy box", "lifts something", "takes something off a shelf",
+               "lowers the arms", "stands up from the floor", "bends over", "hops on one foot", "skips rope")
 
 #: below this similarity to every trained phrasing a text is "far": chosen by
 #: ``benchmarks/vocabulary_threshold.py`` on held-out paraphrases against absent actions, a step below
@@ -45,9 +85,43 @@ class Match:
     similarity: float
 
 
-def known_phrasings() -> list[tuple[str, str]]:
-    """(label, phrasing) for every phrasing of every trained content label."""
-    return [(label, text) for label, texts in CONTENTS.items() for text in texts]
+def _labels(labels: Iterable[str] | None) -> list[str]:
+    """The content labels asked for, in CONTENTS order (None: all); an unknown one is an error."""
+    if labels is None:
+        return list(CONTENTS)
+    if isinstance(labels, str):
+        labels = [labels]
+    wanted = {bare_label(label) for label in labels}
+    unknown = sorted(wanted - set(CONTENTS))
+    if unknown:
+        raise EmsError(f"unknown content label(s) {', '.join(map(repr, unknown))}; known content labels: "
+                       f"{', '.join(CONTENTS)}.")
+    return [label for label in CONTENTS if label in wanted]
+
+
+def known_phrasings(labels: Iterable[str] | None = None) -> list[tuple[str, str]]:
+    """(label, phrasing) for every phrasing of every trained content label.
+
+    ``labels``: the content labels the model was trained on (None: every label in CONTENTS; a
+    ``dataset-N_`` prefix is allowed). A sided label whose mirror label is not in CONTENTS also
+    gets its phrasings mirrored (``swap_sides``), under its own label: ("reach-up-right-hand",
+    "reaches up high with the left hand"). Deduplicated, in CONTENTS order, each label's own
+    phrasings first.
+    """
+    out: dict[tuple[str, str], None] = {}
+    for label in _labels(labels):
+        texts = CONTENTS[label]
+        out.update(((label, text), None) for text in texts)
+        if names_side(label) and swap_sides(label) not in CONTENTS:
+            out.update(((label, swap_sides(text)), None) for text in texts)
+    return list(out)
+
+
+def trained_actions(meta: dict) -> tuple[str, ...]:
+    """The content labels a checkpoint's model was trained on (its ``config.json``'s
+    ``training.actions``); a checkpoint from before they were recorded knows the Bandai-Namco labels."""
+    recorded = (meta.get("training") or {}).get("actions")
+    return tuple(recorded) if recorded else DATASET_CONTENTS["bandai-namco"]
 
 
 def rank(query: np.ndarray, known: np.ndarray, phrasings: list[tuple[str, str]], k: int = 3) -> list[Match]:
@@ -73,11 +147,32 @@ def describe_far(text: str, matches: list[Match]) -> str:
             "not be performed. `ems vocab` lists what the model knows.")
 
 
-def vocabulary_lines() -> list[str]:
-    """What ``ems vocab`` prints: every trained action with its phrasings, then the styles."""
-    lines = [f"{len(CONTENTS)} trained actions (content label: phrasings the training texts use):"]
-    for label, texts in CONTENTS.items():
+def model_phrasings(actions: Iterable[str]) -> list[tuple[str, str]]:
+    """(label, phrasing) for what a model trained on ``actions`` knows: the phrasings of those that
+    are content labels here (:func:`known_phrasings`), and the others (the labels of a user's own
+    capture or of HumanML3D, which are texts or verbs themselves) as their own phrasing."""
+    actions = list(actions)
+    known = [a for a in actions if bare_label(a) in CONTENTS]
+    own = [(a, a.replace("-", " ")) for a in dict.fromkeys(actions) if bare_label(a) not in CONTENTS]
+    return (known_phrasings(known) if known else []) + own
+
+
+def vocabulary_lines(labels: Iterable[str] | None = None) -> list[str]:
+    """What ``ems vocab`` prints: every trained action with its phrasings, then the styles.
+
+    ``labels``: the content labels the model was trained on (None: every label in CONTENTS).
+    A sided label with no twin says that its mirror is known too."""
+    others = [] if labels is None else [a for a in dict.fromkeys([labels] if isinstance(labels, str) else labels)
+                                         if bare_label(a) not in CONTENTS]
+    chosen = _labels(None if labels is None else [a for a in ([labels] if isinstance(labels, str) else labels)
+                                                  if a not in others])
+    lines = [f"{len(chosen) + len(others)} trained actions (content label: phrasings the training texts use):"]
+    lines += [f"  {label:22s} (a label of the training data's own)" for label in others]
+    for label in chosen:
+        texts = CONTENTS[label]
         lines.append(f"  {label:22s} {'; '.join(texts[:4])}")
+        if names_side(label) and swap_sides(label) not in CONTENTS:
+            lines.append(f"  {'':22s} (and mirrored: {swap_sides(texts[0])})")
     lines.append("")
     lines.append("styles (add one to any action, e.g. 'walks forward happily'):")
     for style, words in STYLES.items():
@@ -85,5 +180,5 @@ def vocabulary_lines() -> list[str]:
             lines.append(f"  {style:22s} {'; '.join(words[:3])}")
     lines.append("")
     lines.append("controls: left / right / both hands; quickly / slowly; any of these in your own words is "
-                 "fine, but actions outside this list (jumps, sits down, ...) are not performed.")
+                 "fine, but actions outside this list (sits down, climbs stairs, ...) are not performed.")
     return lines

@@ -1,0 +1,168 @@
+"""Does a generated HDM05 action do what the real clips do? One physical measure per action.
+
+For each of the 11 HDM05 content labels (and the mirrors of the sided ones: ``reach-up-left-hand``,
+``put-down-left-hand``, ``kick-right-leg``, ``jog-circle-right``), :mod:`ems.action_measures`
+measures the real clips of the test actor (``mm``) at the model's 12.5 fps: their median, min and
+max, and the clip count. Then the label's canonical text (``CONTENTS[label][0]``, mirrored by
+``swap_sides`` for a mirrored label; ``--texts all``: every phrasing) is generated alone for the
+median duration of those clips (at least 1.0 s, to 0.1 s), ``EMS.generate([(text, seconds)],
+seed=k)`` for k = 0 .. seeds-1. A (text, seed) passes when every measure of its label passes
+:func:`ems.action_measures.passes` against the real median (0.6-1.6 x real; where small is the
+goal at most 2 x real + 0.10 m). Per row: pass share, median generated value, its ratio to real.
+
+    python benchmarks/action_measures.py --seeds 10
+
+writes benchmarks/results/action_measures.json for the default (best shipped) model, and
+``action_measures_<checkpoint folder name>.json`` for another ``--checkpoint``. Torch runs on one
+thread unless ``--threads``. The HDM05 subset is read from ``../shared/data/hdm05-subset`` beside
+the checkout unless ``--data-dir``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ems.action_measures import MEASURES, passes, real_label
+from ems.errors import EmsError
+from ems.io import atomic_write_bytes
+from ems.text.describe import CONTENTS, swap_sides
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data" / "hdm05-subset"
+RESULTS = Path(__file__).parent / "results"
+FPS = 12.5
+
+
+def real_stats(ds) -> dict[str, dict]:
+    """Per HDM05 label: the test-actor clips' measures (median/min/max per measure), count, duration."""
+    out = {}
+    for label in dict.fromkeys(real_label(l) for l in MEASURES):
+        names = ds.names(split="test", content=label)
+        if not names:
+            raise EmsError(f"the HDM05 folder {ds.root} has no test-actor clip of {label!r}")
+        values, seconds = [], []
+        for n in names:
+            m = ds.motion(n)
+            seconds.append(m.num_frames / m.fps)
+            low = m.resample(FPS)
+            values.append([ms(low.joints, low.fps) for ms in MEASURES[label]])
+        v = np.array(values)
+        out[label] = {"clips": len(names), "median_seconds": round(float(np.median(seconds)), 2),
+                      "seconds": max(1.0, round(float(np.median(seconds)), 1)),
+                      "median": np.median(v, 0).tolist(), "min": v.min(0).tolist(), "max": v.max(0).tolist()}
+    return out
+
+
+def texts_of(label: str, every: bool) -> list[str]:
+    source = real_label(label)
+    texts = CONTENTS[source] if every else CONTENTS[source][:1]
+    return [swap_sides(t) if source != label else t for t in texts]
+
+
+def run(model, real: dict, seeds: int, every: bool) -> list[dict]:
+    rows = []
+    for label, measures in MEASURES.items():
+        r = real[real_label(label)]
+        for i, text in enumerate(texts_of(label, every)):
+            values = []
+            for k in range(seeds):
+                m = model.generate([(text, r["seconds"])], seed=k)
+                values.append([ms(m.joints, m.fps) for ms in measures])
+            v = np.array(values)
+            ok = [all(passes(x, med, ms.small_is_goal) for x, med, ms in zip(row, r["median"], measures))
+                  for row in v]
+            gen = np.median(v, 0)
+            rows.append({"label": label, "real_label": real_label(label), "mirrored": label != real_label(label),
+                         "text": text, "canonical": i == 0, "seconds": r["seconds"],
+                         "measures": [ms.name for ms in measures], "units": [ms.unit for ms in measures],
+                         "small_is_goal": [ms.small_is_goal for ms in measures],
+                         "real": {k: r[k] for k in ("median", "min", "max", "clips")},
+                         "pass_share": float(np.mean(ok)), "passes": ok, "values": v.tolist(),
+                         "generated_median": gen.tolist(),
+                         "ratio": [float(g / m) if m else float("nan") for g, m in zip(gen, r["median"])]})
+    return rows
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| label | text | s | measure | real median [min, max] (n) | generated median | ratio | pass |",
+             "|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        cells = [(f"{name} ({unit})", f"{rm:.2f} [{lo:.2f}, {hi:.2f}] ({row['real']['clips']})", f"{g:.2f}", f"{q:.2f}")
+                 for name, unit, rm, lo, hi, g, q in zip(row["measures"], row["units"], row["real"]["median"],
+                                                         row["real"]["min"], row["real"]["max"],
+                                                         row["generated_median"], row["ratio"])]
+        joined = [" / ".join(c[i] for c in cells) for i in range(4)]
+        lines.append(f"| {row['label']} | {row['text']} | {row['seconds']:.1f} | {joined[0]} | {joined[1]} | "
+                     f"{joined[2]} | {joined[3]} | {row['pass_share']:.2f} |")
+    return "\n".join(lines)
+
+
+def out_path(checkpoint: str | None) -> Path:
+    """action_measures.json for the default model, action_measures_<name>.json for another."""
+    from ems.shipped import default_checkpoint
+
+    default = default_checkpoint()
+    if checkpoint is None or Path(checkpoint).resolve() == default.resolve():
+        return RESULTS / "action_measures.json"
+    return RESULTS / f"action_measures_{Path(checkpoint).resolve().name}.json"
+
+
+def checkpoint_name(checkpoint: str | None) -> str:
+    """The checkpoint as given, or the default one's folder (relative to the repository when inside it)."""
+    from ems.shipped import default_checkpoint
+
+    path = Path(checkpoint) if checkpoint else default_checkpoint()
+    try:
+        return str(path.resolve().relative_to(REPO))
+    except ValueError:
+        return str(path)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--checkpoint", help="an ems checkpoint folder (default: the best shipped model)")
+    ap.add_argument("--data-dir", default=str(DATA), help="the HDM05 subset folder")
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--texts", choices=("canonical", "all"), default="canonical",
+                    help="each label's canonical phrasing only, or every phrasing")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    ap.add_argument("--out", help="the JSON to write (default: benchmarks/results/action_measures[_NAME].json)")
+    args = ap.parse_args()
+    try:
+        if args.seeds < 1 or args.threads < 1:
+            raise EmsError(f"--seeds and --threads must be >= 1, got {args.seeds} and {args.threads}.")
+        torch.set_num_threads(args.threads)
+        from ems.data.hdm05 import HDM05
+        from ems.model.ems import EMS
+
+        model = EMS.from_pretrained(args.checkpoint)
+        if abs(model.transform.fps - FPS) > 1e-6:
+            raise EmsError(f"the model runs at {model.transform.fps} fps; the real medians are measured at {FPS}")
+        start = time.perf_counter()
+        real = real_stats(HDM05(args.data_dir))
+        rows = run(model, real, args.seeds, args.texts == "all")
+        canonical = [r for r in rows if r["canonical"]]
+        result = {"checkpoint": checkpoint_name(args.checkpoint), "seeds": args.seeds, "texts": args.texts,
+                  "fps": FPS, "real_actor": "mm", "real": real,
+                  "pass_share": float(np.mean([r["pass_share"] for r in canonical])),
+                  "labels_passing_half": sum(r["pass_share"] >= 0.5 for r in canonical), "rows": rows,
+                  "wall_seconds": round(time.perf_counter() - start, 1)}
+    except EmsError as e:
+        sys.exit(f"error: {e}")
+    out = Path(args.out) if args.out else out_path(args.checkpoint)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
+    print(table(rows))
+    print(f"\npass share (canonical texts) {result['pass_share']:.2f}; {result['labels_passing_half']} of "
+          f"{len(canonical)} rows pass in >= half the seeds; {len(rows)} texts x {args.seeds} seeds in "
+          f"{result['wall_seconds']} s -> {out}")
+
+
+if __name__ == "__main__":
+    main()
