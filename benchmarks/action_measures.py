@@ -9,6 +9,8 @@ median duration of those clips (at least 1.0 s, to 0.1 s), ``EMS.generate([(text
 seed=k)`` for k = 0 .. seeds-1. A (text, seed) passes when every measure of its label passes
 :func:`ems.action_measures.passes` against the real median (0.6-1.6 x real; where small is the
 goal at most 2 x real + 0.10 m). Per row: pass share, median generated value, its ratio to real.
+Then the motion autoencoder's reach on the same real clips (encoded and decoded at z = mu): what
+the motion side can reproduce at all, whatever the text.
 
     python benchmarks/action_measures.py --seeds 10
 
@@ -29,6 +31,7 @@ import numpy as np
 import torch
 
 from ems.action_measures import MEASURES, passes, real_label
+from ems.data.hdm05 import CLASSES
 from ems.errors import EmsError
 from ems.io import atomic_write_bytes
 from ems.text.describe import CONTENTS, swap_sides
@@ -124,6 +127,27 @@ def checkpoint_name(checkpoint: str | None) -> str:
         return str(path)
 
 
+def autoencoder_reach(model, ds) -> dict:
+    """Per label: the real test-actor clips encoded by M_enc and decoded by M_dec at z = mu (raw
+    decoder output, :func:`ems.evaluate.reconstruct`), measured as the clips are: what the motion
+    side can reproduce at all, whatever the text."""
+    from ems.evaluate import reconstruct
+
+    out = {}
+    for label in CLASSES.values():
+        names = ds.names(split="test", content=label)
+        real, decoded = [], []
+        for n in names:
+            motion = ds.motion(n, fps=FPS)
+            real.append([m(motion.joints, FPS) for m in MEASURES[label]])
+            decoded.append([m(reconstruct(model, motion.features(model.transform)), FPS) for m in MEASURES[label]])
+        r, d = np.median(real, axis=0), np.median(decoded, axis=0)
+        out[label] = {"real_median": r.tolist(), "decoded_median": d.tolist(),
+                      "ratio": [float(x / y) if y else float("nan") for x, y in zip(d, r)],
+                      "passes": [bool(passes(x, y, m.small_is_goal)) for x, y, m in zip(d, r, MEASURES[label])]}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--checkpoint", help="an ems checkpoint folder (default: the best shipped model)")
@@ -152,6 +176,7 @@ def main() -> None:
                   "fps": FPS, "real_actor": "mm", "real": real,
                   "pass_share": float(np.mean([r["pass_share"] for r in canonical])),
                   "labels_passing_half": sum(r["pass_share"] >= 0.5 for r in canonical), "rows": rows,
+                  "autoencoder": autoencoder_reach(model, HDM05(args.data_dir)),
                   "wall_seconds": round(time.perf_counter() - start, 1)}
     except EmsError as e:
         sys.exit(f"error: {e}")
@@ -159,6 +184,10 @@ def main() -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out, json.dumps(result, indent=2).encode())
     print(table(rows))
+    print("\nthe motion autoencoder on the same real clips (z = mu, raw): decoded / real median")
+    for label, a in result["autoencoder"].items():
+        print(f"  {label:22s} " + " / ".join(f"{d:.2f} of {r:.2f}" for d, r in zip(a["decoded_median"], a["real_median"]))
+              + ("" if all(a["passes"]) else "  (fails the action's rule)"))
     print(f"\npass share (canonical texts) {result['pass_share']:.2f}; {result['labels_passing_half']} of "
           f"{len(canonical)} rows pass in >= half the seeds; {len(rows)} texts x {args.seeds} seeds in "
           f"{result['wall_seconds']} s -> {out}")

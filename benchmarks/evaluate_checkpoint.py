@@ -13,11 +13,11 @@ runs, one after the other (each on the checkpoint given, results named after its
 * ``ems evaluate --split test --sequences 30``: FID / Acc by the shipped recogniser;
 * ``action_measures.py --seeds 10``: each HDM05 action by its physical measure against the real test actor;
 * ``vocabulary_threshold.py``: the warning threshold's two sides, and held-out absent actions that pass silently;
-* ``stories.py --seeds 10``: timelines across both datasets, their actions and joins;
+* ``stories.py --seeds 10 --videos``: timelines across both datasets, their actions and joins, and their videos;
 
 and ``write_model_card.py`` from their results. Everything lands in ``benchmarks/results/`` as
-``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name); ``--skip-done`` reuses a result that is
-already there (for resuming after an interruption).
+``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name; the default ``ems-small``'s as ``KIND.json``);
+``--skip-done`` reuses a result that is already there (for resuming after an interruption).
 """
 from __future__ import annotations
 
@@ -44,9 +44,11 @@ def main(argv=None) -> int:
         print(f"no checkpoint at {ck}: give a folder with model.safetensors and config.json", file=sys.stderr)
         return 2
     name, res = ck.name, HERE / "results"
-    out = {kind: res / f"{kind}_{name}.json" for kind in
-           ("model_quality", "paraphrase_controls", "capture_test", "generation_speed", "evaluate_test",
-            "action_measures", "vocabulary_threshold", "stories")}
+    kinds = ("model_quality", "paraphrase_controls", "capture_test", "generation_speed", "evaluate_test",
+             "action_measures", "vocabulary_threshold", "stories")
+    # the default model's results go by the kind alone, as the docs quote them (its evaluation kept its old name)
+    out = {kind: res / (f"{kind}_{name}.json" if name != "ems-small" else
+                        "evaluate_ems-small_test.json" if kind == "evaluate_test" else f"{kind}.json") for kind in kinds}
     py = [sys.executable]
     steps = [
         ("model_quality", py + [str(HERE / "model_quality.py"), "--checkpoint", str(ck), "--data-dir", args.data_dir,
@@ -59,7 +61,7 @@ def main(argv=None) -> int:
                                 "--split", "test", "--sequences", "30", "--json"]),
         ("action_measures", py + [str(HERE / "action_measures.py"), "--checkpoint", str(ck), "--seeds", "10"]),
         ("vocabulary_threshold", py + [str(HERE / "vocabulary_threshold.py"), "--checkpoint", str(ck)]),
-        ("stories", py + [str(HERE / "stories.py"), "--checkpoint", str(ck), "--seeds", "10"]),
+        ("stories", py + [str(HERE / "stories.py"), "--checkpoint", str(ck), "--seeds", "10", "--videos"]),
     ]
     for kind, cmd in steps:
         if args.skip_done and out[kind].is_file():

@@ -82,8 +82,7 @@ def real_medians() -> dict:
     out = {}
     for label in MEASURES:
         names = ds.names(split="test", content=real_label(label))
-        values = [measure(label if label == real_label(label) else real_label(label), ds.motion(n, fps=12.5).joints, 12.5)
-                  for n in names]
+        values = [measure(real_label(label), ds.motion(n, fps=12.5).joints, 12.5) for n in names]
         if values:
             out[label] = [float(v) for v in np.median(np.array(values), axis=0)]
     return out

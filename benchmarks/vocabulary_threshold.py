@@ -50,7 +50,7 @@ def main(argv=None) -> int:
     from ems.model.ems import EMS
     from ems.text import atomic_text
     from ems.text.heldout import HELDOUT, action_label
-    from ems.text.vocab import ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, model_phrasings
+    from ems.text.vocab import ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, Match, is_far, model_phrasings
 
     model = EMS.from_pretrained(args.checkpoint)
     phrasings = model_phrasings(model.actions)  # only what this model was trained on
@@ -86,15 +86,29 @@ def main(argv=None) -> int:
                                          for t in np.arange(0.5, 0.96, 0.05)},
                                   "lowest_positives": [[round(float(a), 3), b] for a, b in sorted(zip(pos, positives))[:5]],
                                   "highest_negatives": [[round(float(a), 3), b] for a, b in sorted(zip(neg, ABSENT))[-5:]]}
-        if name == "sentence":  # the space ems warns in: the held-out absent actions at the threshold in use
-            held, near = score(list(ABSENT_HELDOUT)), score(list(NEAR_MISSES))
+        if name == "sentence":  # the space ems warns in: its whole rule (FAR and opposite words) on every set
+            def silent(texts):
+                """Per text: (passes without a warning, similarity, closest phrasing) under ems's rule."""
+                sims = unit(embed(texts)) @ known.T
+                out = []
+                for t, row in zip(texts, sims):
+                    k = int(row.argmax())
+                    match = [Match(phrasings[k][0], phrasings[k][1], float(row[k]))]
+                    out.append((not is_far(match, FAR, text=t), float(row[k]), phrasings[k][1]))
+                return out
+
+            kept, flagged = silent(positives), silent(list(ABSENT))
+            held, near = silent(list(ABSENT_HELDOUT)), silent(list(NEAR_MISSES))
             result["warning"] = {
-                "threshold": FAR, "positives_kept": round(float((pos >= FAR).mean()), 3),
-                "absent_flagged": round(float((neg < FAR).mean()), 3),
+                "threshold": FAR, "rule": "similarity >= threshold and no conflict with the closest phrasing (ems.text.vocab.conflict: an opposite way of moving, or a thing in hand where it holds none)",
+                "positives_kept": round(float(np.mean([k for k, _, _ in kept])), 3),
+                "positives_warned_for_a_conflict": [t for t, (k, s, _) in zip(positives, kept) if not k and s >= FAR],
+                "absent_flagged": round(float(np.mean([not k for k, _, _ in flagged])), 3),
                 "heldout_absent": len(ABSENT_HELDOUT),
-                "heldout_absent_silent": round(float((held >= FAR).mean()), 3),
-                "heldout_absent_silent_texts": [[round(float(a), 3), b] for a, b in sorted(zip(held, ABSENT_HELDOUT)) if a >= FAR],
-                "near_misses": {b: round(float(a), 3) for a, b in zip(near, NEAR_MISSES)}}
+                "heldout_absent_silent": round(float(np.mean([k for k, _, _ in held])), 3),
+                "heldout_absent_silent_texts": [[round(s, 3), t, p] for t, (k, s, p) in zip(ABSENT_HELDOUT, held) if k],
+                "near_misses": {t: {"silent": k, "similarity": round(s, 3), "closest": p}
+                                for t, (k, s, p) in zip(NEAR_MISSES, near)}}
     from ems.io import atomic_write_bytes
 
     atomic_write_bytes(Path(args.out), json.dumps(result, indent=2).encode())

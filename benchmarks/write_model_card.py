@@ -219,7 +219,11 @@ def vocabulary_lines(v: dict) -> list[str]:
             f"paraphrases of known actions pass without a warning; {w['absent_flagged']:.0%} of the {v['negatives']} "
             f"absent actions the threshold was chosen on are warned about; of {w['heldout_absent']} held-out absent "
             f"actions, {w['heldout_absent_silent']:.0%} pass silently"
-            + (f" ({', '.join(t for _, t in w['heldout_absent_silent_texts'])})." if w['heldout_absent_silent_texts'] else ".")]
+            + (f" ({', '.join(item[1] for item in w['heldout_absent_silent_texts'])})."
+               if w['heldout_absent_silent_texts'] else ".")
+            + " A text is warned about when it is below the threshold, or when it says one way to move and its "
+              "closest training phrasing the opposite, or its hands hold a thing where the phrasing's hold none "
+              "(`ems.text.vocab.conflict`)."]
 
 
 def main() -> None:

@@ -12,6 +12,17 @@ from pathlib import Path
 from ems.io import atomic_write_bytes
 
 
+def license_lines(sources) -> list[str]:
+    """Which data the recogniser saw, and under which terms (as the model cards say it)."""
+    from write_model_card import DATA
+
+    known = [k for k in sources if k in DATA]
+    if known == ["bandai-namco"]:
+        return [f"License (the data's, {DATA['bandai-namco'][1]}): {DATA['bandai-namco'][2]}. The code is MIT."]
+    return ["**License: CC BY-NC 4.0 and CC BY-SA 3.0** (the data's; used under both, so non-commercial use only). "
+            "Trained on:", ""] + [f"* {DATA[k][0]} ({DATA[k][1]}): {DATA[k][2]}." for k in known] + ["", "The code is MIT."]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--recognizer", required=True)
@@ -27,14 +38,14 @@ def main() -> None:
         f"{m['hidden']}) over the model's", "136-number motion features at 12.5 fps, its states mean-pooled and passed "
         "through one linear layer (the 128 features", f"that define FID, diversity and multimodality), then a linear "
         f"layer over {len(m['labels'])} content labels (the logits of Acc top-1 / top-5).", "",
-        "**License: CC BY-NC 4.0** (trained on the Bandai-Namco Research Motion datasets 1 and 2): non-commercial",
-        "use only, with attribution to Bandai Namco Research (Kobayashi et al., arXiv:2306.08861). The code is MIT.", "",
+        *license_lines(m.get("sources") or ["bandai-namco"]), "",
         "## Files", "",
         "* `recognizer.safetensors`: weights (no pickles); `recognizer.json`: labels, feature normalisation and the",
         "  numbers below. Load with `ems.recognition.ActionRecognizer.load(folder)`.", "",
         "## Training", "",
         f"* Command: `{args.command}`" + (f" at commit `{args.commit}`" if args.commit else "") + ".",
-        f"* {m['steps']} steps, seed {m['seed']}, on the {m['train_clips']} real clips of the train split; "
+        f"* {m['steps']} steps, seed {m['seed']}, on the {m['train_clips']} real clips of the train split"
+        + (" (each data source drawn by its share, as in training)" if len(m.get("sources") or []) > 1 else "") + "; "
         f"{m.get('train_seconds', 0):.0f} s on 2 CPU cores.", "",
         "## Accuracy on real test clips", "",
         f"On the {m['test_clips']} real clips of the test split: top-1 **{m['test_top1']:.3f}**, "

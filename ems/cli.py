@@ -336,6 +336,7 @@ def cmd_evaluate(args) -> int:
     out = check_output_path(args.json, (".json",)) if args.json else None
     if args.sequences < 2:
         raise EmsError(f"--sequences must be at least 2, got {args.sequences}")
+    from .data.sources import data_dirs
     from .evaluate import evaluate_sequences
     from .recognition import ActionRecognizer
 
@@ -348,7 +349,7 @@ def cmd_evaluate(args) -> int:
     t = time.perf_counter()
     result = evaluate_sequences(model, ds, prepared, recognizer, args.split, count, args.seed)
     result = {"checkpoint": str(ckpt), "checkpoint_sha256": hashlib.sha256((ckpt / "model.safetensors").read_bytes()).hexdigest(),
-              "data_dir": str(ds.root), "split": args.split,
+              "data_dir": data_dirs(ds), "split": args.split,
               "recognizer_test_top1": recognizer.meta.get("test_top1"), **result,
               "seconds": round(time.perf_counter() - t, 1)}
     text = json.dumps(result, indent=2)
@@ -360,10 +361,13 @@ def cmd_evaluate(args) -> int:
 
 
 def _dataset(args):
+    """The data of ``--data-dir`` (one or several folders); a mix is drawn by the shares of the
+    ``small`` preset, the shares the shipped models were trained with."""
+    from .config import preset
     from .data.sources import open_motion_data
 
     return open_motion_data(args.data_dir, cache_dir=args.cache_dir, labels=getattr(args, "labels", None),
-                            joint_map=getattr(args, "joint_map", None))
+                            joint_map=getattr(args, "joint_map", None), shares=preset("small").data_shares)
 
 
 def _target_motion(args):
@@ -407,7 +411,8 @@ def _print_summary(s: dict) -> int:
     print(f"{s['clips']} clips, {s['hours']:.2f} h, in {s['data_dir']}")
     for folder, found in s["skeletons"].items():
         for k in found:
-            print(f"  {folder}/: {k['files']} file{'s' if k['files'] != 1 else ''}, {k['convention']} skeleton, {k['up']} up, {k['units']}, "
+            where = folder if folder.lower().endswith(".asf") else folder + "/"  # an actor's skeleton, or a folder
+            print(f"  {where}: {k['files']} file{'s' if k['files'] != 1 else ''}, {k['convention']} skeleton, {k['up']} up, {k['units']}, "
                   f"{k['fps']:g} fps")
     if "labels" in s:
         print(f"labels: {s['labels']}")
@@ -425,6 +430,13 @@ def _print_summary(s: dict) -> int:
             print(f"  {k:40s} {v:5d}  {s[key[:-1] + '_seconds'][k] / 60:7.1f}")
     for problem in s["unreadable"]:
         print(f"skipped an unreadable clip: {problem}")
+    for key, what in (("skipped_classes", "classes ems has no label for, skipped"),
+                      ("unnamed_files", "files whose names are not of the dataset, skipped"),
+                      ("short_spans", "captioned spans under 1 s, left out"),
+                      ("not_in_split_files", "clips in no split file, left out")):
+        if s.get(key):
+            items = s[key] if isinstance(s[key], list) else [f"{k} ({v})" for k, v in s[key].items()]
+            print(f"{what}: {len(items)}: " + ", ".join(map(str, items[:5])) + (" ..." if len(items) > 5 else ""))
     print(s["license"])
     return 0
 
@@ -473,7 +485,7 @@ def cmd_export(args) -> int:
 
 def cmd_vocab(args) -> int:
     from .limits import check_text
-    from .text.vocab import FAR, vocabulary_lines
+    from .text.vocab import FAR, far_reason, is_far, vocabulary_lines
 
     texts = [check_text(t, f"text {k}") for k, t in enumerate(args.texts, 1)]
     if not texts:  # the checkpoint's config.json says what it knows: no model to load
@@ -486,8 +498,10 @@ def cmd_vocab(args) -> int:
     model = _load_model(args.checkpoint)
     for text in texts:
         matches = model.nearest(text)
-        verdict = "known" if matches[0].similarity >= FAR else "FAR from every trained action"
-        print(f"{text}: {verdict} (similarity {matches[0].similarity:.2f}; below {FAR:.2f} is far)")
+        reason = far_reason(text, matches)
+        verdict = ("known" if not is_far(matches, text=text) else f"FAR: it {reason}" if reason
+                   else "FAR from every trained action")
+        print(f"{text}: {verdict} (similarity {matches[0].similarity:.2f}" + (")" if reason else f"; below {FAR:.2f} is far)"))
         for m in matches:
             print(f"  {m.similarity:.2f}  {m.label:22s} e.g. '{m.example}'")
     return 0

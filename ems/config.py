@@ -172,9 +172,9 @@ class EMSConfig:
         if self.autoencoder_crop_seconds <= 0:
             raise EmsError(f"autoencoder_crop_seconds must be > 0, got {self.autoencoder_crop_seconds}")
         if not isinstance(self.data_shares, dict) or not all(
-                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v >= 0
+                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
                 for k, v in self.data_shares.items()):
-            raise EmsError(f"data_shares must map source names to numbers >= 0, got {self.data_shares!r}")
+            raise EmsError(f"data_shares must map source names to numbers > 0, got {self.data_shares!r}")
         negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
         if negative:
             raise EmsError(f"loss weights must be >= 0: {', '.join(negative)}")
@@ -226,6 +226,8 @@ def add_arguments(p) -> None:
     p.add_argument("--out", help="run folder (default runs/CONFIG)")
     p.add_argument("--resume", metavar="RUN", help="continue the run in this folder from its last checkpoint")
     p.add_argument("--prior", help="a trained transition prior (ems train-prior); default: train one first")
+    p.add_argument("--init", metavar="CHECKPOINT", help="fine-tune: start from this checkpoint's weights and feature "
+                   "transform (same preset), e.g. to teach a trained model a second dataset")
     p.add_argument("--steps", type=int, help="override the preset's number of steps")
     p.add_argument("--seed", type=int, help="override the preset's seed")
     p.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .data.bvh import Bvh, read_bvh
-from .data.humanoid import map_skeleton, units, up_rotation
+from .data.humanoid import body_up, map_skeleton, units
 from .errors import EmsError
 from .motion import Motion
 from .skeleton import JOINT_NAMES
@@ -102,7 +102,7 @@ def rig_frame(rig: Bvh, mapping, unit: str | None = None) -> tuple[np.ndarray, f
     reads it from the rig's height."""
     rot, pos = rig.global_transforms()
     animated = mapping.positions(pos, rot)
-    R, _ = up_rotation(animated[:, 0], animated[:, JOINT_NAMES.index("head")])
+    R, _ = body_up(animated, rig.fps)
     return R, units(animated, unit)[0]
 
 

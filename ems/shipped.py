@@ -85,6 +85,12 @@ def checkpoint_meta(folder) -> dict:
     return meta
 
 
+def trained_sources(meta: dict) -> tuple[str, ...]:
+    """The data sources a checkpoint was trained on (``config.json``'s ``training.sources``:
+    ``bandai-namco``, ``hdm05`` or a folder's name); one from before they were recorded: Bandai-Namco."""
+    return tuple((meta.get("training") or {}).get("sources") or ("bandai-namco",))
+
+
 def _check_safetensors(path: Path) -> None:
     """The safetensors layout: an 8-byte little-endian header size, a JSON header naming each
     tensor's byte range, then the bytes, which must fill the file exactly."""

@@ -53,12 +53,16 @@ class TrainingStep(torch.nn.Module):
 
 def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False, prior_dir=None,
           cache_dir=None, progress: bool = True, device: str | None = None, stop_after: int | None = None,
-          labels=None, joint_map=None) -> EMS:
-    """Train (or resume) a model of ``cfg.method``; returns it. ``stop_after`` ends early (for tests)."""
+          labels=None, joint_map=None, init=None) -> EMS:
+    """Train (or resume) a model of ``cfg.method``; returns it. ``stop_after`` ends early (for tests).
+
+    ``init`` (a checkpoint folder) fine-tunes: the run starts from that model's weights and keeps its
+    feature transform, so a model trained on one dataset can learn a second one in fewer steps
+    (``docs/training.md``); its architecture must match ``cfg``'s."""
     from tqdm import tqdm
 
     from .data.atoms import AtomicSamples
-    from .data.sources import data_dirs, open_motion_data
+    from .data.sources import data_dirs, open_motion_data, source_key
 
     world, rank = _ddp()
     out = Path(out)
@@ -82,7 +86,13 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
                                shares=cfg.data_shares)
     prepared = dataset.prepared(fps=cfg.fps, progress=progress and rank == 0)
     train_names = dataset.names(split="train")
-    transform = prepared.fit_transform(train_names)
+    start = None
+    if init is not None and not resume:
+        start = EMS.from_pretrained(init)
+        _check_init(start.cfg, cfg, init)
+        transform = start.transform  # the start model's normalisation, so its weights keep their meaning
+    else:
+        transform = prepared.fit_transform(train_names)
     samples = AtomicSamples(dataset, prepared, cfg, transform, "train")
     # a small capture folder has no val split (ems.data.capture): validate on training clips then
     val_split = "val" if len(dataset.names(split="val")) >= 2 else "train"
@@ -103,6 +113,8 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
 
     torch.manual_seed(cfg.seed)  # the initial weights depend on the seed alone
     model = EMS(cfg, transform).to(device)
+    if start is not None:
+        model.load_state_dict(start.state_dict())
     model.text_features.persistent = False  # the synthetic texts of training stay out of the disk cache
     optimizer = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     step, rng = 0, np.random.default_rng(cfg.seed)
@@ -124,10 +136,13 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
             return
         wall = round(time.perf_counter() - started + (meta.get("wall_seconds", 0) if resume else 0), 1)
         extra = {"training": {"step": at_step, "data_dir": data_dirs(dataset), "wall_seconds": wall,
-                              "actions": sorted({dataset.clips[n].content for n in train_names})}}
+                              **({"init": str(init)} if init is not None else {}),
+                              "actions": sorted({dataset.clips[n].content for n in train_names}),
+                              "sources": list(getattr(dataset, "keys", None) or [source_key(dataset)])}}
         model.save_pretrained(out / "checkpoint", extra=extra)
         save_training_state(out, optimizer, at_step, rng, {
             "config": cfg.to_dict(), "data_dir": data_dirs(dataset), "wall_seconds": wall,
+            **({"init": str(init)} if init is not None else {}),
             **({"labels": str(dataset.labels_file) if dataset.labels_file else None, "joint_map": dataset.joint_map}
                if dataset.source == "humanoid" else {})})
 
@@ -177,6 +192,21 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     return model.eval()
 
 
+# the config fields that shape the networks' weights: a fine-tuning start must agree on them
+ARCHITECTURE = ("method", "width", "layers", "heads", "ffn", "latent", "decoder_tokens", "decoder_oscillators",
+                "text_encoder", "text_context", "text_sentence_token", "separate_connection_encoder", "window", "fps")
+
+
+def _check_init(have: EMSConfig, want: EMSConfig, folder) -> None:
+    """One clear message when the start checkpoint's networks differ from the config's."""
+    have_d, want_d = have.to_dict(), want.to_dict()
+    diff = [k for k in ARCHITECTURE if k in want_d and have_d.get(k) != want_d[k]]
+    if diff:
+        raise EmsError(f"--init {folder}: its model differs from config '{want.name}' in "
+                       + ", ".join(f"{k} ({have_d.get(k)!r} vs {want_d[k]!r})" for k in diff)
+                       + "; start from a checkpoint of the same preset or set those fields to match")
+
+
 def _ddp() -> tuple[int, int]:
     """(world size, rank), joining the process group when started by ``torchrun``."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
@@ -219,7 +249,7 @@ def run(args) -> EMS:
                      **data)
     cfg = config_from_args(args)
     return train(cfg, args.data_dir, args.out or f"runs/{cfg.name}", prior_dir=args.prior, cache_dir=args.cache_dir,
-                 **data)
+                 init=getattr(args, "init", None), **data)
 
 
 if __name__ == "__main__":

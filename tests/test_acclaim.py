@@ -116,8 +116,9 @@ def test_units_radians_and_length_scale(tmp_path):
 
 def test_frame_rate_from_the_name_or_given(tmp_path):
     assert amc_fps(tmp_path / "HDM_bd_squat1Reps_001_120.amc") == 120
-    assert amc_fps(tmp_path / "walk_60.amc") == 60
+    assert amc_fps(tmp_path / "walk_01_60.amc") == 60
     assert amc_fps(tmp_path / "07_01.amc") == 120  # CMU: "_01" is a trial number, not a rate
+    assert amc_fps(tmp_path / "13_24.amc") == 120  # ... and so is "_24", although 24 fps is a rate
     assert amc_fps(tmp_path / "07_01.amc", 30) == 30
     asf, amc = write_pair(tmp_path, ["root 0 0 0 0 0 0\nupper 0 0\nlower 0"] * 3, name="arm_01_60.amc")
     assert read_acclaim(amc, asf).fps == 60
@@ -213,11 +214,14 @@ def test_real_squat_jump_and_lie_down_do_what_they_say(hdm05_dir):
 
 
 def test_every_real_clip_stands_on_the_floor(hdm05):
-    """Some takes stand 5-16 cm below height 0 in the files; each is moved onto the floor."""
-    feet = [joint(n) for n in ("left_ankle", "right_ankle", "left_foot", "right_foot")]
-    for name in hdm05.names():
-        j = hdm05.motion(name).joints
-        assert np.percentile(j[:, feet, 1].min(1), 5) == pytest.approx(0.04, abs=1e-6), name
+    """Some takes stand 5-16 cm below height 0 in the files; each is moved onto the floor, so that
+    every clip starts standing like a body on the floor: toes a few cm up, pelvis at hip height."""
+    names = [n for n in hdm05.names() if hdm05.clips[n].content != "jump"]  # one cut jump starts in flight
+    starts = np.stack([hdm05.motion(name).joints[0] for name in names])
+    toes = starts[:, [joint("left_foot"), joint("right_foot")], 1].min(1)
+    assert (toes > 0.0).all() and (toes < 0.12).all(), toes.round(3)
+    assert np.median(toes) == pytest.approx(0.045, abs=0.01)
+    assert 0.85 < np.median(starts[:, 0, 1]) < 1.05 and (starts[:, 0, 1] > 0.5).all()  # a sneak starts crouched
 
 
 def test_hdm05_splits_by_actor_and_labels_by_class(hdm05):

@@ -166,9 +166,9 @@ def test_the_real_test_actor_clips_pass_their_own_measures():
         assert names, label
         motions = [ds.motion(n, fps=12.5) for n in names]
         values[label] = np.array([measure(label, m.joints, m.fps) for m in motions])
-        if label == "jump":  # the README: a jump leaves the floor, its pelvis rising well above standing
+        if label == "jump":  # docs/data.md: a jump leaves the floor, its pelvis rising well above standing
             assert all(am.airborne(m.joints).any() and am.flight_height(m.joints, m.fps) > 0.1 for m in motions)
-    # the README: a squat's pelvis falls about 0.5 m, a lie-down ends with the head near the floor
+    # docs/data.md: a squat's pelvis falls about 0.5 m, a lie-down ends with the head near the floor
     assert np.all((values["squat"] > 0.4) & (values["squat"] < 0.65))
     assert np.all(values["lie-down"] < 0.15)
     assert np.all(values["jump"] > 0.1)

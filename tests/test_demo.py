@@ -118,10 +118,12 @@ def test_editor_callbacks_return_the_whole_page():
 
 
 def test_rows_far_from_the_trained_actions_say_so(shipped_model):
-    rows = [Row("walks forward", 3), Row("sits down on a chair", 2)]
+    rows = [Row("walks forward", 3), Row("sits down on a chair", 2), Row("lowers the arms", 2)]
     said = app.on_refresh(shipped_model, len(rows), *_values(rows))
     assert said[0] == "walks forward"
     assert said[1].startswith("sits down on a chair  ⚠ far from every trained action") and "closest:" in said[1]
+    # close to "raises both arms" in the embedding, but the other way: said why
+    assert said[2].startswith("lowers the arms  ⚠ says 'lowers' where the closest trained action says 'raises'")
 
 
 def test_timeline_json_round_trip_and_the_cli_reads_it(tmp_path):

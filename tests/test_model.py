@@ -58,6 +58,34 @@ def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, ca
         assert same == (name == "text_encoder"), name
 
 
+def test_init_fine_tunes_from_a_checkpoint_keeping_its_transform(tiny_run, bandai_dir, hdm05_dir, cache_dir,
+                                                                  tmp_path):
+    """``init``: the run starts from the checkpoint's weights with its normalisation, on a second
+    dataset too (a learning rate of 0 leaves the start's weights as they are)."""
+    from ems.train import train
+
+    start = EMS.from_pretrained(tiny_run / "checkpoint")
+    frozen = preset("tiny", lr=0.0, autoencoder_lr=0.0, text_lr=0.0)
+    model = train(frozen, [bandai_dir, hdm05_dir], tmp_path / "ft", cache_dir=cache_dir, progress=False,
+                  init=tiny_run / "checkpoint", stop_after=3)  # a checkpoint every 3 steps in tiny
+    assert model.transform.to_dict() == start.transform.to_dict()
+    assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), start.state_dict().values()))
+    torch.manual_seed(frozen.seed)
+    fresh = EMS(frozen, start.transform)
+    assert not all(torch.equal(a, b) for a, b in zip(model.decoder.parameters(), fresh.decoder.parameters()))
+    meta = json.loads((tmp_path / "ft" / "checkpoint" / "config.json").read_text())
+    assert meta["training"]["init"] == str(tiny_run / "checkpoint")
+    assert meta["training"]["sources"] == ["bandai-namco", "hdm05"]
+
+
+def test_init_from_another_architecture_says_which_fields_differ(tiny_run, bandai_dir, cache_dir, tmp_path):
+    from ems.train import train
+
+    with pytest.raises(EmsError, match=r"width \(32 vs 48\)"):
+        train(preset("tiny", width=48), bandai_dir, tmp_path / "bad", cache_dir=cache_dir, progress=False,
+              init=tiny_run / "checkpoint", stop_after=1)
+
+
 def test_the_text_phase_trains_the_text_encoder_alone(tiny_run, prepared, dataset):
     import numpy as np
 

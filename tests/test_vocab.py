@@ -136,13 +136,39 @@ def test_new_actions_and_their_mirrors_are_near_their_labels(shipped_model):
         assert best.label == label and best.similarity >= FAR, (text, best)
 
 
-@pytest.mark.xfail(strict=True, reason="EMS.nearest (ems/model/ems.py) compares against every label in "
-                   "CONTENTS, HDM05's too; it should pass known_phrasings(labels=...) the model's own labels")
-def test_the_shipped_model_claims_only_its_own_labels(shipped_model):
-    shipped_model._known = None
-    assert shipped_model.nearest("he jogs ahead")[0].label == "run"
-    labels = {m.label for t in ("jogs in a circle to the left", "squats") for m in shipped_model.nearest(t)}
-    assert labels <= set(BANDAI)
+def test_a_model_claims_only_the_actions_it_was_trained_on(shipped_model):
+    from ems.text.vocab import trained_actions
+
+    assert trained_actions({}) == BANDAI  # a checkpoint from before the actions were recorded
+    known = set(shipped_model.actions)
+    for text in ("jogs in a circle to the left", "squats", "waves", "lies down on the floor"):
+        assert {m.label for m in shipped_model.nearest(text)} <= known
+    old = {"training": {"actions": list(BANDAI)}}  # as a Bandai-Namco-only model sees the same texts
+    saved = shipped_model.meta, shipped_model._known
+    try:
+        shipped_model.meta, shipped_model._known = old, None
+        assert {m.label for t in ("jogs in a circle to the left", "squats") for m in shipped_model.nearest(t)} <= set(BANDAI)
+        assert shipped_model.nearest("he jogs ahead")[0].label == "run"
+    finally:
+        shipped_model.meta, shipped_model._known = saved
+
+
+def test_texts_close_in_words_but_not_in_deed_are_performed_or_warned_about(shipped_model):
+    # the four texts that once neither worked nor warned: each is the model's own action or a warning
+    performs = {"a person throws a ball": "throw-ball"}  # only a model trained on HDM05 throws
+    for text in ("a person throws a ball", "a person lowers the arms", "a person steps to the side",
+                 "a person lifts something"):
+        matches = shipped_model.nearest(text)
+        assert is_far(matches, text=text) or matches[0].label == performs.get(text), (text, matches[0])
+
+
+def test_vocab_says_why_a_close_text_is_far(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "ems.cli", "vocab", "a person lifts something", "a person bows"],
+                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stdout.splitlines() if line.startswith("a person")]
+    assert lines[0].startswith("a person lifts something: FAR: it handles a thing ('something')")
+    assert lines[1].startswith("a person bows: known")
 
 
 def test_generate_warns_about_a_far_action(tmp_path):
@@ -162,9 +188,41 @@ def test_vocab_lists_without_torch(bandai_dir, tmp_path):
     assert "trained actions (content label" in out.stdout
 
 
-@pytest.mark.xfail(strict=True, reason="`ems vocab` (cmd_vocab, ems/cli.py) lists every label in CONTENTS, not the "
-                   "shipped model's 25: it should pass vocabulary_lines(labels=...) the checkpoint's labels")
 def test_vocab_lists_the_shipped_models_labels(bandai_dir, tmp_path):
+    from ems.shipped import checkpoint_meta, default_checkpoint
+    from ems.text.vocab import trained_actions
+
+    actions = trained_actions(checkpoint_meta(default_checkpoint()))
     out = subprocess.run([sys.executable, "-m", "ems.cli", "vocab"], capture_output=True, text=True, cwd=tmp_path,
                          timeout=120)
-    assert f"{len(trained_contents())} trained actions" in out.stdout and "squat" not in out.stdout
+    assert f"{len(actions)} trained actions" in out.stdout
+    listed = {line.split()[0] for line in out.stdout.splitlines()[1:] if line.startswith("  ") and line.split()}
+    assert set(actions) <= listed and not (set(CONTENTS) - set(actions)) & listed
+
+
+def test_a_text_moving_opposite_to_its_closest_phrasing_is_far():
+    from ems.text.vocab import opposed
+
+    close = [Match("raise-up-both-hands", "raises both arms", 0.78)]
+    assert opposed("lowers the arms", "raises both arms") == ("lowers", "raises")
+    assert opposed("steps to the side", "steps backward") == ("side", "backward")
+    assert is_far(close, text="lowers the arms") and not is_far(close)  # the similarity alone passes it
+    assert "says 'lowers'" in describe_far("lowers the arms", close)
+    # the same way of moving, or both ways in the phrasing, is no conflict
+    assert opposed("squats down", "squats down and stands up again") is None
+    assert opposed("raises his left palm", "raises the left hand") is None
+    assert opposed("the woman steps backwards", "steps backward") is None
+    assert not is_far([Match("walk", "walks forward", 0.9)], text="walks ahead quickly")
+
+
+def test_a_text_whose_hands_hold_a_thing_its_closest_phrasing_does_not_is_far():
+    from ems.text.vocab import conflict, handled_thing
+
+    kick = [Match("kick", "throws a kick", 0.73)]
+    assert handled_thing("throws a ball", "throws a kick") == "ball"
+    assert is_far(kick, text="throws a ball") and not is_far(kick)
+    assert "handles a thing ('something')" in describe_far("lifts something", [Match("raise-up-both-hands", "lifts both hands", 0.79)])
+    # a phrasing that holds a thing too, or a text that holds none, is no conflict
+    assert conflict("throws a ball", "throws a basketball with both hands") is None
+    assert conflict("sets the box on the ground", "puts an object down on the floor with the right hand") is None
+    assert conflict("waves the right hand", "waves with the right hand") is None

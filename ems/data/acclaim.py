@@ -19,9 +19,9 @@ viewer). :func:`read_acclaim` returns a :class:`~ems.data.bvh.Bvh` whose joint `
 scale; the unit that is left (inches for CMU and HDM05) is found from the body's height, as for
 any BVH.
 
-AMC files do not state their frame rate. It is taken from a ``_120``-style end of the file name
-when that is a capture rate (HDM05: ``HDM_bd_squat1Reps_001_120.amc``), else from ``fps`` (CMU's
-and HDM05's 120 by default).
+AMC files do not state their frame rate. It is taken from ``fps`` when given, else from an
+HDM05-style name ending in a take and a capture rate (``HDM_bd_squat1Reps_001_120.amc``), else it
+is 120 (CMU's and HDM05's rate: CMU's ``13_24.amc`` is subject 13, take 24, at 120 fps).
 
 >>> bvh = read_acclaim("HDM_bd_squat1Reps_001_120.amc", "HDM_bd.asf")     # doctest: +SKIP
 >>> bvh.fps, bvh.names[:3]                                               # doctest: +SKIP
@@ -222,19 +222,19 @@ def _euler(order: str, values_xyz: np.ndarray, degrees: bool) -> np.ndarray:
 
 
 def amc_fps(path: str | os.PathLike, fps: float | None = None) -> float:
-    """An AMC's frame rate: ``fps`` when given, else a capture rate at the end of its name
-    (``..._120.amc``), else :data:`DEFAULT_AMC_FPS`."""
+    """An AMC's frame rate: ``fps`` when given, else the capture rate of an HDM05-style name ending in
+    ``_<take>_<rate>`` (``..._001_120.amc``), else :data:`DEFAULT_AMC_FPS`."""
     if fps is not None:
         if not fps > 0:
             raise AcclaimError(path, f"the frame rate must be positive, got {fps}")
         return float(fps)
-    m = re.search(r"[_-](\d+)$", Path(path).stem)
+    m = re.search(r"_\d+_(\d+)$", Path(path).stem)
     return float(m.group(1)) if m and int(m.group(1)) in CAPTURE_RATES else DEFAULT_AMC_FPS
 
 
-def read_amc(path: str | os.PathLike, skeleton: AsfSkeleton) -> tuple[dict[str, np.ndarray], bool]:
+def read_amc(path: str | os.PathLike, skeleton: AsfSkeleton) -> tuple[dict[str, np.ndarray], bool, int]:
     """The frames of an AMC file: bone -> (F, values) in its dof order (the root's in its order),
-    and whether its angles are in degrees."""
+    whether its angles are in degrees, and its number of frames."""
     path = Path(path)
     lines = _read_text(path, "AMC")
 
@@ -283,7 +283,7 @@ def read_amc(path: str | os.PathLike, skeleton: AsfSkeleton) -> tuple[dict[str, 
         if not np.isfinite(values).all():
             raise AcclaimError(path, f"{name} has values that are not finite")
         out[name] = values
-    return out, degrees
+    return out, degrees, len(frames)
 
 
 def read_acclaim(amc: str | os.PathLike, asf: str | os.PathLike | AsfSkeleton,
@@ -291,10 +291,9 @@ def read_acclaim(amc: str | os.PathLike, asf: str | os.PathLike | AsfSkeleton,
     """An AMC motion on its ASF skeleton, as a :class:`~ems.data.bvh.Bvh` (see the module
     docstring): joint k at bone k's start, lengths divided by the ASF's length scale."""
     skel = asf if isinstance(asf, AsfSkeleton) else read_asf(asf)
-    values, degrees = read_amc(amc, skel)
+    values, degrees, F = read_amc(amc, skel)
     order = skel.order()
     index = {b: k for k, b in enumerate(order)}
-    F = len(next(iter(values.values()))) if values else 1
     J = len(order)
     scale = 1.0 / skel.length_scale
     parents = np.array([-1] + [index[skel.parents[b]] for b in order[1:]])

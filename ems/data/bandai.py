@@ -187,11 +187,9 @@ class BandaiNamco(ClipIndex):
 
     def motion(self, name: str, fps: float | None = None) -> Motion:
         """The clip retargeted onto the SMPL-22 skeleton, at 30 fps or resampled to ``fps``."""
-        from .retarget import retarget
+        from .files import clip_motion
 
-        bvh = self.bvh(name)
-        rotations, root, skeleton = retarget(bvh)
-        m = Motion(rotations, root, fps=bvh.fps, skeleton=skeleton, name=name)
+        m = clip_motion(**self.prepare_job(self.info(name).name), name=name)
         return m if fps is None else m.resample(fps)
 
     def prepared(self, fps: float | None = None, workers: int | None = None, progress: bool = False):

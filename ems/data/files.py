@@ -17,6 +17,7 @@ clip onto height 0.
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -54,7 +55,7 @@ def find_asf(amc: str | os.PathLike) -> Path:
     if not asfs:
         raise EmsError(f"{amc}: an AMC motion needs its actor's ASF skeleton beside it, and {amc.parent} "
                        "holds no .asf file")
-    fits = [a for a in asfs if amc.stem.lower().startswith(a.stem.lower())]
+    fits = [a for a in asfs if re.match(re.escape(a.stem.lower()) + r"([_\-.]|$)", amc.stem.lower())]
     if fits:
         return max(fits, key=lambda a: len(a.stem))
     if len(asfs) == 1:

@@ -14,7 +14,7 @@ off height 0).
 
 Splits are by actor, so that a test actor's body and manner are never trained on: ``mm`` is
 the test actor, ``dg`` the validation actor (the one of the other three with the fewest clips),
-``bd`` and ``bk`` train.
+every other actor (``bd`` and ``bk`` in the subset) trains.
 """
 from __future__ import annotations
 

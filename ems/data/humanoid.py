@@ -272,6 +272,13 @@ def up_rotation(pelvis: np.ndarray, head: np.ndarray, first: int | None = None,
     return np.eye(3) + K + K @ K, axis
 
 
+def body_up(joints: np.ndarray, fps: float) -> tuple[np.ndarray, str]:
+    """:func:`up_rotation` of SMPL-22 joints (F, 22, 3) as every reader finds it: the axis the body
+    (head over the ankles) stands along in most of the first second."""
+    feet = 0.5 * (joints[:, JOINT_NAMES.index("left_ankle")] + joints[:, JOINT_NAMES.index("right_ankle")])
+    return up_rotation(joints[:, 0], joints[:, JOINT_NAMES.index("head")], first=max(1, int(round(fps))), feet=feet)
+
+
 def _height(joints: np.ndarray) -> float:
     """Standing height of the leg and spine chain (F, 22, 3): bone lengths, whatever the pose."""
     chain = [("head", "neck"), ("neck", "spine3"), ("spine3", "spine2"), ("spine2", "spine1"), ("spine1", "pelvis"),
@@ -315,9 +322,7 @@ def smpl_joints(bvh: Bvh, user_map: dict | None = None, source: str = "this BVH"
     mapping = map_skeleton(bvh, user_map, source)
     rot, pos = bvh.global_transforms()
     joints = mapping.positions(pos, rot)
-    feet = 0.5 * (joints[:, JOINT_NAMES.index("left_ankle")] + joints[:, JOINT_NAMES.index("right_ankle")])
-    R, up = up_rotation(joints[:, 0], joints[:, JOINT_NAMES.index("head")], first=max(1, int(round(bvh.fps))),
-                        feet=feet)
+    R, up = body_up(joints, bvh.fps)
     scale, unit = units(joints)
     return (joints @ R.T) * scale, Reading(mapping.convention, up, unit, bvh.fps)
 

@@ -99,7 +99,9 @@ def _prepare_one(args) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _settings(fps: float, source: str = "bandai-namco") -> dict:
     t = FeatureTransform(fps=fps)
     return {"version": PREPARE_VERSION, "fps": fps, "feature_size": FEATURE_SIZE,
-            "heading_smoothing": t.heading_smoothing, "source": source}
+            "heading_smoothing": t.heading_smoothing, "source": source,
+            # any skeleton read by its joints: the up axis is found from the first second (ems.data.humanoid)
+            **({} if source == "bandai-namco" else {"up_rule": 2})}
 
 
 def _clip_key(dataset, name: str) -> str:
@@ -107,10 +109,11 @@ def _clip_key(dataset, name: str) -> str:
     settings of its job (a span, a joint map, a frame rate, the floor)."""
     job = dict(dataset.prepare_job(name))
     key = file_hash(Path(job.pop("path")))
-    if job.get("skeleton"):
-        key += file_hash(Path(job["skeleton"]))[:16]
+    skeleton = job.pop("skeleton", None)
+    if skeleton:  # by its content, not its path: a moved folder is not prepared again
+        key += file_hash(Path(skeleton))[:16]
     job.pop("name", None)
-    rest = {k: v for k, v in job.items() if v not in (None, False)}
+    rest = {k: v for k, v in job.items() if v is not None and v is not False}
     if rest:
         key += hashlib.blake2b(json.dumps(rest, sort_keys=True, default=str).encode(), digest_size=8).hexdigest()
     return key

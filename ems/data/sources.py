@@ -67,7 +67,8 @@ def open_source(data_dir=None, cache_dir=None, labels=None, joint_map=None):
 
 def open_motion_data(data_dir=None, cache_dir=None, labels=None, joint_map=None, shares=None):
     """The motion data in a folder (:func:`open_source`), or in several (a list: a :class:`MixedData`
-    drawn by ``shares``, see the module docstring)."""
+    drawn by ``shares``, see the module docstring). With one folder, ``shares`` may only name it or
+    the sources ems knows (a preset's), so that a misspelt name is not silently ignored."""
     if isinstance(data_dir, (list, tuple)):
         dirs = [d for d in data_dir if d is not None and str(d) != ""]
         if len(dirs) > 1:
@@ -76,7 +77,12 @@ def open_motion_data(data_dir=None, cache_dir=None, labels=None, joint_map=None,
                                "in each capture folder when you give several --data-dir")
             return MixedData([open_source(d, cache_dir) for d in dirs], shares)
         data_dir = dirs[0] if dirs else None
-    return open_source(data_dir, cache_dir, labels, joint_map)
+    source = open_source(data_dir, cache_dir, labels, joint_map)
+    unknown = sorted(set(shares or {}) - {source_key(source), *KNOWN_SOURCES})
+    if unknown:
+        raise EmsError(f"data_shares names {', '.join(unknown)}, which is not a data source here "
+                       f"({source_key(source)}; sources ems knows by name: {', '.join(KNOWN_SOURCES)})")
+    return source
 
 
 class MixedData(ClipIndex):
@@ -109,8 +115,8 @@ class MixedData(ClipIndex):
         if unknown:
             raise EmsError(f"data_shares names {', '.join(unknown)}, which is not among the data sources "
                            f"({', '.join(keys)})")
-        if any(not (isinstance(v, (int, float)) and v >= 0) for v in shares.values()):
-            raise EmsError(f"data_shares must be numbers >= 0, got {shares}")
+        if any(not (isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0) for v in shares.values()):
+            raise EmsError(f"data_shares must be numbers > 0 (to leave a folder out, do not give it), got {shares}")
         actions = {k: len({c.content for c in s.clips.values()}) for k, s in zip(keys, sources)}
         free = 1.0 - sum(shares.values())
         rest = [k for k in keys if k not in shares]
@@ -126,10 +132,6 @@ class MixedData(ClipIndex):
         """The source a clip comes from."""
         self.info(name)
         return self._by_key[self._owner[name]]
-
-    @property
-    def license(self) -> str:
-        return " ".join(dict.fromkeys(getattr(s, "license", None) or s.summary().get("license", "") for s in self.sources))
 
     def describe(self, name: str, rng=None) -> str:
         return self.source_of(name).describe(name, rng)

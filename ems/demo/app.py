@@ -14,11 +14,11 @@ from functools import partial
 from pathlib import Path
 
 from ..errors import EmsError
-from ..text.describe import CONTENTS, STYLES
+from ..text.describe import STYLES
 from .loading import DemoModel
 from .results import (Result, check_rig, error_markdown, generate_both, regenerate_row, render_video,
                       results_root, status_markdown, timeline_plot, write_on_rig)
-from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, TRACK_FIELDS, Row,
+from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, examples_for, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, TRACK_FIELDS, Row,
                        TrackRow, add_row, check_rows, check_track_rows, composed_preview, example_rows, example_tracks,
                        move_row, remove_row, rows_from_values, split_values, timeline_from_json, timeline_json,
                        track_rows_from_values, values_from_rows, values_from_track_rows)
@@ -31,8 +31,13 @@ connection net). Right: what the same model makes of the whole description at on
 limbs are blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it
 was, which a full-description model cannot do. **While** rows layer an action over one body part as the rows
 play (waving while walking): the factorized side generates it on its own and hands that part its motion;
-the full side reads it joined into the paragraph ("walks forward while waves with the left hand"). Model `{model}` (trained on 2 CPU cores on the
-Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**)."""
+the full side reads it joined into the paragraph ("walks forward while waves with the left hand"). Model `{model}` (trained on 2 CPU cores on
+{data})."""
+#: what the page says of the data a model saw, by whether it knows HDM05's actions
+DATA_NOTE = {False: "the Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**",
+             True: "the Bandai-Namco motion-capture datasets (**CC BY-NC 4.0: non-commercial use only**) and 11 "
+                   "actions of the HDM05 database (**CC BY-SA 3.0**; \"The data used in this project was obtained "
+                   "from HDM05\")"}
 SIDE_CHOICES = [("as typed", ""), ("left", "left"), ("right", "right"), ("both", "both")]
 SPEED_CHOICES = [("as typed", ""), ("slowly", "slowly"), ("quickly", "quickly")]
 STYLE_CHOICES = [("as typed", "")] + [(s, s) for s in STYLES if s != "normal"] + [("normal (no style)", "normal")]
@@ -41,8 +46,13 @@ MODES = ("sampled", "deterministic (z = μ)")
 
 def suggestions(actions) -> list[str]:
     """Offered while typing an action (any other text may be typed too): two phrasings of every
-    action the model was trained on."""
-    return [t for label in actions for t in CONTENTS[label][:2]]
+    action the model was trained on (a label ems has no texts for is offered as itself)."""
+    from ..text.vocab import model_phrasings
+
+    by_label: dict[str, list[str]] = {}
+    for label, text in model_phrasings(actions):
+        by_label.setdefault(label, []).append(text)
+    return [t for texts in by_label.values() for t in texts[:2]]
 
 
 #: saved timelines kept (one per distinct timeline the page showed; the oldest go first)
@@ -307,9 +317,9 @@ def build(gr, model: DemoModel):
         n_rows = gr.State(len(rows0))
         rig = gr.State(None)  # the user's rig (a Bvh read from the uploaded bytes), for BVH downloads on it
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
-        gr.Markdown(INTRO.format(model=f"ems-{model.name}"))
+        gr.Markdown(INTRO.format(model=f"ems-{model.name}", data=DATA_NOTE["hdm05" in model.sources]))
         with gr.Row(equal_height=True):
-            example = gr.Dropdown(list(EXAMPLES), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
+            example = gr.Dropdown(examples_for(model.sources), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
             load_example = gr.Button("Load example", scale=1)
             upload = gr.UploadButton("Open timeline (.json)", file_types=[".json"], type="binary", scale=1,
                                      elem_id="open-timeline")

@@ -33,16 +33,18 @@ class DemoModel:
         self.loaded, self.ready = threading.Event(), threading.Event()
         if model is not None:
             self.checkpoint, self.name, self.actions = None, model.cfg.name, model.actions
+            self.sources = model.sources
             self.loaded.set()
             self.ready.set()
         else:
-            from ..shipped import checkpoint_meta, default_checkpoint
+            from ..shipped import checkpoint_meta, default_checkpoint, trained_sources
             from ..text.vocab import trained_actions
 
             self.checkpoint = Path(checkpoint) if checkpoint else default_checkpoint()
             meta = checkpoint_meta(self.checkpoint)
             self.name = meta["config"].get("name", self.checkpoint.name)
             self.actions = trained_actions(meta)  # what the page suggests, before the model is loaded
+            self.sources = trained_sources(meta)  # which data (and terms) the page names
 
     def start(self, warm: bool = True) -> threading.Thread:
         """Load (if needed) and warm up in a background thread."""

@@ -40,6 +40,14 @@ EXAMPLES = {  # in the training vocabulary (ems.text.describe.CONTENTS)
         ("walks forward", 3, "", "", "")],
 }
 DEFAULT_EXAMPLE = next(iter(EXAMPLES))
+#: examples that need a model trained on more than Bandai-Namco: the data sources they need
+EXAMPLE_SOURCES = {"Walk, put the box down, squat, jump, lie down (both datasets)": ("bandai-namco", "hdm05"),
+                   "Run, throw a ball, wave (both datasets)": ("bandai-namco", "hdm05")}
+
+
+def examples_for(sources) -> list[str]:
+    """The examples a model trained on ``sources`` can perform, in order."""
+    return [name for name in EXAMPLES if set(EXAMPLE_SOURCES.get(name, ("bandai-namco",))) <= set(sources)]
 #: the "while" rows of the examples that have some: (text, start, end, body part)
 EXAMPLE_TRACKS = {"Walk and turn while waving (a \"while\" row)": [("waves with the left hand", 0.5, 4.0, "left_arm"),
                                                                     ("raises the right hand", 5.0, 8.5, "right_arm")]}
@@ -179,7 +187,7 @@ def check_rows(rows: list[Row]) -> list[tuple[str, float]]:
 def composed_preview(rows: list[Row], nearest=None) -> list[str]:
     """Per row: the composed text, or what is wrong with the row; with ``nearest`` (a model's
     ``EMS.nearest``), a note after a text far from every trained action, naming the closest."""
-    from ..text.vocab import is_far
+    from ..text.vocab import far_reason, is_far
 
     out = []
     for k, r in enumerate(rows, 1):
@@ -190,9 +198,11 @@ def composed_preview(rows: list[Row], nearest=None) -> list[str]:
             continue
         if text and nearest is not None:
             matches = nearest(text)
-            if is_far(matches):
+            if is_far(matches, text=text):
                 close = ", ".join(f"'{m.example}'" for m in matches[:2])
-                text += f"  ⚠ far from every trained action ({matches[0].similarity:.2f}); closest: {close}"
+                reason = far_reason(text, matches)
+                text += (f"  ⚠ {reason}; closest: {close}" if reason else
+                         f"  ⚠ far from every trained action ({matches[0].similarity:.2f}); closest: {close}")
         out.append(text)
     return out
 

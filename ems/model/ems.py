@@ -169,6 +169,13 @@ class EMS(nn.Module):
 
         return trained_actions(self.meta)
 
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """The data sources this model was trained on (``bandai-namco``, ``hdm05``, a folder's name)."""
+        from ..shipped import trained_sources
+
+        return trained_sources(self.meta)
+
     def nearest(self, text: str, k: int = 3):
         """The ``k`` trained actions closest to an atomic ``text``: :class:`ems.text.vocab.Match`
         (label, a training phrasing, cosine similarity), best first. Below ``ems.text.vocab.FAR``
@@ -188,7 +195,7 @@ class EMS(nn.Module):
         out = []
         for t in dict.fromkeys(texts):
             matches = self.nearest(t)
-            if is_far(matches):
+            if is_far(matches, text=t):
                 out.append((t, matches))
         return out
 

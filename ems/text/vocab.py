@@ -36,6 +36,7 @@ stays).
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Iterable
 
@@ -136,13 +137,79 @@ def rank(query: np.ndarray, known: np.ndarray, phrasings: list[tuple[str, str]],
     return [Match(label, text, round(s, 4)) for label, (s, text) in ordered]
 
 
-def is_far(matches: list[Match], threshold: float = FAR) -> bool:
-    return not matches or matches[0].similarity < threshold
+#: words that say opposite ways to move. A sentence embedding puts "lowers the arms" next to "raises
+#: both arms" and "steps to the side" next to "steps backward" (0.78 and 0.83, above FAR): a text
+#: that says one side of a pair while its closest phrasing says only the other is not that action.
+OPPOSITES = (
+    (("up", "raise", "raises", "raising", "lift", "lifts", "lifting"), ("down", "lower", "lowers", "lowering")),
+    (("forward", "forwards", "ahead"), ("backward", "backwards", "back")),
+    (("side", "sideways", "sidestep", "sidesteps"), ("forward", "forwards", "ahead", "backward", "backwards", "back")),
+)
+
+
+def _words(text: str) -> set[str]:
+    return set(re.findall(r"[a-z]+", text.lower()))
+
+
+def opposed(text: str, phrasing: str) -> tuple[str, str] | None:
+    """(the text's word, the phrasing's word) when the text says one way to move and the phrasing
+    only the opposite one (:data:`OPPOSITES`), else None."""
+    mine, theirs = _words(text), _words(phrasing)
+    for a, b in OPPOSITES:
+        for one, other in ((a, b), (b, a)):
+            said, against = mine & set(one), theirs & set(other)
+            if said and against and not theirs & set(one) and not mine & set(other):
+                return sorted(said)[0], sorted(against)[0]
+    return None
+
+
+#: things a hand holds. The sentence embedding puts "lifts something" next to "lifts both hands"
+#: (0.79) and "throws a ball" next to "throws a kick" (0.73): a text that handles a thing while its
+#: closest phrasing handles none is not that action either.
+THINGS = ("something", "object", "objects", "thing", "things", "item", "ball", "basketball", "box", "boxes",
+          "bag", "cup", "glass", "bottle", "book", "stone", "rock", "package", "parcel", "tray", "bucket")
+
+
+def handled_thing(text: str, phrasing: str) -> str | None:
+    """The thing the text's hands hold (:data:`THINGS`) when the phrasing holds none, else None."""
+    mine = _words(text) & set(THINGS)
+    return sorted(mine)[0] if mine and not _words(phrasing) & set(THINGS) else None
+
+
+def conflict(text: str, phrasing: str) -> str | None:
+    """Why a text is not the action of a phrasing it is close to: it says one way to move where the
+    phrasing says the opposite (:func:`opposed`), or its hands hold a thing where the phrasing's
+    hold none (:func:`handled_thing`); None when neither."""
+    words = opposed(text, phrasing)
+    if words:
+        return f"says '{words[0]}' where the closest trained action says '{words[1]}'"
+    thing = handled_thing(text, phrasing)
+    if thing:
+        return f"handles a thing ('{thing}') where the closest trained action handles none"
+    return None
+
+
+def is_far(matches: list[Match], threshold: float = FAR, text: str | None = None) -> bool:
+    """Whether a text with these :func:`rank` matches is far from what the model knows: below the
+    threshold, or (given the ``text``) in :func:`conflict` with its closest phrasing."""
+    if not matches or matches[0].similarity < threshold:
+        return True
+    return text is not None and conflict(text, matches[0].example) is not None
+
+
+def far_reason(text: str, matches: list[Match]) -> str | None:
+    """Why :func:`is_far` finds a text far: its conflict with the closest phrasing, or (None) the
+    similarity alone."""
+    return conflict(text, matches[0].example) if matches and matches[0].similarity >= FAR else None
 
 
 def describe_far(text: str, matches: list[Match]) -> str:
     """The one-line warning for a text far from everything trained."""
     near = ", ".join(f"{m.label} ('{m.example}', {m.similarity:.2f})" for m in matches[:3])
+    reason = far_reason(text, matches)
+    if reason:
+        return (f"'{text}' {reason} (closest: {near}); it will likely not be performed. `ems vocab` lists what "
+                "the model knows.")
     return (f"'{text}' is far from every action the model was trained on (closest: {near}); it will likely "
             "not be performed. `ems vocab` lists what the model knows.")
 
