@@ -153,6 +153,10 @@ class CaptureFolder(ClipIndex):
         self.cache_dir = cache_dir
         files = sorted(f for f in self.root.rglob("*") if is_capture_file(f) and f.is_file())
         if not files:
+            zips = sorted(self.root.rglob("*.zip"))
+            if zips:  # a download not yet extracted (the Bandai-Namco datasets come as data.zip)
+                raise DataNotFound(f"{self.root} holds {zips[0]} but no .bvh, .bvh.gz or .amc files: unzip it "
+                                   f"(e.g. `unzip {zips[0]} -d {zips[0].parent}`) and try again.")
             raise DataNotFound(f"No .bvh, .bvh.gz or .amc files under {self.root}.")
         self.files = {_clip_path_name(f, self.root): f for f in files}
         map_file = Path(joint_map) if joint_map else self.root / JOINT_MAP_FILE
