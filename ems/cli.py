@@ -498,8 +498,8 @@ def cmd_vocab(args) -> int:
     model = _load_model(args.checkpoint)
     for text in texts:
         matches = model.nearest(text)
-        reason = far_reason(text, matches)
-        verdict = ("known" if not is_far(matches, text=text) else f"FAR: it {reason}" if reason
+        reason = far_reason(text, matches)  # None for a text far by similarity alone
+        verdict = ("known" if not is_far(matches) and not reason else f"FAR: it {reason}" if reason
                    else "FAR from every trained action")
         print(f"{text}: {verdict} (similarity {matches[0].similarity:.2f}" + (")" if reason else f"; below {FAR:.2f} is far)"))
         for m in matches:

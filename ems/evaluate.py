@@ -152,7 +152,7 @@ def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.nda
     (:mod:`ems.data.atoms`); ``plant_feet`` as :meth:`EMS.generate`."""
     import torch
 
-    from .generate import _motion
+    from .generate import output_motion
 
     raw = moving_start(np.array(features, dtype=np.float64))
     x = torch.as_tensor(model.transform.normalize(raw), dtype=torch.float32, device=model.device)[None]
@@ -160,7 +160,7 @@ def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.nda
     with torch.no_grad():
         mu, _ = model.encode_motion(x, torch.ones(1, len(raw), dtype=torch.bool, device=model.device))
         out = model.decode(mu, torch.tensor([len(raw)], device=model.device))[0].cpu().numpy()
-    return _motion(model, out, ["reconstruction"], [len(raw)], None, True, plant_feet).joints
+    return output_motion(model, out, ["reconstruction"], [len(raw)], None, True, plant_feet).joints
 
 
 def autoencoder_fidelity(model, dataset, prepared, seconds: float = 5.0, plant_feet: bool = False) -> dict:

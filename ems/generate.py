@@ -59,12 +59,12 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
                                   deterministic)
             layers.append((track, model.transform.denormalize(own)))
         raw = layer(model.transform.denormalize(feats), layers, fps)
-    return _motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet, raw=raw,
+    return output_motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet, raw=raw,
                    tracks=tracks)
 
 
-def _motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
-            raw=None, frames: slice | None = None, tracks=()) -> Motion:
+def output_motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
+                  raw=None, frames: slice | None = None, tracks=()) -> Motion:
     """The motion of decoded features, with one segment per action; ``plant_feet`` (limited to
     ``frames``) pins planted feet (:mod:`ems.contact`) and re-encodes the result as features, so
     that the returned motion is exactly the decoding of its own features."""
@@ -106,7 +106,7 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
     mu, logvar = model.encode_text([("", text, "")])
     D = _frames(model, seconds)
     out = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
-    return _motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet)
+    return output_motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet)
 
 
 @torch.no_grad()
@@ -163,7 +163,7 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     durations[index] = D
     shift = (D - (b - a)) / fps  # the tracks after the action move with the actions after it
     tracks = [t if t.end <= a / fps else t.shifted(shift) for t in motion.tracks]
-    new = _motion(model, None, texts, durations, seed, deterministic, plant_feet, raw=raw,
+    new = output_motion(model, None, texts, durations, seed, deterministic, plant_feet, raw=raw,
                   frames=slice(a - pp, a - pp + len(changed)), tracks=tracks)  # feet pinned in the changed frames only
     return _placed_like(new, Motion.from_features(old_raw, model.transform), motion)
 

@@ -162,10 +162,10 @@ def train_recognizer(dataset, prepared, steps: int = 1500, seed: int = 0, progre
         logits = model.logits([prepared.clip_features(n) for n in test])
         truth = model.label_index([dataset.clips[n].content for n in test])
         top1, top5 = top_k_accuracy(logits, truth, 1), top_k_accuracy(logits, truth, 5)
-    from .data.sources import source_key
+    from .data.sources import source_keys
 
     model.meta = {"steps": steps, "seed": seed, "train_clips": len(train_names), "test_clips": len(test),
-                  "sources": list(getattr(dataset, "keys", None) or [source_key(dataset)]),
+                  "sources": source_keys(dataset),
                   "test_top1": top1, "test_top5": top5, "train_seconds": round(time.perf_counter() - started, 1)}
     if out is not None:
         model.save(out, model.meta)

@@ -62,7 +62,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     from tqdm import tqdm
 
     from .data.atoms import AtomicSamples
-    from .data.sources import data_dirs, open_motion_data, source_key
+    from .data.sources import data_dirs, open_motion_data, source_keys
 
     world, rank = _ddp()
     out = Path(out)
@@ -86,7 +86,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
                                shares=cfg.data_shares)
     prepared = dataset.prepared(fps=cfg.fps, progress=progress and rank == 0)
     train_names = dataset.names(split="train")
-    start = None
+    start, started_from = None, ({"init": str(init)} if init is not None else {})
     if init is not None and not resume:
         start = EMS.from_pretrained(init)
         _check_init(start.cfg, cfg, init)
@@ -136,13 +136,13 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
             return
         wall = round(time.perf_counter() - started + (meta.get("wall_seconds", 0) if resume else 0), 1)
         extra = {"training": {"step": at_step, "data_dir": data_dirs(dataset), "wall_seconds": wall,
-                              **({"init": str(init)} if init is not None else {}),
+                              **started_from,
                               "actions": sorted({dataset.clips[n].content for n in train_names}),
-                              "sources": list(getattr(dataset, "keys", None) or [source_key(dataset)])}}
+                              "sources": source_keys(dataset)}}
         model.save_pretrained(out / "checkpoint", extra=extra)
         save_training_state(out, optimizer, at_step, rng, {
             "config": cfg.to_dict(), "data_dir": data_dirs(dataset), "wall_seconds": wall,
-            **({"init": str(init)} if init is not None else {}),
+            **started_from,
             **({"labels": str(dataset.labels_file) if dataset.labels_file else None, "joint_map": dataset.joint_map}
                if dataset.source == "humanoid" else {})})
 

@@ -181,4 +181,10 @@ def data_dirs(dataset) -> list[str] | str:
     return [str(r) for r in roots] if roots else str(dataset.root)
 
 
-__all__ = ["open_motion_data", "open_source", "MixedData", "source_key", "data_dirs"]
+def source_keys(dataset) -> list[str]:
+    """What a checkpoint records of which data it saw: the :func:`source_key` of each source."""
+    keys = getattr(dataset, "keys", None)
+    return list(keys) if keys else [source_key(dataset)]
+
+
+__all__ = ["open_motion_data", "open_source", "MixedData", "source_key", "source_keys", "data_dirs"]

@@ -33,7 +33,7 @@ BONE_RADIUS = {"left_hip": 0.085, "right_hip": 0.085, "spine1": 0.11, "spine2": 
 WOOD, LEFT_BLUE, RIGHT_ORANGE = (0.55, 0.36, 0.2), (0.06, 0.18, 0.65), (0.8, 0.26, 0.04)  # linear RGB
 
 
-def _capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def capsule(a: np.ndarray, b: np.ndarray, r: float, n: int = 10) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices, normals and triangles of a capsule of radius ``r`` from point a to point b."""
     lat = np.linspace(-np.pi / 2, np.pi / 2, n // 2 * 2 + 1)
     lon = np.linspace(0, 2 * np.pi, n, endpoint=False)
@@ -70,7 +70,7 @@ def _capsule_parts(rest: np.ndarray, parents: np.ndarray, names=JOINT_NAMES):
         parts.append((rest[w], rest[w] + 0.09 * d / np.linalg.norm(d), 0.045, w, f"{side}_hand"))
     pos, nrm, col, jnt, tri, base = [], [], [], [], [], 0
     for a, b, r, attached, name in parts:
-        v, n, t = _capsule(np.asarray(a, float), np.asarray(b, float), r)
+        v, n, t = capsule(np.asarray(a, float), np.asarray(b, float), r)
         colour = LEFT_BLUE if name.startswith("left_") else RIGHT_ORANGE if name.startswith("right_") else WOOD
         if name.endswith(("_hip", "_collar")):
             colour = WOOD  # the pelvis and the shoulder girdle stay wooden
@@ -129,7 +129,8 @@ def _to_22(n: int) -> np.ndarray:
     return np.r_[np.arange(22), extra[n]]
 
 
-def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Unit vertex normals (V, 3) of a triangle mesh: the area-weighted sum of its faces' normals."""
     n = np.zeros_like(v)
     fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     for k in range(3):
@@ -161,7 +162,7 @@ def smpl_body(path) -> Body:
     colour = np.tile(np.float32(WOOD), (len(v), 1))
     colour[np.isin(main, LEFT_LIMBS)] = LEFT_BLUE
     colour[np.isin(main, RIGHT_LIMBS)] = RIGHT_ORANGE
-    return Body(v.astype(np.float32), _vertex_normals(v, f).astype(np.float32), colour, top.astype(np.uint16),
+    return Body(v.astype(np.float32), vertex_normals(v, f).astype(np.float32), colour, top.astype(np.uint16),
                 tw.astype(np.float32), f.astype(np.uint32), rest, f"{model.family} ({Path(path).stem})", model)
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EmsError
-from .body import LEFT_BLUE, RIGHT_ORANGE, WOOD, Body, _capsule, default_body, pelvis_height
+from .body import LEFT_BLUE, RIGHT_ORANGE, WOOD, Body, capsule, default_body, pelvis_height
 
 MAX_LABELS = 64  # one atlas row each; longer timelines get no labels
 _F32, _U16, _U32 = 5126, 5123, 5125
@@ -279,7 +279,7 @@ def bvh_to_glb(bvh, metres_per_unit: float = 1.0, to_y_up: np.ndarray | None = N
             parts.append((rest[p], rest[j], float(np.clip(0.12 * length, 0.006 * height, 0.03 * height)), p, colour))
     pos, nrm, col, jnt, tri, base = [], [], [], [], [], 0
     for a, c, r, attached, colour in parts:
-        v, n, t = _capsule(a, c, r)
+        v, n, t = capsule(a, c, r)
         pos.append(v), nrm.append(n), tri.append(t + base), col.append(np.tile(colour, (len(v), 1)))
         jnt.append(np.full(len(v), attached))
         base += len(v)

@@ -29,7 +29,7 @@ from ..errors import EmsError
 from ..skeleton import Skeleton, forward_kinematics, joint
 from .body import Body, default_body, pelvis_height
 from .floor import Footprint, Rays, floor_image, over, rays
-from .render import ELEVATION, YAW, _camera_track
+from .render import ELEVATION, YAW, camera_track
 
 YFOV = np.radians(32.0)
 TARGET_HEIGHT = 0.85  # metres: the camera looks at this height above the followed point
@@ -80,11 +80,11 @@ def posed_surface(motion, body: Body, glob: np.ndarray, positions: np.ndarray):
     at once, with its pose-corrective shapes; normals from the faces), any other by :func:`skin`
     (normals turned with their joints)."""
     if body.smpl is not None:
-        from .body import _vertex_normals
+        from .body import vertex_normals
         from .smpl import posed_vertices as smpl_vertices
 
         every = smpl_vertices(body.smpl, motion.rotations, positions[:, 0])
-        return lambda f: (every[f], _vertex_normals(every[f], body.faces).astype(np.float32))
+        return lambda f: (every[f], vertex_normals(every[f], body.faces).astype(np.float32))
 
     def frame(f):
         turns = np.einsum("vk,vkab->vab", body.weights, glob[f][body.joints])
@@ -141,7 +141,7 @@ class MeshView:
         self.body = body or default_body(motion.skeleton)
         self.glob, self.positions = pose(motion, self.body)
         self.n_frames = motion.num_frames
-        self.track = _camera_track(self.positions, motion.fps)
+        self.track = camera_track(self.positions, motion.fps)
         # the body alone over a transparent background; the floor is drawn per pixel underneath
         self.scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.35, 0.35, 0.35])
         self.prints = footprints(self.positions, motion.fps)

@@ -129,7 +129,7 @@ def _dummy_roots(j: np.ndarray, par: np.ndarray) -> list[int]:
                     for c in np.flatnonzero(par == r))]
 
 
-def _camera_track(j: np.ndarray, fps: float) -> np.ndarray:
+def camera_track(j: np.ndarray, fps: float) -> np.ndarray:
     """Horizontal camera centre (F, 2) as (x, z): the middle of the trajectory if the body stays
     within its height of it, else the body's centre smoothed over 1 s (no swaying with the hips)."""
     track = np.median(j[:, :, [0, 2]], axis=1)  # robust to a limb far out
@@ -141,7 +141,8 @@ def _camera_track(j: np.ndarray, fps: float) -> np.ndarray:
     return np.stack([np.convolve(pad[:, d], box, "valid") for d in (0, 1)], 1)
 
 
-def _clip(text: str, n: int) -> str:
+def clip_text(text: str, n: int) -> str:
+    """``text`` cut to at most ``n`` characters, ending in an ellipsis when cut."""
     return text if len(text) <= n else text[: max(n - 1, 0)] + "…"
 
 
@@ -163,8 +164,8 @@ def _fit(artist, text: str, width_px: float) -> str:
     lo, hi = 0, len(text)
     while lo < hi:  # binary search on the prefix length
         mid = (lo + hi + 1) // 2
-        lo, hi = (mid, hi) if fits(_clip(text, mid)) else (lo, mid - 1)
-    return _clip(text, lo)
+        lo, hi = (mid, hi) if fits(clip_text(text, mid)) else (lo, mid - 1)
+    return clip_text(text, lo)
 
 
 class _PanelView:
@@ -183,7 +184,7 @@ class _PanelView:
         up = j[:, head] - j[:, max(par[head], 0)]
         up /= np.maximum(np.linalg.norm(up, axis=1, keepdims=True), 1e-9)
         skull = j[:, head] + 0.8 * HEAD * up  # centre of the head circle
-        self.track = track = _camera_track(j[:, keep], fps)
+        self.track = track = camera_track(j[:, keep], fps)
         floor = np.full(len(j), j[:, keep, 1].min())
         origin = np.stack([track[:, 0], floor, track[:, 1]], 1)[:, None]
         self.pts = (np.concatenate([j, skull[:, None]], 1) - origin) @ CAMERA.T  # (F, J+1, 3)
@@ -219,13 +220,13 @@ class _PanelView:
             tax.add_patch(Rectangle((a, low), b - a, 1 - low, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
             n = int((b - a) / self.total * (s - 12 * fs) / 5.0 / fs)  # characters that fit the block
             if n >= 3:
-                tax.text((a + b) / 2, (1 + low) / 2, _clip(text, n), ha="center", va="center",
+                tax.text((a + b) / 2, (1 + low) / 2, clip_text(text, n), ha="center", va="center",
                          fontsize=(7.5 if not low else 6.5) * fs, clip_on=True)
         for k, (text, a, b, parts) in enumerate(self.p.tracks):
             tax.add_patch(Rectangle((a, 0.03), b - a, 0.36, fc="#eceff3", ec="#6b7280", lw=0.8, hatch="///"))
             n = int((b - a) / self.total * (s - 12 * fs) / 4.6 / fs)
             if n >= 3:
-                tax.text((a + b) / 2, 0.21, _clip(f"{text} ({parts})", n), ha="center", va="center",
+                tax.text((a + b) / 2, 0.21, clip_text(f"{text} ({parts})", n), ha="center", va="center",
                          fontsize=6 * fs, clip_on=True, bbox=dict(boxstyle="square,pad=0.1", fc="#eceff3", ec="none"))
         self.hi = tax.add_patch(Rectangle((0, low + 0.02), 0, 0.96 - low, fill=False, ec="black", lw=2 * fs))
         self.playhead = tax.axvline(0, color="black", lw=1.5 * fs)

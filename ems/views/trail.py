@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import EmsError
 from .body import Body, default_body
-from .render import BLOCKS, _clip, current_segment
+from .render import BLOCKS, clip_text, current_segment
 
 #: how much paler (towards white) the first pose is than the last
 FADE = 0.65
@@ -163,7 +163,7 @@ def save_trail_png(motions: Sequence, path, *, captions: Sequence[str] = (), wid
             kax.add_patch(Rectangle((s.start, 0), s.end - s.start, 1, fc=BLOCKS[k % len(BLOCKS)], ec="white", lw=1))
             chars = int((s.end - s.start) / total * (width - 16) / 6.5)
             if chars >= 3:
-                kax.text((s.start + s.end) / 2, 0.5, _clip(s.text, chars), ha="center", va="center", fontsize=9,
+                kax.text((s.start + s.end) / 2, 0.5, clip_text(s.text, chars), ha="center", va="center", fontsize=9,
                          clip_on=True)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
