@@ -17,7 +17,9 @@ the motion side can reproduce at all, whatever the text.
 writes benchmarks/results/action_measures.json for the default (best shipped) model, and
 ``action_measures_<checkpoint folder name>.json`` for another ``--checkpoint``. Torch runs on one
 thread unless ``--threads``. The HDM05 subset is read from ``../shared/data/hdm05-subset`` beside
-the checkout unless ``--data-dir``.
+the checkout unless ``--data-dir``. ``--record`` writes the texts passing in fewer than half the
+seeds into the checkpoint's ``config.json`` (``training.not_performed``): the model then warns for
+them as for actions it never saw (``ems.text.vocab.not_performed``).
 """
 from __future__ import annotations
 
@@ -148,6 +150,32 @@ def autoencoder_reach(model, ds) -> dict:
     return out
 
 
+def unperformed(rows: list[dict]) -> dict[str, str]:
+    """The canonical rows passing in fewer than half the seeds, as a checkpoint records them
+    (``training.not_performed``, :func:`ems.text.vocab.not_performed`): label (``LABEL:mirrored`` for
+    a mirrored row) -> what was measured."""
+    out = {}
+    for r in rows:
+        if not r["canonical"] or r["pass_share"] >= 0.5:
+            continue
+        key = f"{r['real_label']}:mirrored" if r["mirrored"] else r["label"]
+        measured = ", ".join(f"{m} {g:.2f} {u} where the real clips have {x:.2f}" for m, u, g, x in
+                             zip(r["measures"], r["units"], r["generated_median"], r["real"]["median"]))
+        out[key] = f"{measured}; passes in {r['pass_share']:.0%} of seeds"
+    return out
+
+
+def record(checkpoint, notes: dict[str, str]) -> Path:
+    """Write ``notes`` into the checkpoint's ``config.json`` as ``training.not_performed`` (atomically)."""
+    from ems.shipped import default_checkpoint
+
+    cfg = (Path(checkpoint) if checkpoint else default_checkpoint()) / "config.json"
+    meta = json.loads(cfg.read_text())
+    meta.setdefault("training", {})["not_performed"] = notes
+    atomic_write_bytes(cfg, (json.dumps(meta, indent=2) + "\n").encode())
+    return cfg
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--checkpoint", help="an ems checkpoint folder (default: the best shipped model)")
@@ -157,6 +185,9 @@ def main() -> None:
                     help="each label's canonical phrasing only, or every phrasing")
     ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     ap.add_argument("--out", help="the JSON to write (default: benchmarks/results/action_measures[_NAME].json)")
+    ap.add_argument("--record", action="store_true", help="also write the rows passing in fewer than half the "
+                    "seeds into the checkpoint's config.json (training.not_performed), so that the model warns "
+                    "for them (ems.text.vocab)")
     args = ap.parse_args()
     try:
         if args.seeds < 1 or args.threads < 1:
@@ -188,6 +219,9 @@ def main() -> None:
     for label, a in result["autoencoder"].items():
         print(f"  {label:22s} " + " / ".join(f"{d:.2f} of {r:.2f}" for d, r in zip(a["decoded_median"], a["real_median"]))
               + ("" if all(a["passes"]) else "  (fails the action's rule)"))
+    if args.record:
+        notes = unperformed(rows)
+        print(f"recorded {len(notes)} actions not performed in {record(args.checkpoint, notes)}")
     print(f"\npass share (canonical texts) {result['pass_share']:.2f}; {result['labels_passing_half']} of "
           f"{len(canonical)} rows pass in >= half the seeds; {len(rows)} texts x {args.seeds} seeds in "
           f"{result['wall_seconds']} s -> {out}")

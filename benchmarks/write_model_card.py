@@ -206,6 +206,11 @@ def action_lines(am: dict) -> list[str]:
                      f"{r['pass_share']:.0%} |")
     lines += ["", f"Over all rows: {am['pass_share']:.0%} of (text, seed) judgements pass; "
               f"{am['labels_passing_half']} rows pass in at least half the seeds."]
+    failing = [r["label"] for r in am["rows"] if r.get("canonical", True) and r["pass_share"] < 0.5]
+    if failing:
+        lines += ["", f"Not performed (fewer than half the seeds pass): {', '.join(failing)}. They are recorded in "
+                  "`config.json` (`training.not_performed`, `action_measures.py --record`), so `ems vocab`, "
+                  "`ems generate` and the demo warn for them with what was measured."]
     return lines
 
 

@@ -490,10 +490,10 @@ def cmd_vocab(args) -> int:
     texts = [check_text(t, f"text {k}") for k, t in enumerate(args.texts, 1)]
     if not texts:  # the checkpoint's config.json says what it knows: no model to load
         from .shipped import checkpoint_meta
-        from .text.vocab import trained_actions
+        from .text.vocab import not_performed, trained_actions
 
         meta = checkpoint_meta(Path(args.checkpoint) if args.checkpoint else default_checkpoint())
-        print("\n".join(vocabulary_lines(trained_actions(meta))))
+        print("\n".join(vocabulary_lines(trained_actions(meta), not_performed(meta))))
         return 0
     model = _load_model(args.checkpoint)
     for text in texts:

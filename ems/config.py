@@ -93,6 +93,9 @@ class EMSConfig:
     # several data folders: the share of drawn clips per source ("bandai-namco", "hdm05", or a capture
     # folder's name); a source not named gets a share by its number of actions (ems.data.sources)
     data_shares: dict = field(default_factory=dict)
+    # within the training split, a label's clips drawn this many times as often as the rest of their
+    # source (e.g. {"walk-back": 3}); labels the data does not have are ignored (ems.data.sequences)
+    label_weights: dict = field(default_factory=dict)
     # -- motion cache (section 3.2)
     cache_threshold: float = 0.8  # Theta: cosine similarity to ground truth needed to enter the cache
     # -- optimisation (section 4.3)
@@ -175,6 +178,10 @@ class EMSConfig:
                 isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
                 for k, v in self.data_shares.items()):
             raise EmsError(f"data_shares must map source names to numbers > 0, got {self.data_shares!r}")
+        if not isinstance(self.label_weights, dict) or not all(
+                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+                for k, v in self.label_weights.items()):
+            raise EmsError(f"label_weights must map labels to numbers > 0, got {self.label_weights!r}")
         negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
         if negative:
             raise EmsError(f"loss weights must be >= 0: {', '.join(negative)}")
@@ -244,6 +251,7 @@ def config_from_args(args) -> EMSConfig:
     defaults = EMSConfig().to_dict()
     loss = dict(preset(args.config).loss.__dict__)
     shares = dict(preset(args.config).data_shares)
+    label_weights = dict(preset(args.config).label_weights)
     for item in args.set:
         key, sep, value = item.partition("=")
         if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
@@ -256,8 +264,16 @@ def config_from_args(args) -> EMSConfig:
                 raise EmsError(f"--set {key}: '{value}' is not a number") from None
             overrides["data_shares"] = shares
             continue
-        if not sep or key not in defaults or key in ("loss", "data_shares"):
-            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT, data_shares.SOURCE), "
+        if key.startswith("label_weights.") and sep and key[14:]:  # a label's weight, e.g. label_weights.walk-back=3
+            try:
+                label_weights[key[14:]] = float(value)
+            except ValueError:
+                raise EmsError(f"--set {key}: '{value}' is not a number") from None
+            overrides["label_weights"] = label_weights
+            continue
+        if not sep or key not in defaults or key in ("loss", "data_shares", "label_weights"):
+            raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT, data_shares.SOURCE, "
+                           f"label_weights.LABEL), "
                            f"got '{item}'")
         kind = type(defaults[key])
         try:

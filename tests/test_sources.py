@@ -138,3 +138,79 @@ def test_a_misspelt_share_for_one_folder_is_refused(bandai_dir, cache_dir):
     assert type(open_motion_data(bandai_dir, cache_dir=cache_dir, shares={"hdm05": 0.3})).__name__ == "BandaiNamco"
     with pytest.raises(EmsError, match="data_shares names hdm5"):
         open_motion_data(bandai_dir, cache_dir=cache_dir, shares={"hdm5": 0.3})
+
+
+def test_label_weights_draw_a_label_more_often_within_its_source(real_mix):
+    """config.label_weights: a label's clips weigh that many times their source's other clips."""
+    from ems.data.sequences import SequenceBuilder
+
+    prepared = real_mix.prepared()
+    plain = SequenceBuilder(real_mix, prepared, "train", min_actions=1)
+    boosted = SequenceBuilder(real_mix, prepared, "train", min_actions=1, label_weights={"squat": 2, "absent": 5})
+    content = [real_mix.clips[n].content for n in boosted.pool]
+    squat = next(i for i, c in enumerate(content) if c == "squat")
+    other = next(i for i, c in enumerate(content) if c == "jump")
+    assert boosted.weights[squat] / boosted.weights[other] == pytest.approx(2.0)
+    assert plain.weights[squat] / plain.weights[other] == pytest.approx(1.0)
+
+    def share(builder):
+        drawn = Counter(real_mix.clips[c].content for i in range(400) for c in builder.spec(i).clips)
+        return drawn["squat"] / sum(drawn.values())
+
+    assert share(boosted) > 1.5 * share(plain)  # drawn without repeats, so a little under 2x
+
+
+def test_label_weights_come_from_the_config_and_the_command_line():
+    from argparse import Namespace
+
+    from ems.config import config_from_args, preset
+
+    args = Namespace(config="small", steps=None, seed=None, set=["label_weights.walk-back=3"])
+    assert config_from_args(args).label_weights == {"walk-back": 3.0}
+    with pytest.raises(EmsError, match="is not a number"):
+        config_from_args(Namespace(config="small", steps=None, seed=None, set=["label_weights.walk-back=x"]))
+    with pytest.raises(EmsError, match="label_weights must map labels to numbers > 0"):
+        preset("small", label_weights={"walk-back": 0})
+
+
+def test_a_label_on_one_side_only_always_gets_its_mirror_twin():
+    """HDM05 kicks with the left leg only: the right-leg kick exists only as the mirror twin."""
+    from ems.data.atoms import one_sided
+
+    contents = {"kick-left-leg", "reach-up-right-hand", "wave-left-hand", "wave-right-hand", "walk-turn-left",
+                "walk-turn-right", "squat", "walk-back"}
+    assert one_sided(contents) == {"kick-left-leg", "reach-up-right-hand"}
+    assert one_sided(contents | {"kick-right-leg"}) == {"reach-up-right-hand"}
+
+
+def test_one_sided_atoms_are_mirrored_and_their_text_says_the_other_side(real_mix):
+    import numpy as np
+
+    from ems.config import preset
+    from ems.data.atoms import AtomicSamples
+
+    prepared = real_mix.prepared()
+    cfg = preset("tiny", mirror_or_speed=0.0)  # otherwise never a mirror: only the one-sided rule mirrors
+    transform = prepared.fit_transform(real_mix.names(split="train"))
+    samples = AtomicSamples(real_mix, prepared, cfg, transform, "train", count=20)
+    assert "kick-left-leg" in samples.one_sided and "wave-left-hand" not in samples.one_sided
+    raw = prepared.clip_features(next(n for n in real_mix.names(split="train")
+                                      if real_mix.clips[n].content == "kick-left-leg"))
+    _, text = samples._synthetic(raw.astype(np.float64), "kicks forward with the left leg", np.random.default_rng(0),
+                                 "kick-left-leg")
+    assert text == "kicks forward with the right leg"
+    _, text = samples._synthetic(raw.astype(np.float64), "waves with the left hand", np.random.default_rng(0),
+                                 "wave-left-hand")
+    assert "right" not in text  # a label with both sides in the data keeps mirror_or_speed (here: a speed twin)
+
+
+def test_a_lie_down_closes_its_sequence(real_mix):
+    """Nothing in the data gets up from the floor: a lie-down is never cross-faded into a standing start."""
+    from ems.data.sequences import ENDS_DOWN, SequenceBuilder
+
+    builder = SequenceBuilder(real_mix, real_mix.prepared(), "train", min_actions=1, label_weights={"lie-down": 10})
+    specs = [builder.spec(i).clips for i in range(300)]
+    downs = [(k, len(s)) for s in specs for k, c in enumerate(s) if real_mix.clips[c].content in ENDS_DOWN]
+    assert len(downs) > 10  # drawn, and drawn often at this weight
+    assert all(k == n - 1 for k, n in downs)  # always as the last clip
+    assert any(n > 1 for _, n in downs)  # also at the end of longer sequences, not only alone

@@ -226,3 +226,35 @@ def test_a_text_whose_hands_hold_a_thing_its_closest_phrasing_does_not_is_far():
     assert conflict("throws a ball", "throws a basketball with both hands") is None
     assert conflict("sets the box on the ground", "puts an object down on the floor with the right hand") is None
     assert conflict("waves the right hand", "waves with the right hand") is None
+
+
+def test_an_action_trained_but_measured_not_performed_warns():
+    """training.not_performed (benchmarks/action_measures.py --record): the model says it will not do it."""
+    from ems.text.vocab import mark_unperformed, not_performed
+
+    meta = {"training": {"not_performed": {"lie-down": "end head height 0.63 m where the real clips have 0.03",
+                                           "kick-left-leg:mirrored": "right ankle height 0.37 m"}}}
+    notes = not_performed(meta)
+    marked = mark_unperformed(known_phrasings(["lie-down", "kick-left-leg", "squat"]), notes)
+    why = {text: w for _, text, w in marked}
+    assert why["lies down on the floor"].startswith("end head height")
+    assert why["kicks forward with the right leg"] == "right ankle height 0.37 m"  # the mirrored phrasing
+    assert why["kicks forward with the left leg"] == "" and why[CONTENTS["squat"][0]] == ""
+    # the closest phrasing decides: a marked one makes the text far, with the measurement as the reason
+    vectors = np.eye(len(marked))
+    right = [t for _, t, _ in marked].index("kicks forward with the right leg")
+    matches = rank(vectors[right], vectors, marked)
+    assert matches[0].label == "kick-left-leg" and is_far(matches, text="kicks with the right leg")
+    assert "does not perform (right ankle height 0.37 m)" in describe_far("kicks with the right leg", matches)
+    left = [t for _, t, _ in marked].index("kicks forward with the left leg")
+    assert not is_far(rank(vectors[left], vectors, marked), text="kicks forward with the left leg")
+    assert not_performed({}) == {} and not_performed({"training": {}}) == {}
+
+
+def test_ems_vocab_lists_the_unperformed_actions_as_such():
+    notes = {"lie-down": "end head height 0.63 m", "kick-left-leg:mirrored": "right ankle height 0.37 m"}
+    lines = "\n".join(vocabulary_lines(["lie-down", "kick-left-leg"], notes))
+    assert "lie-down" in lines and "NOT PERFORMED by this model, though trained on: end head height 0.63 m" in lines
+    assert "lies down on the floor" not in lines  # its phrasings are not offered
+    assert "kicks forward with the left leg" in lines and "NOT PERFORMED by this model: right ankle height" in lines
+    assert "NOT PERFORMED" not in "\n".join(vocabulary_lines(["lie-down", "kick-left-leg"]))

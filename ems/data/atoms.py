@@ -9,7 +9,8 @@ Training draws atomic actions from multi-action sequences of the train split
 * a synthetic twin (section 3.3), drawn fresh each time: the mirror image with "left" <->
   "right" swapped when the text names a side (with probability ``mirror_or_speed``), else a
   speed change by a ratio from [0.3, 3] with "quickly" / "fast" / "slowly" added (a jump is
-  never re-timed: :data:`NO_SPEED_TWIN`);
+  never re-timed: :data:`NO_SPEED_TWIN`); an action the data has on one side only (a left-leg
+  kick with no right-leg kick: :func:`one_sided`) always gets its mirror, its only other side;
 
 and a share ``full_fraction`` of each batch are whole sequences with their full description,
 so that the same model can also decode a paragraph at once ("Ours (full)").
@@ -36,6 +37,14 @@ LOCOMOTION = ("walk", "run", "dash")
 #: actions whose synthetic twin is never re-timed: a jump slowed or sped up breaks gravity, so its
 #: twin is its mirror image (the text unchanged: it names no side)
 NO_SPEED_TWIN = ("jump",)
+
+
+def one_sided(contents) -> set[str]:
+    """The labels that name a side whose other side is not among ``contents``
+    (``kick-left-leg`` without ``kick-right-leg``): their mirror twin is the only other side."""
+    swap = {"left": "right", "right": "left"}
+    other = lambda c: "-".join(swap.get(w, w) for w in c.split("-"))
+    return {c for c in contents if other(c) != c and other(c) not in contents}
 
 
 @dataclass
@@ -71,7 +80,8 @@ class AtomicSamples:
                  count: int | None = None):
         self.cfg, self.transform = cfg, transform
         # single actions too, so that a lone action's prompt ("The person ...") is seen in training
-        builder = SequenceBuilder(dataset, prepared, split, seed=cfg.seed, min_actions=1)
+        builder = SequenceBuilder(dataset, prepared, split, seed=cfg.seed, min_actions=1,
+                                  label_weights=cfg.label_weights if split == "train" else None)
         self.sequences: list[TrainSequence] = []
         for s in range(count or cfg.train_sequences):
             seq = builder.build(s)
@@ -87,6 +97,7 @@ class AtomicSamples:
                                                 list(seq.texts)))
         self.atoms = [(s, i) for s, seq in enumerate(self.sequences) for i in range(len(seq.bounds))]
         self.max_frames = int(round(cfg.max_action_seconds * cfg.fps))
+        self.one_sided = one_sided({c.content for c in dataset.clips.values()})
         self.min_frames = max(2 * cfg.window + 1, int(round(cfg.min_action_seconds * cfg.fps)))
 
     def __len__(self) -> int:
@@ -99,7 +110,8 @@ class AtomicSamples:
     def _synthetic(self, raw: np.ndarray, text: str, rng: np.random.Generator, content: str = ""):
         """A synthetic twin (features, text) of an atom (paper 3.3)."""
         motion = Motion.from_features(raw, self.transform)
-        if content in NO_SPEED_TWIN or (names_side(text) and rng.random() < self.cfg.mirror_or_speed):
+        if content in NO_SPEED_TWIN or (names_side(text) and (
+                content in self.one_sided or rng.random() < self.cfg.mirror_or_speed)):
             return mirror(motion).features(self.transform), swap_sides(text)
         low = max(SPEED_RANGE[0], len(raw) / self.max_frames)  # a slowed atom must still fit
         ratio = random_speed_ratio(rng, low)

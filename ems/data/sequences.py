@@ -16,6 +16,10 @@ the end of the previous one by construction. The cross-fade blends features line
 
 Sequence ``i`` of a split depends only on (split, i, seed) and the split's clip names, so
 ``test:0`` is the same sequence on every machine.
+
+A clip that ends on the floor (:data:`ENDS_DOWN`: a lie-down) closes its sequence: no clip of the
+data gets up again, and a 0.3 s cross-fade into the next clip's standing start would teach the
+model that lying down ends by springing back up.
 """
 from __future__ import annotations
 
@@ -33,6 +37,8 @@ from .bandai import SPLITS
 MIN_CLIP_SECONDS, MAX_CLIP_SECONDS = 1.0, 10.0  # a source may allow shorter clips (its min_seconds: HDM05 0.4 s)
 LONG_SECONDS = 20.0
 MAX_TRANSITION_ACCEL = 3.0  # m/s^2: how fast a cross-fade may change the body's speed
+#: actions that end on the floor: drawn only as a sequence's last clip (module text)
+ENDS_DOWN = ("lie-down",)
 
 
 @dataclass(frozen=True)
@@ -77,7 +83,7 @@ class SequenceBuilder:
     """Builds the sequences of one split (or the long test set, or ``all`` clips) from prepared clips."""
 
     def __init__(self, dataset, prepared, kind: str = "test", *, seed: int = 0, min_actions: int = 2,
-                 max_actions: int = 8, blend_seconds: float = 0.3):
+                 max_actions: int = 8, blend_seconds: float = 0.3, label_weights: dict | None = None):
         if kind not in (*SPLITS, "long", "all"):
             raise EmsError(f"unknown sequence set '{kind}': choose train, val, test, long or all")
         if not 1 <= min_actions <= max_actions:
@@ -95,6 +101,11 @@ class SequenceBuilder:
         # a mix of sources draws each by its share (ems.data.sources); one source draws uniformly
         weights = getattr(dataset, "sampling_weights", None)
         self.weights = weights(self.pool) if weights is not None else None
+        # training may draw some labels more often than their clip count would (config.label_weights)
+        boost = np.array([float((label_weights or {}).get(dataset.clips[n].content, 1.0)) for n in self.pool])
+        if np.any(boost != 1.0):
+            w = (self.weights if self.weights is not None else np.full(len(self.pool), 1.0 / len(self.pool))) * boost
+            self.weights = w / w.sum()
         self._pool_index = {n: i for i, n in enumerate(self.pool)}
 
     def spec(self, index: int) -> SequenceSpec:
@@ -112,6 +123,10 @@ class SequenceBuilder:
             last = self.dataset.clips[clips[-1]].content if clips else None
             fresh = [n for n in self.pool if n not in clips]
             varied = [n for n in fresh if self.dataset.clips[n].content != last] or fresh
+            if last in ENDS_DOWN:  # a lie-down closes the sequence (module text)
+                break
+            if self.kind == "long" or len(clips) < count - 1:  # not the last clip: nothing that ends down
+                varied = [n for n in varied if self.dataset.clips[n].content not in ENDS_DOWN] or varied
             if self.weights is None:
                 clips.append(varied[int(rng.integers(len(varied)))])
             else:

@@ -180,11 +180,11 @@ class EMS(nn.Module):
         """The ``k`` trained actions closest to an atomic ``text``: :class:`ems.text.vocab.Match`
         (label, a training phrasing, cosine similarity), best first. Below ``ems.text.vocab.FAR``
         the text is far from everything the model was trained on."""
-        from ..text.vocab import model_phrasings, rank
+        from ..text.vocab import mark_unperformed, model_phrasings, not_performed, rank
 
         if getattr(self, "_known", None) is None:
-            phrasings = model_phrasings(self.actions)
-            self._known = (phrasings, self.sentence_embeddings([t for _, t in phrasings]))
+            phrasings = mark_unperformed(model_phrasings(self.actions), not_performed(self.meta))
+            self._known = (phrasings, self.sentence_embeddings([t for _, t, _ in phrasings]))
         phrasings, known = self._known
         return rank(self.sentence_embeddings([text])[0], known, phrasings, k)
 

@@ -84,6 +84,7 @@ class Match:
     label: str
     example: str
     similarity: float
+    unperformed: str = ""  # why the model does not perform this phrasing, if measured so (not_performed)
 
 
 def _labels(labels: Iterable[str] | None) -> list[str]:
@@ -118,6 +119,25 @@ def known_phrasings(labels: Iterable[str] | None = None) -> list[tuple[str, str]
     return list(out)
 
 
+def not_performed(meta: dict) -> dict[str, str]:
+    """What a checkpoint's model was trained on but was measured not to perform (its ``config.json``'s
+    ``training.not_performed``, written by ``benchmarks/action_measures.py --record``): label -> the
+    measurement; ``LABEL:mirrored`` for the mirror of a one-sided label ("kicks with the right leg")."""
+    recorded = (meta.get("training") or {}).get("not_performed") or {}
+    return {str(k): str(v) for k, v in recorded.items()}
+
+
+def mark_unperformed(phrasings: list[tuple[str, str]], unperformed: dict[str, str]) -> list[tuple]:
+    """``(label, phrasing, why)`` with ``why`` the :func:`not_performed` note that covers the
+    phrasing (its label's, or for a mirrored phrasing of a one-sided label its ``LABEL:mirrored``), else ""."""
+    out = []
+    for label, text in phrasings:
+        mirrored = names_side(label) and swap_sides(label) not in CONTENTS and text not in CONTENTS.get(label, ())
+        why = unperformed.get(label) or (unperformed.get(f"{label}:mirrored", "") if mirrored else "")
+        out.append((label, text, why))
+    return out
+
+
 def trained_actions(meta: dict) -> tuple[str, ...]:
     """The content labels a checkpoint's model was trained on (its ``config.json``'s
     ``training.actions``); a checkpoint from before they were recorded knows the Bandai-Namco labels."""
@@ -129,12 +149,13 @@ def rank(query: np.ndarray, known: np.ndarray, phrasings: list[tuple[str, str]],
     """The ``k`` labels closest to ``query`` (a unit vector) among ``known`` (unit rows, one per
     phrasing), each with its closest phrasing and that cosine similarity, best first."""
     sims = known @ query
-    best: dict[str, tuple[float, str]] = {}
-    for (label, text), s in zip(phrasings, sims):
+    best: dict[str, tuple[float, str, str]] = {}
+    for entry, s in zip(phrasings, sims):
+        label, text, why = (*entry, "")[:3]  # (label, phrasing[, why not performed])
         if label not in best or s > best[label][0]:
-            best[label] = (float(s), text)
+            best[label] = (float(s), text, why)
     ordered = sorted(best.items(), key=lambda kv: -kv[1][0])[:k]
-    return [Match(label, text, round(s, 4)) for label, (s, text) in ordered]
+    return [Match(label, text, round(s, 4), why) for label, (s, text, why) in ordered]
 
 
 #: words that say opposite ways to move. A sentence embedding puts "lowers the arms" next to "raises
@@ -194,13 +215,20 @@ def is_far(matches: list[Match], threshold: float = FAR, text: str | None = None
     threshold, or (given the ``text``) in :func:`conflict` with its closest phrasing."""
     if not matches or matches[0].similarity < threshold:
         return True
+    if matches[0].unperformed:
+        return True
     return text is not None and conflict(text, matches[0].example) is not None
 
 
 def far_reason(text: str, matches: list[Match]) -> str | None:
-    """Why :func:`is_far` finds a text far: its conflict with the closest phrasing, or (None) the
-    similarity alone."""
-    return conflict(text, matches[0].example) if matches and matches[0].similarity >= FAR else None
+    """Why :func:`is_far` finds a text far: its closest action is trained but not performed, or its
+    conflict with the closest phrasing, or (None) the similarity alone."""
+    if not matches or matches[0].similarity < FAR:
+        return None
+    if matches[0].unperformed:
+        return (f"is closest to {matches[0].label} ('{matches[0].example}'), which this model was trained on but "
+                f"does not perform ({matches[0].unperformed})")
+    return conflict(text, matches[0].example)
 
 
 def describe_far(text: str, matches: list[Match]) -> str:
@@ -224,11 +252,13 @@ def model_phrasings(actions: Iterable[str]) -> list[tuple[str, str]]:
     return (known_phrasings(known) if known else []) + own
 
 
-def vocabulary_lines(labels: Iterable[str] | None = None) -> list[str]:
+def vocabulary_lines(labels: Iterable[str] | None = None, unperformed: dict[str, str] | None = None) -> list[str]:
     """What ``ems vocab`` prints: every trained action with its phrasings, then the styles.
 
     ``labels``: the content labels the model was trained on (None: every label in CONTENTS).
-    A sided label with no twin says that its mirror is known too."""
+    A sided label with no twin says that its mirror is known too. ``unperformed``
+    (:func:`not_performed`): the trained actions measured not to be performed, said so."""
+    unperformed = unperformed or {}
     others = [] if labels is None else [a for a in dict.fromkeys([labels] if isinstance(labels, str) else labels)
                                          if bare_label(a) not in CONTENTS]
     chosen = _labels(None if labels is None else [a for a in ([labels] if isinstance(labels, str) else labels)
@@ -237,9 +267,14 @@ def vocabulary_lines(labels: Iterable[str] | None = None) -> list[str]:
     lines += [f"  {label:22s} (a label of the training data's own)" for label in others]
     for label in chosen:
         texts = CONTENTS[label]
+        if label in unperformed:
+            lines.append(f"  {label:22s} NOT PERFORMED by this model, though trained on: {unperformed[label]}")
+            continue
         lines.append(f"  {label:22s} {'; '.join(texts[:4])}")
         if names_side(label) and swap_sides(label) not in CONTENTS:
-            lines.append(f"  {'':22s} (and mirrored: {swap_sides(texts[0])})")
+            why = unperformed.get(f"{label}:mirrored")
+            lines.append(f"  {'':22s} (mirrored, {swap_sides(texts[0])}: NOT PERFORMED by this model: {why})" if why
+                         else f"  {'':22s} (and mirrored: {swap_sides(texts[0])})")
     lines.append("")
     lines.append("styles (add one to any action, e.g. 'walks forward happily'):")
     for style, words in STYLES.items():
