@@ -89,6 +89,9 @@ class EMSConfig:
     max_full_seconds: float = 30.0
     train_sequences: int = 4000  # train sequences built (seeded) to draw atomic actions from
     mirror_or_speed: float = 0.5  # probability that a synthetic sample is a mirror (if a side is named)
+    # always mirror the synthetic twin of an action the data has on one side only (ems.data.atoms.one_sided);
+    # off: measured not to teach the other side (docs/training.md, candidate small-ft-hdm05-lie-down-last)
+    mirror_one_sided: bool = False
     align_gait: bool = True  # start locomotion atoms at a left heel strike (docs/data.md)
     # several data folders: the share of drawn clips per source ("bandai-namco", "hdm05", or a capture
     # folder's name); a source not named gets a share by its number of actions (ems.data.sources)

@@ -190,9 +190,10 @@ def test_one_sided_atoms_are_mirrored_and_their_text_says_the_other_side(real_mi
     from ems.data.atoms import AtomicSamples
 
     prepared = real_mix.prepared()
-    cfg = preset("tiny", mirror_or_speed=0.0)  # otherwise never a mirror: only the one-sided rule mirrors
+    cfg = preset("tiny", mirror_or_speed=0.0, mirror_one_sided=True)  # only the one-sided rule mirrors
     transform = prepared.fit_transform(real_mix.names(split="train"))
     samples = AtomicSamples(real_mix, prepared, cfg, transform, "train", count=20)
+    assert not AtomicSamples(real_mix, prepared, preset("tiny"), transform, "train", count=2).one_sided  # off by default
     assert "kick-left-leg" in samples.one_sided and "wave-left-hand" not in samples.one_sided
     raw = prepared.clip_features(next(n for n in real_mix.names(split="train")
                                       if real_mix.clips[n].content == "kick-left-leg"))

@@ -9,8 +9,9 @@ Training draws atomic actions from multi-action sequences of the train split
 * a synthetic twin (section 3.3), drawn fresh each time: the mirror image with "left" <->
   "right" swapped when the text names a side (with probability ``mirror_or_speed``), else a
   speed change by a ratio from [0.3, 3] with "quickly" / "fast" / "slowly" added (a jump is
-  never re-timed: :data:`NO_SPEED_TWIN`); an action the data has on one side only (a left-leg
-  kick with no right-leg kick: :func:`one_sided`) always gets its mirror, its only other side;
+  never re-timed: :data:`NO_SPEED_TWIN`); with ``mirror_one_sided``, an action the data has on
+  one side only (a left-leg kick with no right-leg kick: :func:`one_sided`) always gets its
+  mirror, its only other side;
 
 and a share ``full_fraction`` of each batch are whole sequences with their full description,
 so that the same model can also decode a paragraph at once ("Ours (full)").
@@ -97,7 +98,7 @@ class AtomicSamples:
                                                 list(seq.texts)))
         self.atoms = [(s, i) for s, seq in enumerate(self.sequences) for i in range(len(seq.bounds))]
         self.max_frames = int(round(cfg.max_action_seconds * cfg.fps))
-        self.one_sided = one_sided({c.content for c in dataset.clips.values()})
+        self.one_sided = one_sided({c.content for c in dataset.clips.values()}) if cfg.mirror_one_sided else set()
         self.min_frames = max(2 * cfg.window + 1, int(round(cfg.min_action_seconds * cfg.fps)))
 
     def __len__(self) -> int:
