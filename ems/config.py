@@ -177,14 +177,12 @@ class EMSConfig:
             raise EmsError(f"text_token_dropout must be in [0, 1), got {self.text_token_dropout}")
         if self.autoencoder_crop_seconds <= 0:
             raise EmsError(f"autoencoder_crop_seconds must be > 0, got {self.autoencoder_crop_seconds}")
-        if not isinstance(self.data_shares, dict) or not all(
-                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-                for k, v in self.data_shares.items()):
-            raise EmsError(f"data_shares must map source names to numbers > 0, got {self.data_shares!r}")
-        if not isinstance(self.label_weights, dict) or not all(
-                isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
-                for k, v in self.label_weights.items()):
-            raise EmsError(f"label_weights must map labels to numbers > 0, got {self.label_weights!r}")
+        for name, keys in NAMED_NUMBERS.items():
+            value = getattr(self, name)
+            if not isinstance(value, dict) or not all(
+                    isinstance(k, str) and isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+                    for k, v in value.items()):
+                raise EmsError(f"{name} must map {keys} to numbers > 0, got {value!r}")
         negative = [k for k, v in dataclasses.asdict(self.loss).items() if v < 0]
         if negative:
             raise EmsError(f"loss weights must be >= 0: {', '.join(negative)}")
@@ -192,6 +190,9 @@ class EMSConfig:
             raise EmsError("the TEACH-like baseline needs window (P) >= 1: it is conditioned on the last P frames")
         return self
 
+
+#: the config fields that map names to positive numbers (set one entry with --set FIELD.NAME=X)
+NAMED_NUMBERS = {"data_shares": "source names", "label_weights": "labels"}
 
 PRESETS = {
     "paper": dict(name="paper"),
@@ -252,32 +253,25 @@ def config_from_args(args) -> EMSConfig:
     if args.seed is not None:
         overrides["seed"] = args.seed
     defaults = EMSConfig().to_dict()
-    loss = dict(preset(args.config).loss.__dict__)
-    shares = dict(preset(args.config).data_shares)
-    label_weights = dict(preset(args.config).label_weights)
+    base = preset(args.config)
+    loss = dict(base.loss.__dict__)
+    maps = {f: dict(getattr(base, f)) for f in NAMED_NUMBERS}  # data_shares.SOURCE, label_weights.LABEL
     for item in args.set:
         key, sep, value = item.partition("=")
         if key.startswith("loss.") and sep and key[5:] in loss:  # a loss weight, e.g. loss.root=5
             loss[key[5:]] = float(value)
             continue
-        if key.startswith("data_shares.") and sep and key[12:]:  # a source's share, e.g. data_shares.hdm05=0.3
+        field_name, dot, name = key.partition(".")
+        if field_name in maps and dot and name and sep:  # e.g. data_shares.hdm05=0.3, label_weights.walk-back=3
             try:
-                shares[key[12:]] = float(value)
+                maps[field_name][name] = float(value)
             except ValueError:
                 raise EmsError(f"--set {key}: '{value}' is not a number") from None
-            overrides["data_shares"] = shares
+            overrides[field_name] = maps[field_name]
             continue
-        if key.startswith("label_weights.") and sep and key[14:]:  # a label's weight, e.g. label_weights.walk-back=3
-            try:
-                label_weights[key[14:]] = float(value)
-            except ValueError:
-                raise EmsError(f"--set {key}: '{value}' is not a number") from None
-            overrides["label_weights"] = label_weights
-            continue
-        if not sep or key not in defaults or key in ("loss", "data_shares", "label_weights"):
+        if not sep or key not in defaults or key == "loss" or key in maps:
             raise EmsError(f"--set needs FIELD=VALUE with a config field (or loss.WEIGHT, data_shares.SOURCE, "
-                           f"label_weights.LABEL), "
-                           f"got '{item}'")
+                           f"label_weights.LABEL), got '{item}'")
         kind = type(defaults[key])
         try:
             overrides[key] = value.lower() in ("1", "true", "yes") if kind is bool else kind(value)

@@ -102,7 +102,7 @@ def skin(body: Body, glob: np.ndarray, positions: np.ndarray) -> np.ndarray:
     return np.einsum("vk,vka->va", body.weights, moved)
 
 
-def _look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
+def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
     """A camera pose (4 x 4, OpenGL: looking down -z, y up) at ``eye`` looking at ``target``."""
     back = eye - target
     back /= np.linalg.norm(back)
@@ -176,15 +176,15 @@ class MeshView:
                                   indices=self.body.faces, mode=pyrender.constants.GLTF.TRIANGLES)
         self.body_node = self.scene.add(pyrender.Mesh([body]))
         eye, target = self._eye(f)
-        self.scene.set_pose(self.camera, _look_at(eye, target))
-        self.scene.set_pose(self.light, _look_at(target + np.array([1.5, 4.0, 3.0]), target))
+        self.scene.set_pose(self.camera, look_at(eye, target))
+        self.scene.set_pose(self.light, look_at(target + np.array([1.5, 4.0, 3.0]), target))
 
     def floor(self, f: int, size: int) -> np.ndarray:
         """The floor of frame ``f`` (:func:`ems.views.floor.floor_image`): its footprints so far
         and the shadow under the pelvis."""
         if size not in self.rays:
             eye, target = self._eye(0)
-            self.rays[size] = rays(_look_at(eye, target)[:3, :3], float(eye[1]), YFOV, size, size)
+            self.rays[size] = rays(look_at(eye, target)[:3, :3], float(eye[1]), YFOV, size, size)
         pelvis = self.positions[f, 0]
         radius = 0.32 * float(np.clip(0.9 / max(float(pelvis[1]), 0.3), 0.6, 1.2))
         self.prints_shown = self.prints_at(f)

@@ -61,7 +61,7 @@ def _framing(points: np.ndarray, centre_xz: np.ndarray, side: np.ndarray, yfov: 
     """Eye, target and distance of the nearest camera, from ``side`` and a little above, that
     holds every point (the shown poses' joints, with room for the heads) within ``fill`` of the
     picture, the points' box centred (near poses are larger, so the box is measured as seen)."""
-    from .mesh import _look_at
+    from .mesh import look_at
 
     points = np.r_[points, points + [0.0, 0.15, 0.0]]
     direction = np.array([side[0] * 0.9, 0.44, side[1] * 0.9])
@@ -70,7 +70,7 @@ def _framing(points: np.ndarray, centre_xz: np.ndarray, side: np.ndarray, yfov: 
     for distance in np.geomspace(2.0, 80.0, 80):
         target = np.array([centre_xz[0], 0.55, centre_xz[1]])
         for _ in range(3):  # centre the points' box: move the target by its offset as seen
-            pose = _look_at(target + distance * direction, target)
+            pose = look_at(target + distance * direction, target)
             cam = (points - pose[:3, 3]) @ pose[:3, :3]
             if (cam[:, 2] > -0.1).any():
                 break
@@ -87,7 +87,7 @@ def trail_image(motion, width: int = 800, height: int = 400, every: float = 0.5,
                 ) -> np.ndarray:
     """(height, width, 3) uint8: poses of ``motion`` every ``every`` seconds along its path."""
     from .floor import floor_image, over, rays
-    from .mesh import _look_at, pose, posed_surface, require
+    from .mesh import look_at, pose, posed_surface, require
 
     if not every > 0:
         raise EmsError(f"every must be a positive number of seconds, got {every}")
@@ -116,10 +116,10 @@ def trail_image(motion, width: int = 800, height: int = 400, every: float = 0.5,
     main, side = _across(path, glob[frames, 0, :, 2][:, [0, 2]])
     yfov = np.radians(30.0)
     eye, target, distance = _framing(positions[frames].reshape(-1, 3), centre_xz, side, yfov, width / height)
-    camera = _look_at(eye, target)
+    camera = look_at(eye, target)
     scene.add(pyrender.PerspectiveCamera(yfov=yfov, aspectRatio=width / height), pose=camera)
     scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=3.0),
-              pose=_look_at(target + np.array([0.0, 4.0, 0.0]) + 2.5 * np.r_[side[0], 0, side[1]]
+              pose=look_at(target + np.array([0.0, 4.0, 0.0]) + 2.5 * np.r_[side[0], 0, side[1]]
                             + np.r_[main[0], 0, main[1]], target))  # from above, in front, a little right
     renderer = pyrender.OffscreenRenderer(width, height)
     try:
