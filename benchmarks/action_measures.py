@@ -110,19 +110,19 @@ def table(rows: list[dict]) -> str:
 
 def out_path(checkpoint: str | None) -> Path:
     """action_measures.json for the default model, action_measures_<name>.json for another."""
-    from ems.shipped import default_checkpoint
+    from ems.shipped import checkpoint_folder, default_checkpoint
 
-    default = default_checkpoint()
-    if checkpoint is None or Path(checkpoint).resolve() == default.resolve():
+    path = checkpoint_folder(checkpoint)
+    if path.resolve() == default_checkpoint().resolve():
         return RESULTS / "action_measures.json"
-    return RESULTS / f"action_measures_{Path(checkpoint).resolve().name}.json"
+    return RESULTS / f"action_measures_{path.resolve().name}.json"
 
 
 def checkpoint_name(checkpoint: str | None) -> str:
     """The checkpoint as given, or the default one's folder (relative to the repository when inside it)."""
-    from ems.shipped import default_checkpoint
+    from ems.shipped import checkpoint_folder
 
-    path = Path(checkpoint) if checkpoint else default_checkpoint()
+    path = checkpoint_folder(checkpoint)
     try:
         return str(path.resolve().relative_to(REPO))
     except ValueError:
@@ -167,9 +167,9 @@ def unperformed(rows: list[dict]) -> dict[str, str]:
 
 def record(checkpoint, notes: dict[str, str]) -> Path:
     """Write ``notes`` into the checkpoint's ``config.json`` as ``training.not_performed`` (atomically)."""
-    from ems.shipped import default_checkpoint
+    from ems.shipped import checkpoint_folder
 
-    cfg = (Path(checkpoint) if checkpoint else default_checkpoint()) / "config.json"
+    cfg = checkpoint_folder(checkpoint) / "config.json"
     meta = json.loads(cfg.read_text())
     meta.setdefault("training", {})["not_performed"] = notes
     atomic_write_bytes(cfg, (json.dumps(meta, indent=2) + "\n").encode())

@@ -46,7 +46,7 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoint", help="a checkpoint whose encoder the pack is for (default: the shipped one)")
     args = ap.parse_args(argv)
     from ems.data.sources import open_motion_data
-    from ems.shipped import MODELS, checkpoint_meta, shipped
+    from ems.shipped import MODELS, OPT_IN, checkpoint_meta, shipped
     from ems.text.vocab import trained_actions
     from ems.demo.timeline import EXAMPLES, Row, check_rows, check_track_rows, example_tracks
     from ems.model.ems import EMS
@@ -64,7 +64,7 @@ def main(argv=None) -> int:
     strings = set()
     for a in atoms:  # "The person X"; "The person firstly X", "then X", "finally, X"
         strings |= set(prompt_heads([a])) | set(prompt_heads([a, a, a]))
-    actions = sorted(set().union(*(trained_actions(checkpoint_meta(shipped(m))) for m in MODELS)))
+    actions = sorted(set().union(*(trained_actions(checkpoint_meta(shipped(m))) for m in MODELS + OPT_IN)))
     phrasings = {prompt_heads([t])[0] for _, t in known_phrasings(actions)}  # what `nearest` compares against
     from ems.tracks import paragraph_with_tracks
 

@@ -251,7 +251,8 @@ def main() -> None:
     c = q["controls"]
     sources = data_sources(tr)
     lines = [
-        f"# EMS `{cfg['name']}` — model card", "", *data_lines(sources), "",
+        f"# EMS `{cfg['name']}`" + (f" (`{ck.name}`)" if ck.name != f"ems-{cfg['name']}" else "") + " — model card", "",
+        *data_lines(sources), "",
         "## Files", "",
         "* `model.safetensors`: weights (no pickles); `config.json`: the full config, the feature transform with its",
         "  normalisation statistics, and training facts. Load with `ems.EMS.from_pretrained(folder)` — no network.",

@@ -16,7 +16,7 @@ import torch
 
 from .errors import EmsError
 from .io import atomic_write_bytes
-from .shipped import default_checkpoint
+from .shipped import checkpoint_folder
 
 STATE_JSON, STATE_TENSORS = "training_state.json", "training_state.safetensors"
 
@@ -26,7 +26,7 @@ def load_model(path=None, device: str | torch.device = "cpu"):
     model, :mod:`ems.shipped`), with one clear error if there is none."""
     from .model.ems import EMS
 
-    path = Path(path) if path else default_checkpoint()
+    path = checkpoint_folder(path)
     if not path.is_dir():
         raise EmsError(f"no checkpoint at {path}: pass --checkpoint FOLDER (a folder with config.json and "
                        "model.safetensors) or set EMS_CHECKPOINT")

@@ -12,7 +12,7 @@
     ems train         --config small --data-dir DIR --out runs/small   |   ems train --resume runs/small
     ems train-prior   --config small --data-dir DIR --out runs/prior
     ems vocab         [TEXT ...]   (what the model knows; with texts: the trained actions closest to each)
-    ems demo          [--host 127.0.0.1] [--port 7860] [--share] [--checkpoint DIR]
+    ems demo          [--host 127.0.0.1] [--port 7860] [--share] [--checkpoint DIR | ems-small-hdm05]
 
 The data folder comes from ``--data-dir`` or ``EMS_DATA_DIR``. Errors a user can fix print one
 line saying what was wrong and what to do, and exit with status 2.
@@ -26,8 +26,12 @@ import time
 from pathlib import Path
 
 from .errors import EmsError
-from .shipped import default_checkpoint, default_recognizer
+from .shipped import checkpoint_folder, default_recognizer
 
+
+#: --checkpoint takes a folder or the name of a shipped model (ems.shipped.checkpoint_folder)
+CHECKPOINT_HELP = ("checkpoint folder, or a shipped model by name (ems-small, ems-base, ems-small-hdm05); "
+                   "default: $EMS_CHECKPOINT or ems-small")
 
 def _add_data_dir(p: argparse.ArgumentParser) -> None:
     p.add_argument("--data-dir", action="append", help="folder holding the Bandai-Namco datasets, HDM05 clips, or "
@@ -93,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--seconds", type=float, help="duration of --full")
     gen.add_argument("--edit", metavar="PREV.npz", help="regenerate one action of this motion (with --index and one --action)")
     gen.add_argument("--index", type=int, help="which action --edit replaces (0-based)")
-    gen.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    gen.add_argument("--checkpoint", help=CHECKPOINT_HELP)
     gen.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     gen.add_argument("--deterministic", action="store_true", help="decode z = mu instead of sampling")
     gen.add_argument("--no-plant-feet", dest="plant_feet", action="store_false",
@@ -116,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
     rc.add_argument("--steps", type=int, default=1500, help="training steps (default 1500)")
     rc.add_argument("--seed", type=int, default=0)
     ev = sub.add_parser("evaluate", help="APE/AVE, FID, Acc, diversity, transition jerk of a checkpoint")
-    ev.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    ev.add_argument("--checkpoint", help=CHECKPOINT_HELP)
     _add_data_dir(ev)
     ev.add_argument("--split", default="test", choices=("test", "long", "all", "val"),
                     help="test sequences, long (> 20 s) ones, or sequences of all clips of the data dir")
@@ -128,7 +132,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     voc = sub.add_parser("vocab", help="what the shipped model knows: its actions, phrasings and styles")
     voc.add_argument("texts", nargs="*", metavar="TEXT", help="atomic texts to place: the trained actions closest to each")
-    voc.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    voc.add_argument("--checkpoint", help=CHECKPOINT_HELP)
     demo = sub.add_parser("demo", help="the browser demo: compose atomic actions, compare with the full description")
     add_demo_arguments(demo)
     return parser
@@ -340,7 +344,7 @@ def cmd_evaluate(args) -> int:
     from .evaluate import evaluate_sequences
     from .recognition import ActionRecognizer
 
-    ckpt = Path(args.checkpoint) if args.checkpoint else default_checkpoint()
+    ckpt = checkpoint_folder(args.checkpoint)
     model = _load_model(ckpt)
     recognizer = ActionRecognizer.load(args.recognizer or default_recognizer())
     ds = _dataset(args)
@@ -492,7 +496,7 @@ def cmd_vocab(args) -> int:
         from .shipped import checkpoint_meta
         from .text.vocab import not_performed, trained_actions
 
-        meta = checkpoint_meta(Path(args.checkpoint) if args.checkpoint else default_checkpoint())
+        meta = checkpoint_meta(checkpoint_folder(args.checkpoint))
         print("\n".join(vocabulary_lines(trained_actions(meta), not_performed(meta))))
         return 0
     model = _load_model(args.checkpoint)

@@ -14,6 +14,9 @@ from .errors import EmsError
 
 #: the shipped models, best first (by their model cards' measurements); the first one present is the default
 MODELS = ("ems-small", "ems-base")
+#: shipped models that are never the default, chosen by name (``--checkpoint ems-small-hdm05``): they
+#: know more actions but lose some of what the default does (their model cards say what)
+OPT_IN = ("ems-small-hdm05",)
 RECOGNIZER = "recognizer"
 
 
@@ -49,6 +52,19 @@ def default_checkpoint() -> Path:
         return best_shipped()
     raise EmsError(f"no shipped checkpoint in {shipped_dir()} (this installation has none): pass --checkpoint "
                    "FOLDER (a folder with config.json and model.safetensors) or set EMS_CHECKPOINT")
+
+
+def checkpoint_folder(checkpoint=None) -> Path:
+    """The checkpoint folder meant by a ``--checkpoint`` value: none -> :func:`default_checkpoint`;
+    an existing folder -> that folder; the bare name of a shipped checkpoint (``ems-small-hdm05``,
+    no folder of that name here) -> the shipped one; anything else is returned as a path, for the
+    caller's "no checkpoint at ..." message."""
+    if checkpoint is None or str(checkpoint) == "":
+        return default_checkpoint()
+    path = Path(checkpoint)
+    if path.is_dir() or len(path.parts) != 1:
+        return path
+    return shipped_dir() / path.name if (shipped_dir() / path.name).is_dir() else path
 
 
 def default_recognizer() -> Path:

@@ -41,8 +41,9 @@ def installed(tmp_path_factory):
     sdist, = dist.glob("ems-*.tar.gz")
     with tarfile.open(sdist) as tar:
         names = tar.getnames()
-        for f in (f"{SHIPPED.name}/model.safetensors", "recognizer/recognizer.safetensors"):
-            assert any(n.endswith(f"checkpoints_stub/{f}") for n in names), f  # the default model, the recogniser
+        for f in (f"{SHIPPED.name}/model.safetensors", "recognizer/recognizer.safetensors",
+                  "ems-small-hdm05/model.safetensors"):  # the default model, the recogniser, the opt-in model
+            assert any(n.endswith(f"checkpoints_stub/{f}") for n in names), f
         tar.extractall(base / "src", filter="data")
     src, = (base / "src").iterdir()
     run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist), str(src)])
@@ -66,6 +67,9 @@ def test_wheel_carries_the_model_and_generates_from_any_folder(installed):
     out = run([str(ems), "generate", "--action", "walks forward:2", "--action", "waves with the left hand:2",
                "--out", "w.npz"], cwd=away, env=env)
     assert "wrote w.npz" in out.stdout and (away / "w.npz").stat().st_size > 1000
+    out = run([str(ems), "generate", "--checkpoint", "ems-small-hdm05", "--action", "squats:2", "--out", "s.npz"],
+              cwd=away, env=env)  # the opt-in model, by its name, from the installed package
+    assert "wrote s.npz" in out.stdout and "far from" not in out.stderr
 
 
 def test_readme_python_example_runs_installed(installed, tmp_path):

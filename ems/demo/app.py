@@ -317,7 +317,7 @@ def build(gr, model: DemoModel):
         n_rows = gr.State(len(rows0))
         rig = gr.State(None)  # the user's rig (a Bvh read from the uploaded bytes), for BVH downloads on it
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
-        gr.Markdown(INTRO.format(model=f"ems-{model.name}", data=DATA_NOTE["hdm05" in model.sources]))
+        gr.Markdown(INTRO.format(model=model.name, data=DATA_NOTE["hdm05" in model.sources]))
         with gr.Row(equal_height=True):
             example = gr.Dropdown(examples_for(model.sources), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
             load_example = gr.Button("Load example", scale=1)
@@ -482,7 +482,8 @@ def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, 
 
 
 def add_arguments(ap) -> None:
-    ap.add_argument("--checkpoint", help="checkpoint folder (default: $EMS_CHECKPOINT or the shipped one)")
+    ap.add_argument("--checkpoint", help="checkpoint folder, or a shipped model by name (ems-small-hdm05: more actions); "
+                    "default: $EMS_CHECKPOINT or ems-small")
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=7860, help="port (default 7860)")
     ap.add_argument("--share", action="store_true", help="also make a public gradio.live link (needs network)")

@@ -32,17 +32,19 @@ class DemoModel:
         self.smpl: Path | None = None  # the SMPL model file the 3D results wear (None: the default body)
         self.loaded, self.ready = threading.Event(), threading.Event()
         if model is not None:
-            self.checkpoint, self.name, self.actions = None, model.cfg.name, model.actions
+            self.checkpoint, self.name, self.actions = None, f"ems-{model.cfg.name}", model.actions
             self.sources = model.sources
             self.loaded.set()
             self.ready.set()
         else:
-            from ..shipped import checkpoint_meta, default_checkpoint, trained_sources
+            from ..shipped import checkpoint_folder, checkpoint_meta, shipped_dir, trained_sources
             from ..text.vocab import trained_actions
 
-            self.checkpoint = Path(checkpoint) if checkpoint else default_checkpoint()
+            self.checkpoint = checkpoint_folder(checkpoint)
             meta = checkpoint_meta(self.checkpoint)
-            self.name = meta["config"].get("name", self.checkpoint.name)
+            # a shipped model by its folder's name (ems-small-hdm05), any other by its preset's
+            shipped_here = self.checkpoint.resolve().parent == shipped_dir().resolve()
+            self.name = self.checkpoint.name if shipped_here else f"ems-{meta['config'].get('name', 'model')}"
             self.actions = trained_actions(meta)  # what the page suggests, before the model is loaded
             self.sources = trained_sources(meta)  # which data (and terms) the page names
 
@@ -85,7 +87,7 @@ class DemoModel:
             # The language model (for texts no feature store holds) is not loaded here: its seconds
             # of CPU would slow the first clicks down. It loads when a row first has such a text
             # (the page's note beside the row needs it), once.
-            print(f"ems demo: model ems-{self.name} ready", flush=True)
+            print(f"ems demo: model {self.name} ready", flush=True)
 
     def _warm_up(self) -> None:
         """What the first click would otherwise pay for: the default example generated (seed 0,

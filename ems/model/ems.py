@@ -227,9 +227,9 @@ class EMS(nn.Module):
         from safetensors import SafetensorError
         from safetensors.torch import load_file
 
-        from ..shipped import checkpoint_meta, default_checkpoint
+        from ..shipped import checkpoint_folder, checkpoint_meta
 
-        folder = Path(folder) if folder is not None else default_checkpoint()
+        folder = checkpoint_folder(folder)
         meta = checkpoint_meta(folder)
         cfg_file, weights = folder / "config.json", folder / "model.safetensors"
         try:
