@@ -13,7 +13,8 @@ runs, one after the other (each on the checkpoint given, results named after its
 * ``ems evaluate --split test --sequences 30``: FID / Acc by the shipped recogniser;
 * ``action_measures.py --seeds 10``: each HDM05 action by its physical measure against the real test actor;
 * ``vocabulary_threshold.py``: the warning threshold's two sides, and held-out absent actions that pass silently;
-* ``stories.py --seeds 10 --videos``: timelines across both datasets, their actions and joins, and their videos;
+* ``stories.py --seeds 10 --videos``: timelines across both datasets, their actions and joins, and their videos
+  (this and ``action_measures.py`` only for a model trained on HDM05);
 
 and ``write_model_card.py`` from their results. Everything lands in ``benchmarks/results/`` as
 ``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name; the default ``ems-small``'s as ``KIND.json``);
@@ -27,6 +28,8 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+#: the measurements only a model trained on HDM05 gets (its actions, the stories across both datasets)
+HDM05_KINDS = ("action_measures", "stories")
 DATA = HERE.parent.parent / "shared" / "data" / "bandai-namco"
 
 
@@ -63,6 +66,10 @@ def main(argv=None) -> int:
         ("vocabulary_threshold", py + [str(HERE / "vocabulary_threshold.py"), "--checkpoint", str(ck)]),
         ("stories", py + [str(HERE / "stories.py"), "--checkpoint", str(ck), "--seeds", "10", "--videos"]),
     ]
+    from ems.shipped import checkpoint_meta, trained_sources
+
+    if "hdm05" not in trained_sources(checkpoint_meta(ck)):  # HDM05's actions and stories need a model that saw them
+        steps = [(kind, cmd) for kind, cmd in steps if kind not in HDM05_KINDS]
     for kind, cmd in steps:
         if args.skip_done and out[kind].is_file():
             print(f"{kind}: kept {out[kind]}", flush=True)
@@ -75,8 +82,9 @@ def main(argv=None) -> int:
             return done.returncode
     card = py + [str(HERE / "write_model_card.py"), "--checkpoint", str(ck), "--quality", str(out["model_quality"]),
                  "--speed", str(out["generation_speed"]), "--capture", str(out["capture_test"]),
-                 "--paraphrases", str(out["paraphrase_controls"]), "--actions", str(out["action_measures"]),
+                 "--paraphrases", str(out["paraphrase_controls"]),
                  "--vocabulary", str(out["vocabulary_threshold"]), "--command", args.command]
+    card += ["--actions", str(out["action_measures"])] if any(k == "action_measures" for k, _ in steps) else []
     card += ["--commit", args.commit] if args.commit else []
     for n in args.note:
         card += ["--note", n]

@@ -51,6 +51,7 @@ class LossWeights:
     velocity: float = 0.0  # l_1 also on frame-to-frame feature differences (0 = the paper); see losses.motion_l1
     joints: float = 0.0  # l_1 also on body-frame joint positions and their differences (0 = the paper)
     energy: float = 0.0  # l_1 also on each joint's mean speed and acceleration, phase-free (0 = the paper)
+    spread: float = 0.0  # l_1 also on how much each joint's speed and acceleration vary over the window (0 = the paper)
     trajectory: float = 0.0  # l_1 also on the root's integrated ground path, metres (0 = the paper); keeps direction
     match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 

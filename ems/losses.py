@@ -35,7 +35,7 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
               feature_weights: torch.Tensor | None = None, velocity: float = 0.0, joints: float = 0.0,
               energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None,
               target_joints: torch.Tensor | None = None, trajectory: float = 0.0,
-              fps: float | None = None) -> torch.Tensor:
+              fps: float | None = None, spread: float = 0.0) -> torch.Tensor:
     """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
     ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
     :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
@@ -49,6 +49,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     :func:`trajectory_l1` weighs where the root goes (its ground path integrated from the
     velocities, needs ``stats`` and ``fps``): body-frame terms see a walk forward and a walk
     backward as nearly the same poses, and without this term the decoder loses the direction.
+    ``spread`` x :func:`energy_l1`'s spread term weighs how much each joint's speed and
+    acceleration vary over the window (a motion of the right mean energy can still be too even).
     ``target_joints``: the target's body joints in decimetres, if already computed
     (:func:`path_l1` reuses them)."""
     loss = masked_smooth_l1(prediction, target, valid, feature_weights)
@@ -56,7 +58,7 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
         pair = valid[:, 1:] & valid[:, :-1]
         loss = loss + velocity * masked_smooth_l1(prediction[:, 1:] - prediction[:, :-1],
                                                   target[:, 1:] - target[:, :-1], pair, feature_weights)
-    if joints or energy:
+    if joints or energy or spread:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         jt = (body_joints(target, stats) * 10.0 if target_joints is None else target_joints)[:, :T]  # dm
         jp = body_joints(prediction[:, :T], stats) * 10.0
@@ -64,6 +66,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
             loss = loss + joints * joint_l1(jp, jt, valid[:, :T])
         if energy:
             loss = loss + energy * energy_l1(jp, jt, valid[:, :T])
+        if spread:
+            loss = loss + spread * energy_l1(jp, jt, valid[:, :T], spread=True)
     if trajectory:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         loss = loss + trajectory * trajectory_l1(root_path(prediction[:, :T], stats, fps),
@@ -78,23 +82,23 @@ def path_l1(weights, transform=None, device=None):
     fw = feature_weights(weights.root).to(device)
     stats = None
     trajectory = weights.trajectory
-    if (weights.joints or weights.energy or trajectory) and (transform is None or transform.mean is None):
+    if (weights.joints or weights.energy or weights.spread or trajectory) and (transform is None or transform.mean is None):
         from .errors import EmsError
 
         raise EmsError("loss.joints, loss.energy and loss.trajectory need the feature transform's normalisation statistics")
-    if weights.joints or weights.energy or trajectory:
+    if weights.joints or weights.energy or weights.spread or trajectory:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
 
     def l1(p, t, v):
         jt = None
-        if weights.joints or weights.energy:
+        if weights.joints or weights.energy or weights.spread:
             key = (t.data_ptr(), tuple(t.shape))
             if key not in targets:
                 targets[key] = body_joints(t.detach(), stats) * 10.0
             jt = targets[key]
         return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt, trajectory,
-                         transform.fps if transform is not None else None)
+                         transform.fps if transform is not None else None, weights.spread)
 
     return l1
 
@@ -142,17 +146,24 @@ def joint_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.T
     return (pos * m).sum() / m.sum().clamp(min=1) + (vel * mv).sum() / mv.sum().clamp(min=1)
 
 
-def energy_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+def energy_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor, spread: bool = False) -> torch.Tensor:
     """Phase-free motion energy: |mean speed - mean speed of the ground truth| and the same for
     the acceleration's magnitude, per sequence and joint (positions (B, T, J, 3)), averaged.
-    A wave of the right size and rate costs nothing here whichever way its phase falls."""
+    A wave of the right size and rate costs nothing here whichever way its phase falls.
+    ``spread``: the same for the standard deviation over the window of each magnitude instead
+    of its mean (how unevenly the joint moves: the peaks a smooth average loses)."""
     total = jp.new_zeros(())
     p, t, m = jp, jt, valid
     for _ in range(2):  # speed, then acceleration
         p, t, m = p[:, 1:] - p[:, :-1], t[:, 1:] - t[:, :-1], m[:, 1:] & m[:, :-1]
         w = m.float()[..., None]
         n = w.sum(1).clamp(min=1)
-        total = total + ((p.norm(dim=-1) * w).sum(1) / n - (t.norm(dim=-1) * w).sum(1) / n).abs().mean()
+        ps, ts = p.norm(dim=-1), t.norm(dim=-1)
+        mp, mt = (ps * w).sum(1) / n, (ts * w).sum(1) / n  # (B, J): per sequence and joint
+        if spread:  # standard deviations over the window's valid frames
+            mp = (((ps - mp[:, None]) ** 2 * w).sum(1) / n + 1e-8).sqrt()
+            mt = (((ts - mt[:, None]) ** 2 * w).sum(1) / n + 1e-8).sqrt()
+        total = total + (mp - mt).abs().mean()
     return total
 
 

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from ems.contact import contacts, plant_feet, toe_offsets, two_bone_ik
+from ems.contact import SOFT_REACH, contacts, plant_feet, soft_reach, toe_offsets, two_bone_ik
 from ems.metrics import foot_skating, foot_swing
 from ems.motion import Motion
 from ems.skeleton import forward_kinematics, joint
 
 
-def test_a_sliding_toe_is_pinned_at_its_middle_frame_and_faded_out():
+def test_a_sliding_toe_is_pinned_at_its_middle_frame_and_brought_to_rest_smoothly():
     toe = np.zeros((10, 3))
     toe[:, 0] = 0.1 * np.arange(10)  # slides 0.1 m a frame along x
     planted = np.zeros(10, bool)
@@ -16,9 +16,54 @@ def test_a_sliding_toe_is_pinned_at_its_middle_frame_and_faded_out():
     off = toe_offsets(toe, planted, fade=2)
     assert off[3:8, 0] == pytest.approx([0.2, 0.1, 0.0, -0.1, -0.2])
     assert (toe[3:8, 0] + off[3:8, 0]) == pytest.approx([0.5] * 5)  # pinned
+    # before: the cubic Hermite from rest (0, slope 0) at frame 0 to (0.2, slope -0.1) at frame 3,
+    # h01(u) 0.2 + h11(u) 3 (-0.1) at u = 1/3, 2/3
+    assert off[1, 0] == pytest.approx(2 / 27) and off[2, 0] == pytest.approx(26 / 135)
+    assert off[8, 0] == pytest.approx(-26 / 135) and off[9, 0] == pytest.approx(-2 / 27)  # the mirror image
+    assert off[0, 0] == 0 and np.all(off[:, 1] == 0)
+
+
+def test_the_earlier_linear_fade_is_kept_for_comparison():
+    toe = np.zeros((10, 3))
+    toe[:, 0] = 0.1 * np.arange(10)
+    planted = np.zeros(10, bool)
+    planted[3:8] = True
+    off = toe_offsets(toe, planted, fade=2, blend="linear")
     assert off[2, 0] == pytest.approx(2 / 3 * 0.2) and off[1, 0] == pytest.approx(1 / 3 * 0.2)
     assert off[8, 0] == pytest.approx(2 / 3 * -0.2) and off[9, 0] == pytest.approx(1 / 3 * -0.2)
-    assert off[0, 0] == 0 and np.all(off[:, 1] == 0)
+    with pytest.raises(ValueError, match="blend"):
+        toe_offsets(toe, planted, blend="cubic")
+
+
+def test_a_swing_between_contacts_is_bridged_with_no_velocity_jump():
+    toe = np.zeros((30, 3))
+    toe[:, 0] = 0.1 * np.arange(30)  # a foot sliding at 0.1 m a frame through two contacts
+    planted = np.zeros(30, bool)
+    planted[3:8] = planted[12:17] = True
+    off = toe_offsets(toe, planted, fade=3, bridge=10)
+    fixed = toe[:, 0] + off[:, 0]
+    assert fixed[3:8] == pytest.approx([0.5] * 5) and fixed[12:17] == pytest.approx([1.4] * 5)
+    # the corrected toe leaves and reaches each pin at rest (Hermite slopes = the correction's own)
+    step = np.diff(fixed)
+    assert abs(step[7]) < 0.1 and abs(step[11]) < 0.1 and step[8:11].min() > step[7]
+    # the largest acceleration of the corrected toe is below the linear fade's
+    linear = toe[:, 0] + toe_offsets(toe, planted, fade=3, blend="linear")[:, 0]
+    assert np.abs(np.diff(fixed, 2)).max() < np.abs(np.diff(linear, 2)).max()
+    # farther apart than ``bridge``: each contact's correction comes to rest on its own
+    far = toe_offsets(toe, planted, fade=3, bridge=3)
+    # (a gap of 4 free frames: 1 frame to rest on either side, at rest between; Hermite at u = 1/2)
+    assert far[8:12, 0] == pytest.approx([-0.125, 0.0, 0.0, 0.125])
+
+
+def test_soft_reach_leaves_short_targets_alone_and_eases_long_ones():
+    reach = np.full(5, 1.0)
+    d = np.array([0.5, 0.96, 0.98, 1.0, 1.5])
+    got = soft_reach(d, reach, soft=0.04)
+    assert got[:2] == pytest.approx(d[:2])  # up to 96 % of the reach: as asked
+    assert np.all(np.diff(got) > 0) and np.all(got < 1.0)  # then ever closer to the reach, never at it
+    assert got[2] == pytest.approx(0.96 + 0.04 * (1 - np.exp(-0.5)))
+    eps = 1e-6  # slope 1 on both sides of the start: no kink where the easing begins
+    assert (soft_reach(np.array([0.96 + eps]), reach[:1])[0] - 0.96) / eps == pytest.approx(1.0, rel=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +76,13 @@ def test_two_bone_ik_reaches_the_target_and_changes_nothing_else(walk):
     rot = two_bone_ik(walk.rotations, walk.root, walk.skeleton, "left", target)
     j, g = forward_kinematics(rot, walk.root, walk.skeleton, return_global=True)
     _, g0 = forward_kinematics(walk.rotations, walk.root, walk.skeleton, return_global=True)
-    assert np.abs(j[:, joint("left_ankle")] - target).max() < 1e-6
+    hip = walk.joints[:, joint("left_hip")]
+    reach = np.linalg.norm(walk.joints[0, joint("left_knee")] - hip[0]) + \
+        np.linalg.norm(walk.joints[0, joint("left_ankle")] - walk.joints[0, joint("left_knee")])
+    short = np.linalg.norm(target - hip, axis=-1) <= (1 - SOFT_REACH) * reach  # not eased by soft_reach
+    assert short.mean() > 0.3
+    miss = np.linalg.norm(j[:, joint("left_ankle")] - target, axis=-1)
+    assert miss[short].max() < 1e-6 and miss.max() < SOFT_REACH * reach
     np.testing.assert_allclose(g[:, joint("left_ankle")], g0[:, joint("left_ankle")], atol=1e-9)  # foot keeps its turn
     leg = [joint(n) for n in ("left_hip", "left_knee", "left_ankle")]
     others = [k for k in range(rot.shape[1]) if k not in leg]
@@ -48,7 +99,7 @@ def test_an_unreachable_target_straightens_the_leg_towards_it(walk):
     reach = np.linalg.norm(walk.joints[0, joint("left_knee")] - hip[0]) + \
         np.linalg.norm(walk.joints[0, joint("left_ankle")] - walk.joints[0, joint("left_knee")])
     leg = j[:, joint("left_ankle")] - hip
-    assert np.linalg.norm(leg, axis=-1) == pytest.approx(np.full(len(leg), reach), abs=1e-3)
+    assert np.linalg.norm(leg, axis=-1) == pytest.approx(np.full(len(leg), reach), abs=1e-3)  # eased to 1 - e^-100
     assert np.all(leg[:, 1] < -0.99 * reach)  # straight down
 
 
@@ -86,3 +137,37 @@ def test_generation_plants_feet_by_default_and_only_touches_the_legs(tiny):
     np.testing.assert_allclose(planted.rotations[:, rest], raw.rotations[:, rest], atol=1e-6)
     np.testing.assert_allclose(planted.root, raw.root, atol=1e-9)
     assert planted.generation["plant_feet"] and not raw.generation["plant_feet"]
+
+
+def _acc_spread_and_peak(motion) -> tuple[float, float]:
+    """The capture test's reading of acceleration: per body-frame joint, the spread (std over
+    frames) of its acceleration magnitude, averaged over joints; and the largest acceleration."""
+    acc = np.linalg.norm(np.diff(motion.local_joints, 2, axis=0), axis=-1) * motion.fps ** 2
+    return float(acc.std(0).mean()), float(acc.max())
+
+
+def test_cleanup_of_real_walking_adds_no_acceleration(walk):
+    spread, peak = _acc_spread_and_peak(walk)
+    cleaned, cleaned_peak = _acc_spread_and_peak(plant_feet(walk))
+    assert cleaned <= 1.05 * spread and cleaned_peak <= 1.05 * peak
+
+
+@pytest.mark.parametrize("content", ["walk", "walk-turn-left"])
+def test_cleanup_of_generated_walks_pins_the_feet_without_acceleration_spikes(shipped_model, dataset, prepared,
+                                                                            content):
+    """The shipped model's raw walks slide their feet about 0.5 m/s; cleaned, they slide no more
+    than real walks do, and the cleanup's largest acceleration stays within 1.1 x the raw motion's
+    (the earlier 2-frame linear fade: 1.2-1.5 x, ``benchmarks/foot_cleanup.py``)."""
+    from ems.text.describe import describe
+
+    real = np.median([foot_skating(m.joints, m.fps) for m in
+                      (prepared.motion(n) for n in dataset.names(split="test", content=content))])
+    peaks, skates = [], []
+    for seed in range(5):
+        raw = shipped_model.generate([(describe(content), 5.0)], seed=seed, plant_feet=False)
+        cleaned = plant_feet(raw)
+        peaks.append(_acc_spread_and_peak(cleaned)[1] / _acc_spread_and_peak(raw)[1])
+        skates.append(foot_skating(cleaned.joints, cleaned.fps))
+    assert foot_skating(raw.joints, raw.fps) > 3 * real  # there is sliding to clean up
+    assert np.median(skates) <= 1.1 * real
+    assert np.median(peaks) <= 1.1

@@ -254,3 +254,23 @@ def test_generation_with_connection_keeps_root_changes_only_the_root(tmp_path):
     fp, fk = plain.features(t), kept.features(t)
     np.testing.assert_allclose(fp[:, 4:], fk[:, 4:], atol=1e-5)  # the same poses
     assert np.abs(fp[1:, 1:4] - fk[1:, 1:4]).max() > 1e-4  # another root velocity
+
+
+def test_energy_spread_weighs_how_unevenly_a_joint_moves():
+    """Ground-truth speeds 0, 2, 0, 2 (uneven) against 1, 1, 1, 1: the same mean speed, so the
+    mean term sees only the accelerations (|2| each against 0: 2); the spread term sees the
+    speed's standard deviation 1 against 0 and the acceleration's 0 against 0: 1."""
+    import torch
+
+    from ems.losses import energy_l1
+
+    t = torch.zeros(1, 5, 1, 3)
+    t[0, :, 0, 0] = torch.tensor([0.0, 0.0, 2.0, 2.0, 4.0])
+    p = torch.zeros(1, 5, 1, 3)
+    p[0, :, 0, 0] = torch.tensor([0.0, 1.0, 2.0, 3.0, 4.0])
+    valid = torch.ones(1, 5, dtype=torch.bool)
+    assert float(energy_l1(p, t, valid)) == pytest.approx(2.0)
+    assert float(energy_l1(p, t, valid, spread=True)) == pytest.approx(1.0, abs=1e-3)
+    assert float(energy_l1(t, t, valid, spread=True)) == pytest.approx(0.0, abs=1e-3)
+    valid[0, 3:] = False  # frames past the valid ones do not count: 0, 2 against 1, 1 -> spreads 1 and 0
+    assert float(energy_l1(p, t, valid, spread=True)) == pytest.approx(1.0, abs=1e-3)
