@@ -14,7 +14,9 @@ stratified k-fold cross-validation on equal numbers of windows per side (the lar
 subsampled, ``--repeats`` times with fresh subsamples; chance is 50 %). One window per clip or
 seed keeps every motion in one fold. Control: real test windows against real val windows of
 the same labels, by the same procedure (near 50 % when the classifier finds no artefact). Goal:
-accuracy <= 75 % for every label.
+accuracy <= 75 % for every label. And per feature group (:data:`GROUPS`: mean speed, mean
+acceleration, the acceleration's spread over the window, the pelvis's ground speed), pooled over
+labels: the accuracy of the classifier on that group alone and generated / real.
 """
 from __future__ import annotations
 
@@ -51,6 +53,29 @@ def window_features(local_joints: np.ndarray, root: np.ndarray, fps: float) -> n
     acceleration = np.linalg.norm(np.diff(local_joints, 2, axis=0), axis=-1) * fps ** 2
     ground = np.linalg.norm(np.diff(root[:, [0, 2]], axis=0), axis=-1)[:, None] * fps
     return np.concatenate([statistics(speed), statistics(acceleration), statistics(ground)])
+
+
+#: the columns of :func:`window_features` that each feature group reads (22 joints; statistics()
+#: lays out mean, std, p10, p50, p90 of each column in turn): the classifier is also run on each
+#: group alone, so that a reader sees where generated and real differ
+J, STATS = 22, 1 + 1 + len(PERCENTILES)
+GROUPS = {"per-joint speed (mean)": slice(0, J),
+          "per-joint acceleration (mean)": slice(STATS * J, STATS * J + J),
+          "per-joint acceleration (spread over the window)": slice(STATS * J + J, STATS * J + 2 * J),
+          "pelvis ground speed (all statistics)": slice(2 * STATS * J, 2 * STATS * J + STATS)}
+
+
+def group_rows(gen: dict, real: dict, folds: int, repeats: int, C: float) -> dict:
+    """Per feature group, pooled over labels: the classifier's accuracy on that group's columns
+    alone, and generated / real (the median over labels of the ratio of the group's mean value)."""
+    out = {}
+    for name, cols in GROUPS.items():
+        per = {label: cross_validated(gen[label][:, cols], real[label][:, cols], folds, repeats, 0, C)
+               for label in gen}
+        ratio = [float(gen[label][:, cols].mean() / max(real[label][:, cols].mean(), 1e-12)) for label in gen
+                 if len(real[label])]
+        out[name] = {"accuracy": overall(per)["accuracy"], "generated_over_real": float(np.median(ratio))}
+    return out
 
 
 def window(motion, frames: int, rng: np.random.Generator) -> np.ndarray:
@@ -141,12 +166,13 @@ def main() -> None:
     prepared = ds.prepared(fps=model.transform.fps)
     frames = int(round(WINDOW_SECONDS * model.transform.fps))
     rng = np.random.default_rng(0)
-    labels, control = {}, {}
+    labels, control, gen_windows, real_windows_of = {}, {}, {}, {}
     for label in args.labels:
         text = describe(label)
         real, lengths = real_windows(ds, prepared, label, "test", frames, rng)
         val, _ = real_windows(ds, prepared, label, "val", frames, rng)
         gen = generated_windows(model, text, args.seeds, lengths, frames, rng, not args.no_plant_feet)
+        gen_windows[label], real_windows_of[label] = gen, real
         labels[label] = {"text": text, "real_windows": len(real), "generated_windows": len(gen),
                          **cross_validated(gen, real, args.folds, args.repeats, 0, args.C)}
         control[label] = {"test_windows": len(real), "val_windows": len(val),
@@ -159,6 +185,7 @@ def main() -> None:
               "features": "per joint (body frame) and for the pelvis's ground speed: mean, std, p10, p50, p90 "
                           "of speed and of acceleration",
               "labels": labels, "overall": overall(labels),
+              "groups": group_rows(gen_windows, real_windows_of, args.folds, args.repeats, args.C),
               "real_vs_real": {"labels": control, "overall": overall(control)}}
     result["goal_met"] = all(r["accuracy"] is not None and r["accuracy"] <= GOAL for r in labels.values())
     result["seconds"] = round(time.perf_counter() - t, 1)

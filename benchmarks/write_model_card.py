@@ -70,7 +70,7 @@ def fmt(x, digits=3):
     return "—" if x is None else f"{x:.{digits}f}"
 
 
-def capture_lines(cap: dict) -> list[str]:
+def capture_lines(cap: dict, raw: dict | None = None) -> list[str]:
     """The capture test's section: per-label accuracy of the generated-vs-real classifier, and its control."""
     goal = cap["goal_accuracy"]
     lines = ["", f"Passes for capture (`python benchmarks/capture_test.py`, {cap['seeds']} seeds): a standardised "
@@ -89,6 +89,19 @@ def capture_lines(cap: dict) -> list[str]:
     lines += [f"| **all** | {o['windows'] // 2} | {100 * o['accuracy']:.0f} % | ≤ {100 * goal:.0f} % |", "",
               f"Control, real test against real val windows of the same labels: {100 * ctl['accuracy']:.0f} % "
               f"({ctl['windows']} windows)."]
+    if cap.get("groups"):
+        rg = (raw or {}).get("groups") or {}
+        lines += ["", "Where the difference lies: the same classifier on one feature group at a time (all labels), "
+                  "and the group's mean value, generated / real, as generated"
+                  + (f" and raw (no foot cleanup; all features: {100 * raw['overall']['accuracy']:.0f} %)" if rg else "")
+                  + ".", "", "| features alone | tells them apart | generated / real |"
+                  + (" raw: tells them apart | raw: generated / real |" if rg else ""),
+                  "|---|---|---|" + ("---|---|" if rg else "")]
+        for name, g in cap["groups"].items():
+            row = f"| {name} | {100 * g['accuracy']:.0f} % | {g['generated_over_real']:.2f} × |"
+            if name in rg:
+                row += f" {100 * rg[name]['accuracy']:.0f} % | {rg[name]['generated_over_real']:.2f} × |"
+            lines.append(row)
     return lines
 
 
@@ -237,6 +250,7 @@ def main() -> None:
     ap.add_argument("--quality", required=True)
     ap.add_argument("--speed")
     ap.add_argument("--capture", help="benchmarks/capture_test.py's result (generated vs real classifier)")
+    ap.add_argument("--capture-raw", help="the same with --no-plant-feet (the raw output), for the feature groups")
     ap.add_argument("--paraphrases", help="benchmarks/paraphrase_controls.py's result (held-out phrasings)")
     ap.add_argument("--command", default="ems train --config small --data-dir ../shared/data/bandai-namco --out runs/small")
     ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
@@ -343,7 +357,8 @@ def main() -> None:
     if args.vocabulary:
         lines += vocabulary_lines(json.loads(Path(args.vocabulary).read_text()))
     if args.capture:
-        lines += capture_lines(json.loads(Path(args.capture).read_text()))
+        raw = json.loads(Path(args.capture_raw).read_text()) if args.capture_raw and Path(args.capture_raw).is_file() else None
+        lines += capture_lines(json.loads(Path(args.capture).read_text()), raw)
     if args.speed:
         sp = json.loads(Path(args.speed).read_text())
         lines += ["", f"## Speed (2 CPU cores, `python benchmarks/generation_speed.py --checkpoint {ck}`)", "",
