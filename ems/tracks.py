@@ -47,7 +47,7 @@ PARTS: dict[str, tuple[str, ...]] = {
 #: the part that also owns the root (the pelvis's path through the world and its height)
 ROOT_PART = "legs"
 #: seconds over which a track eases in at its start and out at its end (at most half of it)
-BLEND_SECONDS = 0.4
+BLEND_SECONDS = 0.6
 MAX_TRACKS = 16
 
 
