@@ -36,6 +36,7 @@ from ems.action_measures import MEASURES, passes, real_label
 from ems.data.hdm05 import CLASSES
 from ems.errors import EmsError
 from ems.io import atomic_write_bytes
+from ems.shipped import checkpoint_folder, default_checkpoint
 from ems.text.describe import CONTENTS, swap_sides
 
 REPO = Path(__file__).resolve().parents[1]
@@ -110,8 +111,6 @@ def table(rows: list[dict]) -> str:
 
 def out_path(checkpoint: str | None) -> Path:
     """action_measures.json for the default model, action_measures_<name>.json for another."""
-    from ems.shipped import checkpoint_folder, default_checkpoint
-
     path = checkpoint_folder(checkpoint)
     if path.resolve() == default_checkpoint().resolve():
         return RESULTS / "action_measures.json"
@@ -120,8 +119,6 @@ def out_path(checkpoint: str | None) -> Path:
 
 def checkpoint_name(checkpoint: str | None) -> str:
     """The checkpoint as given, or the default one's folder (relative to the repository when inside it)."""
-    from ems.shipped import checkpoint_folder
-
     path = checkpoint_folder(checkpoint)
     try:
         return str(path.resolve().relative_to(REPO))
@@ -167,8 +164,6 @@ def unperformed(rows: list[dict]) -> dict[str, str]:
 
 def record(checkpoint, notes: dict[str, str]) -> Path:
     """Write ``notes`` into the checkpoint's ``config.json`` as ``training.not_performed`` (atomically)."""
-    from ems.shipped import checkpoint_folder
-
     cfg = checkpoint_folder(checkpoint) / "config.json"
     meta = json.loads(cfg.read_text())
     meta.setdefault("training", {})["not_performed"] = notes

@@ -71,7 +71,8 @@ def main(argv=None) -> int:
     ]
     from ems.shipped import checkpoint_meta, trained_sources
 
-    if "hdm05" not in trained_sources(checkpoint_meta(ck)):  # HDM05's actions and stories need a model that saw them
+    saw_hdm05 = "hdm05" in trained_sources(checkpoint_meta(ck))  # its actions and stories need a model that saw them
+    if not saw_hdm05:
         steps = [(kind, cmd) for kind, cmd in steps if kind not in HDM05_KINDS]
     for kind, cmd in steps:
         if args.skip_done and out[kind].is_file():
@@ -87,7 +88,7 @@ def main(argv=None) -> int:
                  "--speed", str(out["generation_speed"]), "--capture", str(out["capture_test"]),
                  "--capture-raw", str(out["capture_test_raw"]), "--paraphrases", str(out["paraphrase_controls"]),
                  "--vocabulary", str(out["vocabulary_threshold"]), "--command", args.command]
-    card += ["--actions", str(out["action_measures"])] if any(k == "action_measures" for k, _ in steps) else []
+    card += ["--actions", str(out["action_measures"])] if saw_hdm05 else []
     card += ["--commit", args.commit] if args.commit else []
     for n in args.note:
         card += ["--note", n]

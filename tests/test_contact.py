@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from benchmarks.foot_cleanup import measures
 from ems.contact import SOFT_REACH, contacts, plant_feet, soft_reach, toe_offsets, two_bone_ik
 from ems.metrics import foot_skating, foot_swing
 from ems.motion import Motion
@@ -140,10 +141,9 @@ def test_generation_plants_feet_by_default_and_only_touches_the_legs(tiny):
 
 
 def _acc_spread_and_peak(motion) -> tuple[float, float]:
-    """The capture test's reading of acceleration: per body-frame joint, the spread (std over
-    frames) of its acceleration magnitude, averaged over joints; and the largest acceleration."""
-    acc = np.linalg.norm(np.diff(motion.local_joints, 2, axis=0), axis=-1) * motion.fps ** 2
-    return float(acc.std(0).mean()), float(acc.max())
+    """The capture test's reading of acceleration, as benchmarks/foot_cleanup.py takes it."""
+    m = measures(motion)
+    return m["acc_spread"], m["acc_peak"]
 
 
 def test_cleanup_of_real_walking_adds_no_acceleration(walk):
