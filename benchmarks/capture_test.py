@@ -17,6 +17,10 @@ the same labels, by the same procedure (near 50 % when the classifier finds no a
 accuracy <= 75 % for every label. And per feature group (:data:`GROUPS`: mean speed, mean
 acceleration, the acceleration's spread over the window, the pelvis's ground speed), pooled over
 labels: the accuracy of the classifier on that group alone and generated / real.
+
+``--reconstruct`` puts the motion autoencoder's own reconstruction of each real test window in
+place of generated motion (:func:`reconstructed_windows`): if the classifier tells even those
+apart, the difference is made by the decoder, not by what the text asks for.
 """
 from __future__ import annotations
 
@@ -107,6 +111,28 @@ def generated_windows(model, text: str, seeds: int, real_lengths: list[int], fra
     return np.array(out)
 
 
+def reconstructed_windows(model, dataset, prepared, label: str, frames: int, rng) -> np.ndarray:
+    """One window per real test clip of ``label`` (as :func:`real_windows`, at a fresh random
+    offset) passed through the motion autoencoder: M_enc's mean z decoded by M_dec, the decoder's
+    raw output. Told apart from capture, it is what the decoder alone costs, whatever the text does."""
+    from ems.generate import output_motion
+
+    tf, out = model.transform, []
+    for name in dataset.names(split="test", content=label):
+        m = prepared.motion(name)
+        if m.duration < MIN_SECONDS:
+            continue
+        start = int(rng.integers(0, max(0, m.num_frames - frames) + 1))
+        crop = m.crop(start, min(start + frames, m.num_frames))
+        x = torch.as_tensor(tf.normalize(crop.features(tf)), dtype=torch.float32)[None].to(model.device)
+        with torch.no_grad():
+            mu, _ = model.encode_motion(x, torch.ones(x.shape[:2], dtype=torch.bool, device=model.device))
+            decoded = model.decode(mu, torch.tensor([x.shape[1]], device=model.device))[0].cpu().numpy()
+        r = output_motion(model, decoded, [label], [len(decoded)], None, True, plant_feet=False)
+        out.append(window_features(r.local_joints, r.root, r.fps))
+    return np.array(out)
+
+
 def cross_validated(a: np.ndarray, b: np.ndarray, folds: int, repeats: int, seed: int, C: float = 1.0) -> dict:
     """Accuracy of a standardised logistic regression telling the rows of ``a`` from those of ``b``,
     by stratified k-fold cross-validation on ``n = min(len(a), len(b))`` rows of each (the larger
@@ -157,6 +183,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=10, help="fresh balanced subsamples, each cross-validated")
     ap.add_argument("--C", type=float, default=1.0, help="inverse L2 strength of the logistic regression")
     ap.add_argument("--no-plant-feet", action="store_true", help="the decoder's raw output (no foot cleanup)")
+    ap.add_argument("--reconstruct", action="store_true",
+                    help="instead of generating from text, the motion autoencoder's raw reconstruction of each real "
+                         "test window: what the decoder alone costs")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "capture_test.json"))
     args = ap.parse_args()
     torch.set_num_threads(1)
@@ -171,7 +200,8 @@ def main() -> None:
         text = describe(label)
         real, lengths = real_windows(ds, prepared, label, "test", frames, rng)
         val, _ = real_windows(ds, prepared, label, "val", frames, rng)
-        gen = generated_windows(model, text, args.seeds, lengths, frames, rng, not args.no_plant_feet)
+        gen = (reconstructed_windows(model, ds, prepared, label, frames, rng) if args.reconstruct else
+               generated_windows(model, text, args.seeds, lengths, frames, rng, not args.no_plant_feet))
         gen_windows[label], real_windows_of[label] = gen, real
         labels[label] = {"text": text, "real_windows": len(real), "generated_windows": len(gen),
                          **cross_validated(gen, real, args.folds, args.repeats, 0, args.C)}
@@ -181,7 +211,8 @@ def main() -> None:
               f"a side); real test vs val {fmt(control[label]['accuracy'])} ({control[label]['windows_per_side']} a side)")
     result = {"checkpoint": str(args.checkpoint), "seeds": args.seeds, "window_seconds": WINDOW_SECONDS,
               "min_clip_seconds": MIN_SECONDS, "generated_seconds": GENERATED_SECONDS, "folds": args.folds,
-              "repeats": args.repeats, "C": args.C, "plant_feet": not args.no_plant_feet, "goal_accuracy": GOAL,
+              "repeats": args.repeats, "C": args.C, "plant_feet": not (args.no_plant_feet or args.reconstruct),
+              "source": "reconstruction" if args.reconstruct else "text", "goal_accuracy": GOAL,
               "features": "per joint (body frame) and for the pelvis's ground speed: mean, std, p10, p50, p90 "
                           "of speed and of acceleration",
               "labels": labels, "overall": overall(labels),

@@ -9,7 +9,8 @@ runs, one after the other (each on the checkpoint given, results named after its
   raw, the autoencoder's reach, the wrist and foot picture (-> ``model_quality_NAME.json``);
 * ``paraphrase_controls.py --seeds 10``: the controls on the held-out phrasings;
 * ``capture_test.py --seeds 10``: a classifier telling generated from real windows, and per feature group;
-  the same with ``--no-plant-feet`` (the raw output, ``capture_test_raw_NAME.json``);
+  the same with ``--no-plant-feet`` (the raw output, ``capture_test_raw_NAME.json``) and with
+  ``--reconstruct`` (the autoencoder's reconstruction of real windows, ``capture_test_reconstruction_NAME.json``);
 * ``generation_speed.py``: latency and memory;
 * ``ems evaluate --split test --sequences 30``: FID / Acc by the shipped recogniser;
 * ``action_measures.py --seeds 10``: each HDM05 action by its physical measure against the real test actor;
@@ -48,7 +49,8 @@ def main(argv=None) -> int:
         print(f"no checkpoint at {ck}: give a folder with model.safetensors and config.json", file=sys.stderr)
         return 2
     name, res = ck.name, HERE / "results"
-    kinds = ("model_quality", "paraphrase_controls", "capture_test", "capture_test_raw", "generation_speed", "evaluate_test",
+    kinds = ("model_quality", "paraphrase_controls", "capture_test", "capture_test_raw", "capture_test_reconstruction",
+             "generation_speed", "evaluate_test",
              "action_measures", "vocabulary_threshold", "stories")
     # the default model's results go by the kind alone, as the docs quote them (its evaluation kept its old name)
     out = {kind: res / (f"{kind}_{name}.json" if name != "ems-small" else
@@ -62,6 +64,8 @@ def main(argv=None) -> int:
                                "--seeds", "10"]),
         ("capture_test_raw", py + [str(HERE / "capture_test.py"), "--checkpoint", str(ck), "--data-dir", args.data_dir,
                                    "--seeds", "10", "--no-plant-feet"]),
+        ("capture_test_reconstruction", py + [str(HERE / "capture_test.py"), "--checkpoint", str(ck), "--data-dir",
+                                              args.data_dir, "--reconstruct"]),
         ("generation_speed", py + [str(HERE / "generation_speed.py"), "--checkpoint", str(ck)]),
         ("evaluate_test", py + ["-m", "ems.cli", "evaluate", "--checkpoint", str(ck), "--data-dir", args.data_dir,
                                 "--split", "test", "--sequences", "30", "--json"]),
@@ -86,7 +90,8 @@ def main(argv=None) -> int:
             return done.returncode
     card = py + [str(HERE / "write_model_card.py"), "--checkpoint", str(ck), "--quality", str(out["model_quality"]),
                  "--speed", str(out["generation_speed"]), "--capture", str(out["capture_test"]),
-                 "--capture-raw", str(out["capture_test_raw"]), "--paraphrases", str(out["paraphrase_controls"]),
+                 "--capture-raw", str(out["capture_test_raw"]),
+                 "--capture-reconstruction", str(out["capture_test_reconstruction"]), "--paraphrases", str(out["paraphrase_controls"]),
                  "--vocabulary", str(out["vocabulary_threshold"]), "--command", args.command]
     card += ["--actions", str(out["action_measures"])] if saw_hdm05 else []
     card += ["--commit", args.commit] if args.commit else []

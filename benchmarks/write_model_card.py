@@ -70,7 +70,7 @@ def fmt(x, digits=3):
     return "—" if x is None else f"{x:.{digits}f}"
 
 
-def capture_lines(cap: dict, raw: dict | None = None) -> list[str]:
+def capture_lines(cap: dict, raw: dict | None = None, rec: dict | None = None) -> list[str]:
     """The capture test's section: per-label accuracy of the generated-vs-real classifier, and its control."""
     goal = cap["goal_accuracy"]
     lines = ["", f"Passes for capture (`python benchmarks/capture_test.py`, {cap['seeds']} seeds): a standardised "
@@ -89,6 +89,10 @@ def capture_lines(cap: dict, raw: dict | None = None) -> list[str]:
     lines += [f"| **all** | {o['windows'] // 2} | {100 * o['accuracy']:.0f} % | ≤ {100 * goal:.0f} % |", "",
               f"Control, real test against real val windows of the same labels: {100 * ctl['accuracy']:.0f} % "
               f"({ctl['windows']} windows)."]
+    if rec:
+        lines += ["", f"The decoder alone (`capture_test.py --reconstruct`): the motion autoencoder's own raw "
+                  f"reconstruction of each real test window, against real windows: "
+                  f"{100 * rec['overall']['accuracy']:.0f} % ({rec['overall']['windows']} windows)."]
     if cap.get("groups"):
         rg = (raw or {}).get("groups") or {}
         lines += ["", "Where the difference lies: the same classifier on one feature group at a time (all labels), "
@@ -110,6 +114,8 @@ def _lever_lines(cfg: dict) -> list[str]:
     loss = cfg["loss"]
     parts = [f"{name} x {loss[key]:g}" for key, name in (("velocity", "frame differences"),
              ("joints", "body-frame joint positions"), ("energy", "phase-free joint speed and acceleration"),
+             ("spread", "how unevenly each joint moves"),
+             ("distribution", "the sorted log speeds and accelerations of each joint (stillness and peaks)"),
              ("trajectory", "the root's ground path"))
              if loss.get(key)]
     extra = []
@@ -250,6 +256,7 @@ def main() -> None:
     ap.add_argument("--quality", required=True)
     ap.add_argument("--speed")
     ap.add_argument("--capture", help="benchmarks/capture_test.py's result (generated vs real classifier)")
+    ap.add_argument("--capture-reconstruction", help="capture_test.py --reconstruct's result (the decoder alone)")
     ap.add_argument("--capture-raw", help="the same with --no-plant-feet (the raw output), for the feature groups")
     ap.add_argument("--paraphrases", help="benchmarks/paraphrase_controls.py's result (held-out phrasings)")
     ap.add_argument("--command", default="ems train --config small --data-dir ../shared/data/bandai-namco --out runs/small")
@@ -358,7 +365,9 @@ def main() -> None:
         lines += vocabulary_lines(json.loads(Path(args.vocabulary).read_text()))
     if args.capture:
         raw = json.loads(Path(args.capture_raw).read_text()) if args.capture_raw and Path(args.capture_raw).is_file() else None
-        lines += capture_lines(json.loads(Path(args.capture).read_text()), raw)
+        rec = (json.loads(Path(args.capture_reconstruction).read_text())
+               if args.capture_reconstruction and Path(args.capture_reconstruction).is_file() else None)
+        lines += capture_lines(json.loads(Path(args.capture).read_text()), raw, rec)
     if args.speed:
         sp = json.loads(Path(args.speed).read_text())
         lines += ["", f"## Speed (2 CPU cores, `python benchmarks/generation_speed.py --checkpoint {ck}`)", "",

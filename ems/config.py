@@ -13,8 +13,9 @@ to the average pose; text paths that do not update M_dec (``text_trains_decoder`
 learning by matching each sample's motion posterior (``loss.match``) instead of by
 reconstruction (``loss.rec_text = 0``); the 4 root numbers weighted up in l_1 (``loss.root``);
 l_1 also on frame differences, joint positions, phase-free joint speed and the root's ground
-path (``loss.velocity``, ``loss.joints``, ``loss.energy``, ``loss.trajectory``); z-driven
-oscillators in M_dec's queries (``decoder_oscillators``); a closing phase in which T_enc alone
+path (``loss.velocity``, ``loss.joints``, ``loss.energy``, ``loss.trajectory``), and on the
+distribution and spectrum of each joint's motion (``loss.distribution``, ``loss.spectrum``); z-driven
+oscillators in M_dec's queries (``decoder_oscillators``, tuned by z within ``oscillator_tuning``); a closing phase in which T_enc alone
 learns (``text_steps``); and, at generation, ``connection_keeps_root``. ``docs/training.md``
 explains each choice with the measurements behind it (``benchmarks/``).
 ``base``: ``small``'s recipe with twice the steps in each phase and twice the training sequences
@@ -52,6 +53,8 @@ class LossWeights:
     joints: float = 0.0  # l_1 also on body-frame joint positions and their differences (0 = the paper)
     energy: float = 0.0  # l_1 also on each joint's mean speed and acceleration, phase-free (0 = the paper)
     spread: float = 0.0  # l_1 also on how much each joint's speed and acceleration vary over the window (0 = the paper)
+    distribution: float = 0.0  # l_1 of log sorted speeds and accelerations per joint over the window, phase-free (0 = the paper)
+    spectrum: float = 0.0  # l_1 of each joint's amplitude spectrum over the window: the rate of a swing, phase-free (0 = the paper)
     trajectory: float = 0.0  # l_1 also on the root's integrated ground path, metres (0 = the paper); keeps direction
     match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 
@@ -67,6 +70,7 @@ class EMSConfig:
     latent: int = 256
     decoder_tokens: int = 1  # z as K memory tokens of M_dec (1 = TEMOS's single token); see layers.MotionDecoder
     decoder_oscillators: int = 0  # N z-scaled sine/cosine pairs of time (0.25-4 Hz) in M_dec's queries (0 = the paper)
+    oscillator_tuning: float = 0.1  # how far z tunes each oscillator's frequency, in log (0.1: +-10 %); see layers.MotionDecoder
     text_encoder: str = "all-MiniLM-L6-v2"  # or any Hugging Face encoder, e.g. distilbert-base-uncased
     max_text_tokens: int = 128  # per text: atomic texts use ~15, full descriptions need the room
     text_context: str = "segments"  # "segments": W_{i-1}, W_i, W_{i+1} tagged; "join": one string; "none"
@@ -171,6 +175,8 @@ class EMSConfig:
         if self.autoencoder_steps + self.text_steps > self.steps:
             raise EmsError(f"autoencoder_steps ({self.autoencoder_steps}) + text_steps ({self.text_steps}) "
                            f"exceed steps ({self.steps})")
+        if not 0.0 <= self.oscillator_tuning <= 1.0:
+            raise EmsError(f"oscillator_tuning must be in [0, 1], got {self.oscillator_tuning}")
         if self.decoder_tokens < 1 or self.decoder_oscillators < 0:
             raise EmsError(f"decoder_tokens must be >= 1 and decoder_oscillators >= 0, got "
                            f"{self.decoder_tokens} and {self.decoder_oscillators}")

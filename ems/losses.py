@@ -35,7 +35,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
               feature_weights: torch.Tensor | None = None, velocity: float = 0.0, joints: float = 0.0,
               energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None,
               target_joints: torch.Tensor | None = None, trajectory: float = 0.0,
-              fps: float | None = None, spread: float = 0.0) -> torch.Tensor:
+              fps: float | None = None, spread: float = 0.0, distribution: float = 0.0,
+              spectrum: float = 0.0) -> torch.Tensor:
     """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
     ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
     :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
@@ -51,6 +52,10 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     backward as nearly the same poses, and without this term the decoder loses the direction.
     ``spread`` x :func:`energy_l1`'s spread term weighs how much each joint's speed and
     acceleration vary over the window (a motion of the right mean energy can still be too even).
+    ``distribution`` x :func:`distribution_l1` weighs the whole distribution of each joint's speed
+    and acceleration over the window on a log scale, stillness as much as peaks; ``spectrum`` x
+    :func:`spectrum_l1` each joint's amplitude spectrum, so that a 2 Hz wave costs a 1.5 Hz one
+    whatever their phases.
     ``target_joints``: the target's body joints in decimetres, if already computed
     (:func:`path_l1` reuses them)."""
     loss = masked_smooth_l1(prediction, target, valid, feature_weights)
@@ -58,7 +63,7 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
         pair = valid[:, 1:] & valid[:, :-1]
         loss = loss + velocity * masked_smooth_l1(prediction[:, 1:] - prediction[:, :-1],
                                                   target[:, 1:] - target[:, :-1], pair, feature_weights)
-    if joints or energy or spread:
+    if joints or energy or spread or distribution or spectrum:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         jt = (body_joints(target, stats) * 10.0 if target_joints is None else target_joints)[:, :T]  # dm
         jp = body_joints(prediction[:, :T], stats) * 10.0
@@ -68,6 +73,10 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
             loss = loss + energy * energy_l1(jp, jt, valid[:, :T])
         if spread:
             loss = loss + spread * energy_l1(jp, jt, valid[:, :T], spread=True)
+        if distribution:
+            loss = loss + distribution * distribution_l1(jp, jt, valid[:, :T])
+        if spectrum:
+            loss = loss + spectrum * spectrum_l1(jp, jt, valid[:, :T])
     if trajectory:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         loss = loss + trajectory * trajectory_l1(root_path(prediction[:, :T], stats, fps),
@@ -82,23 +91,24 @@ def path_l1(weights, transform=None, device=None):
     fw = feature_weights(weights.root).to(device)
     stats = None
     trajectory = weights.trajectory
-    if (weights.joints or weights.energy or weights.spread or trajectory) and (transform is None or transform.mean is None):
+    if (weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or trajectory) and (transform is None or transform.mean is None):
         from .errors import EmsError
 
         raise EmsError("loss.joints, loss.energy and loss.trajectory need the feature transform's normalisation statistics")
-    if weights.joints or weights.energy or weights.spread or trajectory:
+    if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or trajectory:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
 
     def l1(p, t, v):
         jt = None
-        if weights.joints or weights.energy or weights.spread:
+        if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum:
             key = (t.data_ptr(), tuple(t.shape))
             if key not in targets:
                 targets[key] = body_joints(t.detach(), stats) * 10.0
             jt = targets[key]
         return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt, trajectory,
-                         transform.fps if transform is not None else None, weights.spread)
+                         transform.fps if transform is not None else None, weights.spread, weights.distribution,
+                         weights.spectrum)
 
     return l1
 
@@ -165,6 +175,58 @@ def energy_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor, spread: b
             mt = (((ts - mt[:, None]) ** 2 * w).sum(1) / n + 1e-8).sqrt()
         total = total + (mp - mt).abs().mean()
     return total
+
+
+#: the floors of :func:`distribution_l1`'s logarithms, in decimetres per frame (speed) and per
+#: frame squared (acceleration): about 1 mm/s and 2 mm/s^2 at 12.5 fps, below what capture
+#: resolves, so that a joint held still is matched as still
+DISTRIBUTION_FLOORS = (1e-3, 1e-4)
+
+
+def distribution_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Phase-free distribution of motion: per sequence and joint (positions (B, T, J, 3)), the
+    speeds over the window's valid frames sorted, and the same for the acceleration's magnitude;
+    L1 between the logarithms (plus :data:`DISTRIBUTION_FLOORS`) of the sorted values of
+    prediction and target, averaged. Sorted values are the quantile function, so this is the 1-D
+    Wasserstein distance of the log magnitudes: it matches how often a joint is still as well as
+    its peaks. A decoder's output that never comes to rest (a pelvis trembling at 4x a standing
+    person's acceleration, a planted foot that creeps) costs here what it costs the capture test;
+    means (:func:`energy_l1`) barely see it. ``valid`` (B, T) must be the same for both."""
+    total = jp.new_zeros(())
+    p, t, m = jp, jt, valid
+    for floor in DISTRIBUTION_FLOORS:  # speed, then acceleration
+        p, t, m = p[:, 1:] - p[:, :-1], t[:, 1:] - t[:, :-1], m[:, 1:] & m[:, :-1]
+        w = m.float()[..., None]
+        ps = ((p ** 2).sum(-1) + 1e-16).sqrt() * w  # (B, T, J); padding 0 on both sides sorts first
+        ts = ((t ** 2).sum(-1) + 1e-16).sqrt() * w
+        err = (torch.log(ps.sort(1).values + floor) - torch.log(ts.sort(1).values + floor)).abs()
+        T = m.shape[1]
+        keep = (torch.arange(T, device=m.device)[None] >= (T - m.sum(1))[:, None]).float()[..., None]
+        total = total + (err * keep).sum() / (keep.sum() * err.shape[-1]).clamp(min=1)
+    return total
+
+
+def amplitude_spectrum(j: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Per sequence and joint of positions (B, T, J, 3): the amplitude of each frequency of the
+    position over the sequence's valid frames (its mean removed, a Hann window over those frames,
+    normalised so that a sinusoid of amplitude a reads about a / 2 at its bin), summed over the 3
+    axes: (B, T // 2 + 1, J). Frequencies are bins of the padded length T, the same for every sequence."""
+    m = valid.float()
+    n = m.sum(1).clamp(min=1)  # (B,)
+    mean = (j * m[..., None, None]).sum(1) / n[:, None, None, None].squeeze(-1)
+    t = torch.arange(j.shape[1], device=j.device, dtype=j.dtype)[None]
+    hann = (0.5 - 0.5 * torch.cos(2 * torch.pi * (t + 0.5) / n[:, None])) * m  # (B, T) over the valid frames
+    x = (j - mean[:, None]) * hann[..., None, None]
+    return torch.fft.rfft(x, dim=1).abs().sum(-1) / hann.sum(1).clamp(min=1)[:, None, None]
+
+
+def spectrum_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """L1 between the amplitude spectra (:func:`amplitude_spectrum`) of prediction and target,
+    summed over frequencies and averaged over joints and sequences: phase-free like
+    :func:`energy_l1`, but a swing at the wrong rate costs its amplitude twice (once where it is,
+    once where it should be), where the mean speed of a 1.5 Hz wave of the same size is nearly a
+    2 Hz wave's. ``valid`` (B, T) must be the same for both."""
+    return (amplitude_spectrum(jp, valid) - amplitude_spectrum(jt, valid)).abs().sum(1).mean()
 
 
 def kl_to_standard_normal(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:

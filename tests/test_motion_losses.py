@@ -140,6 +140,21 @@ def test_decoder_oscillators_add_a_swing_set_by_z_to_the_queries():
     assert not torch.allclose(with_swing, plain)
 
 
+def test_oscillator_tuning_bounds_how_far_z_moves_each_frequency():
+    """The tuning is exp(tuning * tanh(.)) of the base frequency: within +-10 % at 0.1, +-35 % at 0.3."""
+    torch.manual_seed(0)
+    seen = {}
+    for tuning in (0.1, 0.3):
+        dec = MotionDecoder(1, 8, 1, 2, 16, 0.0, 4, oscillators=4, fps=12.5, tuning=tuning).eval()
+        with torch.no_grad():
+            dec.oscillator_tune.weight.fill_(100.0)  # saturate tanh: the largest tune z can ask for
+            dec.oscillator_tune.bias.zero_()
+            z = torch.ones(1, 4)
+            ratio = torch.exp(dec.tuning * torch.tanh(dec.oscillator_tune(z)))
+        seen[tuning] = float(ratio.max())
+    assert seen[0.1] == pytest.approx(math.exp(0.1)) and seen[0.3] == pytest.approx(math.exp(0.3))
+
+
 def test_decoder_memory_tokens_keep_the_output_shape_and_padding():
     dec = MotionDecoder(3, 8, 1, 2, 16, 0.0, 4, memory_tokens=3)
     out = dec(torch.randn(2, 4), torch.tensor([5, 2]))
@@ -161,7 +176,8 @@ def test_a_checkpoint_saved_before_these_options_loads(tmp_path):
 
 
 @pytest.mark.parametrize("field, value", [("decoder_tokens", 0), ("decoder_oscillators", -1),
-                                          ("autoencoder_crop_seconds", 0.0)])
+                                          ("autoencoder_crop_seconds", 0.0), ("oscillator_tuning", -0.1),
+                                          ("oscillator_tuning", 1.5)])
 def test_bad_lever_settings_are_refused(field, value):
     with pytest.raises(EmsError, match=field):
         preset("tiny", **{field: value})
@@ -274,3 +290,61 @@ def test_energy_spread_weighs_how_unevenly_a_joint_moves():
     assert float(energy_l1(t, t, valid, spread=True)) == pytest.approx(0.0, abs=1e-3)
     valid[0, 3:] = False  # frames past the valid ones do not count: 0, 2 against 1, 1 -> spreads 1 and 0
     assert float(energy_l1(p, t, valid, spread=True)) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_distribution_term_matches_sorted_log_speeds_and_sees_stillness():
+    """One joint along x. Target speeds 0, 0, 2, 2 (still, then moving); prediction speeds
+    2, 2, 0, 0 (the same motion in the other order): sorted, they are equal, so the speed part is
+    0 and only the accelerations can differ (target 0, 2, 0; prediction 0, 2, 0: equal too).
+    A prediction that trembles where the target holds still (speed 0.01 instead of 0) costs
+    log((0.01 + floor) / floor) on those frames, however small the tremble is next to the
+    motion's peaks: the capture test reads such floors."""
+    from ems.losses import DISTRIBUTION_FLOORS, distribution_l1
+
+    def line(xs):
+        j = torch.zeros(1, len(xs), 1, 3)
+        j[0, :, 0, 0] = torch.tensor(xs)
+        return j
+
+    valid = torch.ones(1, 5, dtype=torch.bool)
+    target = line([0.0, 0.0, 0.0, 2.0, 4.0])  # speeds 0, 0, 2, 2; accelerations 0, 2, 0
+    swapped = line([0.0, 2.0, 4.0, 4.0, 4.0])  # speeds 2, 2, 0, 0; accelerations 0, 2, 0
+    assert float(distribution_l1(swapped, target, valid)) == pytest.approx(0.0, abs=1e-4)
+    trembling = line([0.0, 0.01, 0.0, 2.0, 4.0])  # speeds 0.01, 0.01, 2, 2; accelerations 0.02, 2.01, 0
+    fs, fa = DISTRIBUTION_FLOORS
+    speed = 2 * math.log((0.01 + fs) / fs) / 4  # two of four sorted speeds differ
+    # sorted accelerations 0, 0.02, 2.01 against 0, 0, 2
+    acc = (math.log((0.02 + fa) / fa) + math.log((2.01 + fa) / (2 + fa))) / 3
+    assert float(distribution_l1(trembling, target, valid)) == pytest.approx(speed + acc, rel=1e-3)
+    # padded frames count on neither side: with the last two frames padded only 0, 0 against 0.01, 0.01 remain
+    valid[0, 3:] = False
+    assert float(distribution_l1(trembling, target, valid)) == pytest.approx(
+        math.log((0.01 + fs) / fs) + math.log((0.02 + fa) / fa), rel=1e-3)
+
+
+def test_spectrum_term_charges_a_swing_at_the_wrong_rate_but_not_at_the_wrong_phase():
+    """A 2 Hz sinusoid of amplitude 1 over 50 frames at 12.5 fps (exactly 8 cycles, so its Hann-
+    windowed spectrum is bins 7, 8, 9 at 1/4, 1/2, 1/4): shifted in phase it costs nothing; half
+    as big it costs half of those bins' sum (0.5); at 1.5 Hz (6 cycles: bins 5, 6, 7) the two
+    spectra share only bin 7, |1/4 - 1/4| = 0, and differ by 1/4 + 1/2 (2 Hz's bins 8, 9) plus
+    1/4 + 1/2 (1.5 Hz's bins 5, 6): 1.5."""
+    from ems.losses import amplitude_spectrum, spectrum_l1
+
+    T = 50
+    t = torch.arange(T).float()
+
+    def swing(hz, phase=0.0, amplitude=1.0):
+        j = torch.zeros(1, T, 1, 3)
+        j[0, :, 0, 0] = amplitude * torch.sin(2 * math.pi * hz * t / 12.5 + phase)
+        return j
+
+    valid = torch.ones(1, T, dtype=torch.bool)
+    spectrum = amplitude_spectrum(swing(2.0), valid)[0, :, 0]
+    assert float(spectrum[8]) == pytest.approx(0.5, abs=0.01) and float(spectrum.argmax()) == 8
+    assert float(spectrum_l1(swing(2.0, 1.3), swing(2.0), valid)) == pytest.approx(0.0, abs=1e-3)
+    assert float(spectrum_l1(swing(2.0, amplitude=0.5), swing(2.0), valid)) == pytest.approx(0.5, abs=0.02)
+    assert float(spectrum_l1(swing(1.5), swing(2.0), valid)) == pytest.approx(1.5, abs=0.05)
+    # padded frames are not part of either spectrum
+    short = valid.clone()
+    short[0, 30:] = False
+    assert float(spectrum_l1(swing(2.0) * short[..., None, None], swing(2.0), short)) == pytest.approx(0.0, abs=1e-5)

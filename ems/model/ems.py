@@ -63,7 +63,7 @@ class EMS(nn.Module):
             self.connection_encoder = DistributionEncoder(FEATURE_SIZE, **arch) \
                 if cfg.separate_connection_encoder else self.motion_encoder
         self.decoder = MotionDecoder(FEATURE_SIZE, **arch, memory_tokens=cfg.decoder_tokens,
-                                    oscillators=cfg.decoder_oscillators, fps=cfg.fps)
+                                    oscillators=cfg.decoder_oscillators, fps=cfg.fps, tuning=cfg.oscillator_tuning)
         if "contrast" in self.networks:
             self.contrast = nn.Sequential(nn.Linear(cfg.latent, cfg.latent), nn.GELU(),
                                           nn.Linear(cfg.latent, cfg.latent))

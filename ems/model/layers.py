@@ -90,16 +90,18 @@ class MotionDecoder(nn.Module):
 
     ``oscillators`` N (not in the paper): N sine / cosine pairs of the time in seconds, at
     frequencies spaced evenly in log from 0.25 to 4 Hz (``fps`` converts frames to seconds),
-    each pair scaled by two numbers computed from z and its frequency tuned by z within 10 %
-    (with N = 16 neighbouring oscillators are 20 % apart), are added to the queries. A wave swings at
+    each pair scaled by two numbers computed from z and its frequency tuned by z within
+    ``tuning`` in log (0.1: +-10 %; with N = 16 neighbouring oscillators are 20 % apart), are added to the queries. A wave swings at
     1-2.5 Hz and a stride at 1-1.5 Hz: with these, z sets the amplitude and phase of a swing
     directly (a sin + b cos), where the frame index's encodings alone (1 rad / frame at most,
     2 Hz at 12.5 fps) make the decoder build it out of nonlinearities, and it learns a smooth
     average instead."""
 
     def __init__(self, out_dim: int, width: int, layers: int, heads: int, ffn: int, dropout: float,
-                 latent: int, memory_tokens: int = 1, oscillators: int = 0, fps: float = 12.5):
+                 latent: int, memory_tokens: int = 1, oscillators: int = 0, fps: float = 12.5,
+                 tuning: float = 0.1):
         super().__init__()
+        self.tuning = tuning
         if oscillators:
             hz = torch.logspace(math.log10(0.25), math.log10(4.0), oscillators)
             self.register_buffer("omega", 2 * math.pi * hz / fps, persistent=False)  # rad / frame
@@ -124,7 +126,7 @@ class MotionDecoder(nn.Module):
         zq = self.z_in(z)
         q = sinusoidal(t, self.width)[None] + self.phase(sinusoidal(phase * 50.0, 16)) + zq[:, None]
         if self.omega is not None:
-            omega = self.omega * torch.exp(0.1 * torch.tanh(self.oscillator_tune(z)))  # (B, N), +-10 %
+            omega = self.omega * torch.exp(self.tuning * torch.tanh(self.oscillator_tune(z)))  # (B, N)
             angle = t[None, :, None].float() * omega[:, None]
             basis = torch.cat([torch.sin(angle), torch.cos(angle)], -1)  # (B, T, 2N)
             q = q + self.oscillator_out(basis * self.oscillator_gain(z)[:, None])
