@@ -55,6 +55,7 @@ class LossWeights:
     spread: float = 0.0  # l_1 also on how much each joint's speed and acceleration vary over the window (0 = the paper)
     distribution: float = 0.0  # l_1 of log sorted speeds and accelerations per joint over the window, phase-free (0 = the paper)
     spectrum: float = 0.0  # l_1 of each joint's amplitude spectrum over the window: the rate of a swing, phase-free (0 = the paper)
+    critic: float = 0.0  # l_1 of a learnt short-window critic's features of output and target (0 = the paper); see model.critic
     trajectory: float = 0.0  # l_1 also on the root's integrated ground path, metres (0 = the paper); keeps direction
     match: float = 0.0  # KL(motion posterior, detached || text distribution) per sample (0 = the paper); see losses.latent_match
 
@@ -117,6 +118,7 @@ class EMSConfig:
     autoencoder_random_crop: bool = False  # ... cropped at a random start instead (see methods.base.crop_sequences)
     text_steps: int = 0  # the last N steps train only T_enc, by loss.match (see methods.base.text_match_terms)
     text_lr: float = 0.0  # their peak learning rate (0: lr)
+    critic_lr: float = 2e-4  # the short-window critic's learning rate (loss.critic > 0; see ems.model.critic)
     warmup_steps: int = 500
     grad_clip: float = 1.0
     eval_every: int = 1000

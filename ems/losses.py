@@ -9,6 +9,7 @@ import torch
 from torch.nn import functional as F
 
 from .features import FEATURE_SIZE, HEADING_VELOCITY, PLANAR_VELOCITY, ROOT, ROOT_HEIGHT, ROTATIONS
+from .model.critic import feature_matching
 
 
 def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
@@ -36,7 +37,7 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
               energy: float = 0.0, stats: tuple[torch.Tensor, torch.Tensor] | None = None,
               target_joints: torch.Tensor | None = None, trajectory: float = 0.0,
               fps: float | None = None, spread: float = 0.0, distribution: float = 0.0,
-              spectrum: float = 0.0) -> torch.Tensor:
+              spectrum: float = 0.0, critic=None, critic_weight: float = 0.0) -> torch.Tensor:
     """l_1 of eq. 4 as every path uses it: :func:`masked_smooth_l1` on the features, plus
     ``velocity`` x the same on their frame-to-frame differences, plus ``joints`` x
     :func:`joint_l1` (body-frame joint positions and their differences) and ``energy`` x
@@ -55,7 +56,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     ``distribution`` x :func:`distribution_l1` weighs the whole distribution of each joint's speed
     and acceleration over the window on a log scale, stillness as much as peaks; ``spectrum`` x
     :func:`spectrum_l1` each joint's amplitude spectrum, so that a 2 Hz wave costs a 1.5 Hz one
-    whatever their phases.
+    whatever their phases; ``critic_weight`` x :func:`ems.model.critic.feature_matching` with a
+    learnt ``critic`` of short windows, to which the pair is also offered for its own update.
     ``target_joints``: the target's body joints in decimetres, if already computed
     (:func:`path_l1` reuses them)."""
     loss = masked_smooth_l1(prediction, target, valid, feature_weights)
@@ -63,7 +65,8 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
         pair = valid[:, 1:] & valid[:, :-1]
         loss = loss + velocity * masked_smooth_l1(prediction[:, 1:] - prediction[:, :-1],
                                                   target[:, 1:] - target[:, :-1], pair, feature_weights)
-    if joints or energy or spread or distribution or spectrum:
+    critic_weight = critic_weight if critic is not None else 0.0
+    if joints or energy or spread or distribution or spectrum or critic_weight:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         jt = (body_joints(target, stats) * 10.0 if target_joints is None else target_joints)[:, :T]  # dm
         jp = body_joints(prediction[:, :T], stats) * 10.0
@@ -77,6 +80,9 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
             loss = loss + distribution * distribution_l1(jp, jt, valid[:, :T])
         if spectrum:
             loss = loss + spectrum * spectrum_l1(jp, jt, valid[:, :T])
+        if critic_weight:
+            loss = loss + critic_weight * feature_matching(critic, jp, jt, valid[:, :T])
+            critic.offer(jt, jp, valid[:, :T])
     if trajectory:
         T = min(prediction.shape[1], target.shape[1], valid.shape[1])
         loss = loss + trajectory * trajectory_l1(root_path(prediction[:, :T], stats, fps),
@@ -84,31 +90,32 @@ def motion_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tenso
     return loss
 
 
-def path_l1(weights, transform=None, device=None):
+def path_l1(weights, transform=None, device=None, critic=None):
     """:func:`motion_l1` with a config's :class:`ems.config.LossWeights` (root, velocity,
-    joints, energy) and the model's feature transform (its normalisation, for joint positions), as
-    ``f(prediction, target, valid)``: the l_1 of every path's reconstruction."""
+    joints, energy, ...) and the model's feature transform (its normalisation, for joint positions), as
+    ``f(prediction, target, valid)``: the l_1 of every path's reconstruction. ``critic``: the
+    model's :class:`ems.model.critic.WindowCritic` when ``weights.critic`` is on."""
     fw = feature_weights(weights.root).to(device)
     stats = None
     trajectory = weights.trajectory
-    if (weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or trajectory) and (transform is None or transform.mean is None):
+    if (weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic or trajectory) and (transform is None or transform.mean is None):
         from .errors import EmsError
 
         raise EmsError("loss.joints, loss.energy and loss.trajectory need the feature transform's normalisation statistics")
-    if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or trajectory:
+    if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic or trajectory:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
 
     def l1(p, t, v):
         jt = None
-        if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum:
+        if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic:
             key = (t.data_ptr(), tuple(t.shape))
             if key not in targets:
                 targets[key] = body_joints(t.detach(), stats) * 10.0
             jt = targets[key]
         return motion_l1(p, t, v, fw, weights.velocity, weights.joints, weights.energy, stats, jt, trajectory,
                          transform.fps if transform is not None else None, weights.spread, weights.distribution,
-                         weights.spectrum)
+                         weights.spectrum, critic, weights.critic)
 
     return l1
 

@@ -113,10 +113,16 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
 
     torch.manual_seed(cfg.seed)  # the initial weights depend on the seed alone
     model = EMS(cfg, transform).to(device)
-    if start is not None:
-        model.load_state_dict(start.state_dict())
+    if start is not None:  # a critic (loss.critic) may be new to the run: it starts from its own weights
+        missing, unexpected = model.load_state_dict(start.state_dict(), strict=False)
+        if unexpected or any(not k.startswith("critic.") for k in missing):
+            raise EmsError(f"the --init checkpoint {init} does not fit this model: missing "
+                           f"{[k for k in missing if not k.startswith('critic.')][:5]}, unexpected {unexpected[:5]}")
     model.text_features.persistent = False  # the synthetic texts of training stay out of the disk cache
     optimizer = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    # the critic of short windows (loss.critic) learns by its own loss, after each step of the model's
+    critic_optimizer = torch.optim.AdamW(model.critic.parameters(), lr=cfg.critic_lr) \
+        if model.critic is not None else None
     step, rng = 0, np.random.default_rng(cfg.seed)
     if resume:
         model.load_state_dict(EMS.from_pretrained(out / "checkpoint", device).state_dict())
@@ -167,13 +173,15 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
                     p.grad = None
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
+        critic_value = critic_step(model.critic, critic_optimizer, world) if model.critic is not None else None
         if text_out is not None:
             update_cache(cache, batch, text_out, cfg.window)
         step += 1
         record = {"step": step, "phase": phase.name, "loss": float(total.detach()),
                   **{k: float(v.detach()) for k, v in terms.items()}, "lr": lr,
                   "cache_generated": round(cache.generated_fraction(), 3),
-                  **{f"cache_{k}": v for k, v in cache.counts.items()}}
+                  **{f"cache_{k}": v for k, v in cache.counts.items()},
+                  **({"critic": critic_value} if critic_value is not None else {})}
         if step % cfg.eval_every == 0 or step == cfg.steps:
             record["val_rec_text"] = validate(model, val_batch)
         if rank == 0:
@@ -190,6 +198,27 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     if world > 1:
         torch.distributed.barrier()
     return model.eval()
+
+
+def critic_step(critic, optimizer, world: int = 1) -> float | None:
+    """One update of the short-window critic on the (ground truth, decoded) pairs the step's
+    reconstruction paths offered (:mod:`ems.model.critic`); its gradients averaged across DDP
+    processes. Its loss, or None when no path offered a pair (the text phase)."""
+    from .model.critic import critic_loss
+
+    pairs = critic.take()
+    if not pairs:
+        return None
+    loss = critic_loss(critic, pairs)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    if world > 1:
+        for p in critic.parameters():
+            if p.grad is not None:
+                torch.distributed.all_reduce(p.grad)
+                p.grad /= world
+    optimizer.step()
+    return float(loss.detach())
 
 
 # the config fields that shape the networks' weights: a fine-tuning start must agree on them

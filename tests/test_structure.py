@@ -6,7 +6,7 @@ dependency. The layers, bottom to top (docs/model.md has the map):
 0. foundations: errors, io, rotations, skeleton, limits, config, shipped
 1. representation and text: features, motion, text
 2. data and motion operations: data, augment, contact, metrics, action_measures, tracks
-3. the model's parts: model.layers, model.prior, losses, objective, motion_cache
+3. the model's parts: model.layers, model.prior, model.critic, losses, objective, motion_cache
 4. the methods (EMS and the baselines): methods
 5. the model and its files: model.ems, checkpoint, prior_training
 6. what uses a model or writes files: generate, train, evaluate, recognition, export, rig, views
@@ -25,7 +25,7 @@ LAYERS = [
     ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
     ("features", "motion", "text"),
     ("data", "augment", "contact", "metrics", "action_measures", "tracks"),
-    ("model.layers", "model.prior", "losses", "objective", "motion_cache"),
+    ("model.layers", "model.prior", "model.critic", "losses", "objective", "motion_cache"),
     ("methods",),
     ("model.ems", "model", "checkpoint", "prior_training"),
     ("generate", "train", "evaluate", "recognition", "export", "rig", "views"),

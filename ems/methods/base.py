@@ -122,7 +122,7 @@ def autoencoder_terms(model, batch: TrainingBatch, cfg: EMSConfig) -> dict:
     M_con, M_con -> M_dec learns the same on the connection windows (whose gait phase is aligned
     as the atoms'). Cheap steps: no text, no synthetic twins."""
     dev = model.device
-    l1 = path_l1(cfg.loss, model.transform, dev)
+    l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
     crop = max(1, int(round(cfg.autoencoder_crop_seconds * cfg.fps)))
     on_atoms = batch.atoms is not None
     source, rows = (batch.atoms, batch.rows) if on_atoms else (batch.full, batch.full_rows)

@@ -50,7 +50,7 @@ class EMSMethod(Method):
         """Every term of eq. 3 for one batch; returns (terms, the text path's output T, detached)."""
         dev = model.device
         sample = noise_sampler(batch)
-        l1 = path_l1(cfg.loss, model.transform, dev)
+        l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
         rows = batch.rows
         twins, twin_texts = (batch.synthetic, batch.synthetic_contexts) if batch.synthetic is not None else \
             (batch.atoms, batch.contexts)  # table 4's "w/o synthetic data": the atoms stand in, unused

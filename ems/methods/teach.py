@@ -42,7 +42,7 @@ class TeachMethod(Method):
     def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
         """Text path conditioned on (W_{i-1}, W_i) and the previous action's last P frames."""
         dev = model.device
-        l1 = path_l1(cfg.loss, model.transform, dev)
+        l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
         sample = noise_sampler(batch)
         rows = batch.rows
         x, lengths = batch.atoms.to(dev)

@@ -32,7 +32,7 @@ class TemosMethod(Method):
     def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
         """Text and motion paths on whole sequences with their full description."""
         dev = model.device
-        l1 = path_l1(cfg.loss, model.transform, dev)
+        l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
         sample = noise_sampler(batch)
         fx, flen = batch.full.to(dev)
         fvalid = lengths_to_valid(flen)

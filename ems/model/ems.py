@@ -33,11 +33,12 @@ from ..data.batch import pad
 from ..features import FEATURE_SIZE, FeatureTransform
 from ..methods import method_of
 from ..text.encoder import TextFeatures
+from .critic import WindowCritic
 from .layers import DistributionEncoder, MotionDecoder, lengths_to_valid
 
 FORMAT_VERSION = 1
 #: the networks a method may leave out (the others every method builds)
-OPTIONAL_NETWORKS = ("connection_encoder", "contrast", "past")
+OPTIONAL_NETWORKS = ("connection_encoder", "contrast", "past", "critic")
 
 
 class EMS(nn.Module):
@@ -69,6 +70,10 @@ class EMS(nn.Module):
                                           nn.Linear(cfg.latent, cfg.latent))
         if "past" in self.networks:
             self.past = nn.Linear(FEATURE_SIZE, cfg.width)
+        #: the training-only critic of short windows (``loss.critic``; :mod:`ems.model.critic`), else None
+        self.critic = WindowCritic() if cfg.loss.critic else None
+        if self.critic is not None:
+            self.networks = tuple(self.networks) + ("critic",)
 
     @property
     def has_own_connection_encoder(self) -> bool:
