@@ -115,20 +115,15 @@ def reconstructed_windows(model, dataset, prepared, label: str, frames: int, rng
     """One window per real test clip of ``label`` (as :func:`real_windows`, at a fresh random
     offset) passed through the motion autoencoder: M_enc's mean z decoded by M_dec, the decoder's
     raw output. Told apart from capture, it is what the decoder alone costs, whatever the text does."""
-    from ems.generate import output_motion
+    from ems.evaluate import reconstructed_motion
 
-    tf, out = model.transform, []
+    out = []
     for name in dataset.names(split="test", content=label):
         m = prepared.motion(name)
         if m.duration < MIN_SECONDS:
             continue
         start = int(rng.integers(0, max(0, m.num_frames - frames) + 1))
-        crop = m.crop(start, min(start + frames, m.num_frames))
-        x = torch.as_tensor(tf.normalize(crop.features(tf)), dtype=torch.float32)[None].to(model.device)
-        with torch.no_grad():
-            mu, _ = model.encode_motion(x, torch.ones(x.shape[:2], dtype=torch.bool, device=model.device))
-            decoded = model.decode(mu, torch.tensor([x.shape[1]], device=model.device))[0].cpu().numpy()
-        r = output_motion(model, decoded, [label], [len(decoded)], None, True, plant_feet=False)
+        r = reconstructed_motion(model, m.crop(start, min(start + frames, m.num_frames)).features(model.transform))
         out.append(window_features(r.local_joints, r.root, r.fps))
     return np.array(out)
 

@@ -35,7 +35,7 @@ def summary(rates: list[float]) -> dict:
 
 def main(argv=None) -> int:
     from ems.data.bandai import BandaiNamco
-    from ems.generate import output_motion
+    from ems.evaluate import reconstruct
     from ems.metrics import wave_frequency
     from ems.model.ems import EMS
     from ems.text.describe import describe
@@ -62,12 +62,7 @@ def main(argv=None) -> int:
             real.append(wave_frequency(clip.joints, wrist, fps))
             if ds.clips[name].style == "normal":
                 normal.append(real[-1])
-            x = torch.as_tensor(tf.normalize(clip.features(tf)), dtype=torch.float32)[None]
-            with torch.no_grad():
-                mu, _ = model.encode_motion(x, torch.ones(x.shape[:2], dtype=torch.bool))
-                decoded = model.decode(mu, torch.tensor([x.shape[1]]))[0].numpy()
-            r = output_motion(model, decoded, [label], [len(decoded)], None, True, plant_feet=False)
-            rec.append(wave_frequency(r.joints, wrist, fps))
+            rec.append(wave_frequency(reconstruct(model, clip.features(tf)), wrist, fps))
         text = describe(label)
         gen = [wave_frequency(model.generate([(text, SECONDS)], seed=s).joints, wrist, fps) for s in range(args.seeds)]
         row = {"text": text, "real": summary(real), "real_normal_style": summary(normal or [0.0]),

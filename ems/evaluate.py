@@ -146,9 +146,9 @@ def fidelity(model, dataset, prepared, seeds: int = 20, plant_feet: bool = True,
                            real_fidelity_clips(dataset, prepared, seconds), model.transform.fps)
 
 
-def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.ndarray:
+def reconstructed_motion(model, features: np.ndarray, plant_feet: bool = False):
     """The motion autoencoder on one real clip: raw features (F, 136) -> M_enc -> M_dec at z = mu
-    (no text) -> joints (F, 22, 3). Frame 0's root motion is frame 1's, as for training atoms
+    (no text) -> a :class:`ems.Motion`. Frame 0's root motion is frame 1's, as for training atoms
     (:mod:`ems.data.atoms`); ``plant_feet`` as :meth:`EMS.generate`."""
     import torch
 
@@ -160,7 +160,12 @@ def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.nda
     with torch.no_grad():
         mu, _ = model.encode_motion(x, torch.ones(1, len(raw), dtype=torch.bool, device=model.device))
         out = model.decode(mu, torch.tensor([len(raw)], device=model.device))[0].cpu().numpy()
-    return output_motion(model, out, ["reconstruction"], [len(raw)], None, True, plant_feet).joints
+    return output_motion(model, out, ["reconstruction"], [len(raw)], None, True, plant_feet)
+
+
+def reconstruct(model, features: np.ndarray, plant_feet: bool = False) -> np.ndarray:
+    """:func:`reconstructed_motion`'s joints (F, 22, 3)."""
+    return reconstructed_motion(model, features, plant_feet).joints
 
 
 def autoencoder_fidelity(model, dataset, prepared, seconds: float = 5.0, plant_feet: bool = False) -> dict:

@@ -9,7 +9,6 @@ import torch
 from torch.nn import functional as F
 
 from .features import FEATURE_SIZE, HEADING_VELOCITY, PLANAR_VELOCITY, ROOT, ROOT_HEIGHT, ROTATIONS
-from .model.critic import feature_matching
 
 
 def masked_smooth_l1(prediction: torch.Tensor, target: torch.Tensor, valid: torch.Tensor,
@@ -98,17 +97,18 @@ def path_l1(weights, transform=None, device=None, critic=None):
     fw = feature_weights(weights.root).to(device)
     stats = None
     trajectory = weights.trajectory
-    if (weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic or trajectory) and (transform is None or transform.mean is None):
+    body = any((weights.joints, weights.energy, weights.spread, weights.distribution, weights.spectrum, weights.critic))
+    if (body or trajectory) and (transform is None or transform.mean is None):
         from .errors import EmsError
 
         raise EmsError("loss.joints, loss.energy and loss.trajectory need the feature transform's normalisation statistics")
-    if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic or trajectory:
+    if body or trajectory:
         stats = tuple(torch.as_tensor(a, dtype=torch.float32, device=device) for a in (transform.mean, transform.std))
     targets: dict = {}  # ground truth -> its body joints, for the one step this l_1 serves (the text and motion paths share a target)
 
     def l1(p, t, v):
         jt = None
-        if weights.joints or weights.energy or weights.spread or weights.distribution or weights.spectrum or weights.critic:
+        if body:
             key = (t.data_ptr(), tuple(t.shape))
             if key not in targets:
                 targets[key] = body_joints(t.detach(), stats) * 10.0
@@ -211,6 +211,14 @@ def distribution_l1(jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> 
         keep = (torch.arange(T, device=m.device)[None] >= (T - m.sum(1))[:, None]).float()[..., None]
         total = total + (err * keep).sum() / (keep.sum() * err.shape[-1]).clamp(min=1)
     return total
+
+
+def feature_matching(critic, jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    """Mean absolute difference of a critic's (:class:`ems.model.critic.WindowCritic`) window-averaged
+    features of prediction and target, summed over layers: the decoder's term of ``loss.critic``
+    (gradients reach the critic too; the training loop discards them)."""
+    target = [f.detach() for f in critic.features(jt, valid)]
+    return sum((p - t).abs().mean() for p, t in zip(critic.features(jp, valid), target))
 
 
 def amplitude_spectrum(j: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

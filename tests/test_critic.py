@@ -7,7 +7,8 @@ import json
 import torch
 
 from ems.config import preset
-from ems.model.critic import WindowCritic, critic_loss, feature_matching, motion_channels
+from ems.losses import feature_matching
+from ems.model.critic import WindowCritic, critic_loss, motion_channels
 
 
 def _walks(batch: int, T: int, tremble: float, seed: int) -> torch.Tensor:

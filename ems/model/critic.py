@@ -6,7 +6,7 @@ small differences in how each joint's speed and acceleration are distributed (do
 :class:`WindowCritic` is a small 1-D convolutional network over the body-frame joints'
 velocities and accelerations that learns, during training, to tell the ground truth from the
 decoder's output (:func:`critic_loss`, logistic); the decoder learns to make the critic's
-features of its output match those of its target (:func:`feature_matching`, Salimans et al.
+features of its output match those of its target (:func:`ems.losses.feature_matching`, Salimans et al.
 2016: a stable alternative to fooling the critic). The features are averaged over each window's
 frames, so like ``loss.energy`` the match does not depend on phase. Weight ``loss.critic``
 (0 = the paper and the presets); the critic learns at ``critic_lr`` from the pairs that the
@@ -20,8 +20,8 @@ from torch import nn
 from torch.nn import functional as F
 
 
-#: floors of the log magnitudes, as :data:`ems.losses.DISTRIBUTION_FLOORS` (dm / frame, dm / frame^2)
-FLOORS = (1e-3, 1e-4)
+from ..losses import DISTRIBUTION_FLOORS as FLOORS  # the log magnitudes' floors (dm / frame, dm / frame^2)
+
 CHANNELS_PER_JOINT = 8
 
 
@@ -72,13 +72,6 @@ class WindowCritic(nn.Module):
     def take(self) -> list:
         pairs, self.offered = self.offered, []
         return pairs
-
-
-def feature_matching(critic: WindowCritic, jp: torch.Tensor, jt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """Mean absolute difference of the critic's window-averaged features of prediction and target,
-    summed over layers: the decoder's term (gradients reach the critic too; the loop discards them)."""
-    target = [f.detach() for f in critic.features(jt, valid)]
-    return sum((p - t).abs().mean() for p, t in zip(critic.features(jp, valid), target))
 
 
 def critic_loss(critic: WindowCritic, pairs) -> torch.Tensor:
