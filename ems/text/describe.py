@@ -269,8 +269,12 @@ SPEEDS: tuple[str, ...] = ("slowly", "quickly", "fast")   # paper 3.3: "fast", "
 # What add_speed writes for a re-timed clip (the first when no rng is given). The held-out set
 # (ems.text.heldout) says speed with other words: briskly, hurriedly, leisurely, unhurriedly,
 # "at a ... pace"; none of those may be added here.
-FAST_WORDS: tuple[str, ...] = ("quickly", "fast", "rapidly", "swiftly", "speedily")
-SLOW_WORDS: tuple[str, ...] = ("slowly", "at a slow speed", "at a low speed", "at a reduced speed")
+# Adverbs, "at a ... speed" and "with ... steps": the same speed said in the forms people type, so
+# that T_enc learns the idea rather than five words (docs/training.md, "The speed words").
+FAST_WORDS: tuple[str, ...] = ("quickly", "fast", "rapidly", "swiftly", "speedily", "at a high speed",
+                               "at a quick speed", "with quick steps", "in a rush")
+SLOW_WORDS: tuple[str, ...] = ("slowly", "at a slow speed", "at a low speed", "at a reduced speed",
+                               "lazily", "casually", "calmly", "with slow steps", "at a gentle speed")
 SUBJECTS: tuple[str, ...] = ("a person", "someone", "the person")
 
 _PREFIX_RE = re.compile(r"^dataset-\d+_")
@@ -278,8 +282,10 @@ _PREFIX_RE = re.compile(r"^dataset-\d+_")
 # adverbs and "at a ... pace / speed" phrases people type (the held-out set's among them).
 _SPEED_RE = re.compile(
     r"\b(?:slowly|quickly|fast|rapidly|swiftly|speedily|sluggishly|briskly|hurriedly|unhurriedly"
+    r"|lazily|casually|calmly|in a rush"
     r"|leisurely(?!\s+(?:walk|stroll|pace|manner|way)\b)"
-    r"|at an? (?:slow|fast|quick|rapid|high|low|reduced|brisk|leisurely) (?:pace|speed))\b",
+    r"|with (?:quick|slow|brisk|fast|rapid) steps"
+    r"|at an? (?:slow|fast|quick|rapid|high|low|reduced|gentle|brisk|leisurely) (?:pace|speed))\b",
     re.IGNORECASE,
 )
 # A side word: left/right(ward/wards), but not the idioms "right away", "right now", "all right".
