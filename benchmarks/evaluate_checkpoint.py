@@ -21,6 +21,8 @@ runs, one after the other (each on the checkpoint given, results named after its
 and ``write_model_card.py`` from their results. Everything lands in ``benchmarks/results/`` as
 ``KIND_NAME.json`` (``NAME`` = the checkpoint folder's name; the default ``ems-small``'s as ``KIND.json``);
 ``--skip-done`` reuses a result that is already there (for resuming after an interruption).
+``--previous DIR`` (the model it replaces: its results copied there before they are overwritten)
+puts the new figures beside the old in the card.
 """
 from __future__ import annotations
 
@@ -43,6 +45,9 @@ def main(argv=None) -> int:
     ap.add_argument("--commit", default="", help="the commit whose code trained the checkpoint")
     ap.add_argument("--note", action="append", default=[], help="a line under the card's Training")
     ap.add_argument("--skip-done", action="store_true", help="keep results already written")
+    ap.add_argument("--previous", help="a folder of the previous model's results (write_model_card.py --previous), "
+                    "shown beside the new ones in the card")
+    ap.add_argument("--previous-label", help="what the previous model was (its name and commit)")
     args = ap.parse_args(argv)
     ck = Path(args.checkpoint)
     if not (ck / "model.safetensors").is_file():
@@ -95,6 +100,9 @@ def main(argv=None) -> int:
                  "--vocabulary", str(out["vocabulary_threshold"]), "--command", args.command]
     card += ["--actions", str(out["action_measures"])] if saw_hdm05 else []
     card += ["--commit", args.commit] if args.commit else []
+    card += ["--evaluate", str(out["evaluate_test"])]
+    card += ["--previous", args.previous] if args.previous else []
+    card += ["--previous-label", args.previous_label] if args.previous_label else []
     for n in args.note:
         card += ["--note", n]
     return subprocess.run(card).returncode

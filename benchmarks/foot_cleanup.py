@@ -5,10 +5,13 @@
 For each label of the capture test (``benchmarks/capture_test.py``: walks, runs, turns, waves,
 raised hands), ``--seeds`` motions of its canonical text (5 s each) are generated raw
 (``plant_feet=False``) and then cleaned by :func:`ems.contact.plant_feet` two ways: the earlier
-rule (``blend="linear"``, a 2-frame linear fade, 0.16 s at 12.5 fps, and the leg stretched
-straight to a target past its reach: ``soft=0``) and the current one (``blend="hermite"``: the
-correction carried across each swing with a continuous velocity and brought to rest over 0.25 s;
-the last 4 % of the leg's reach eased, ``ems.contact.soft_reach``). Per motion, on the body-frame joints (:attr:`ems.Motion.local_joints`)
+rule, which pinned the lower toe whenever it was near the ground (``max_vertical_speed=None``), and
+the current one, which leaves a lower toe alone while it rises or falls faster than
+``ems.contact.MAX_VERTICAL_SPEED`` (a running foot touching down or pushing off; what generation
+does for a checkpoint whose ``cleanup_skips_moving_toes`` is on, as ``small`` and ``base`` set it). Both carry the
+correction across each swing with a continuous velocity and bring it to rest over 0.25 s (the
+linear 2-frame fade before that is in the git history of this file's results).
+Per motion, on the body-frame joints (:attr:`ems.Motion.local_joints`)
 as the capture test reads them:
 
 - per-joint acceleration spread: the standard deviation over the window of each joint's
@@ -34,7 +37,7 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 DATA = HERE.parent.parent / "shared" / "data" / "bandai-namco"
 SECONDS = 5.0
-WAYS = {"linear (before)": {"blend": "linear", "fade": 0.16, "soft": 0.0}, "hermite (now)": {"blend": "hermite"}}
+WAYS = {"any lower toe (before)": {"max_vertical_speed": None}, "not rising or falling (now)": {}}
 
 
 def accelerations(motion) -> np.ndarray:

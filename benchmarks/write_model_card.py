@@ -109,6 +109,70 @@ def capture_lines(cap: dict, raw: dict | None = None, rec: dict | None = None) -
     return lines
 
 
+#: the result files a card compares with the previous model's (``--previous DIR`` holds them as ``KIND.json``)
+COMPARED = ("model_quality", "capture_test", "capture_test_raw", "capture_test_reconstruction", "paraphrase_controls",
+            "evaluate")
+
+
+def _pct(x) -> str:
+    return "—" if x is None else f"{100 * x:.0f} %"
+
+
+def comparison_rows(now: dict, before: dict) -> list[tuple[str, str, str]]:
+    """(measure, previous model, this model) for every figure both result sets hold: the capture test
+    (all, raw, the decoder alone, per feature group and its generated / real), the held-out phrasings,
+    the controls, every fidelity ratio (as generated and raw), and FID / Acc / peak jerk."""
+    rows = []
+
+    def add(name, get, show):
+        try:
+            a, b = get(before), get(now)
+        except (KeyError, TypeError):
+            return
+        if a is not None and b is not None:
+            rows.append((name, show(a), show(b)))
+
+    for kind, what in (("capture_test", "as generated"), ("capture_test_raw", "raw"),
+                       ("capture_test_reconstruction", "the decoder alone")):
+        add(f"capture test, {what}: told apart", lambda r, k=kind: r[k]["overall"]["accuracy"], _pct)
+    add("capture test: worst label", lambda r: max(v["accuracy"] for v in r["capture_test"]["labels"].values()
+                                                   if v["accuracy"] is not None), _pct)
+    for group in (now.get("capture_test") or {}).get("groups", {}):
+        for kind, what in (("capture_test", ""), ("capture_test_raw", ", raw")):
+            add(f"{group}{what}: told apart / generated ÷ real",
+                lambda r, k=kind, g=group: (r[k]["groups"][g]["accuracy"], r[k]["groups"][g]["generated_over_real"]),
+                lambda v: f"{_pct(v[0])} / {v[1]:.2f} ×")
+    for control in (now.get("paraphrase_controls") or {}).get("controls", {}):
+        add(f"held-out phrasings: {control}", lambda r, c=control: r["paraphrase_controls"]["controls"][c]["fraction"],
+            lambda v: f"{v:.2f}")
+    for key in (now.get("model_quality") or {}).get("controls", {}):
+        if key != "speeds_m_s":
+            add(f"control: {key.replace('_', ' ')}", lambda r, k=key: r["model_quality"]["controls"][k],
+                lambda v: f"{v:+.0f}°" if abs(v) > 1.5 else f"{v:.2f}")
+    for field, what in (("fidelity", ""), ("fidelity_raw", ", raw")):
+        for key in (now.get("model_quality") or {}).get(field, {}):
+            if any(key.endswith(end) for end in FIDELITY_LIMITS):  # a bar on the value: show the value
+                add(f"{key.replace('_', ' ')}{what}: generated", lambda r, f=field, k=key: r["model_quality"][f][k]["generated"],
+                    lambda v: f"{v:.1f}°")
+                continue
+            add(f"{key.replace('_', ' ')}{what}: generated ÷ real",
+                lambda r, f=field, k=key: r["model_quality"][f][k]["ratio"], lambda v: f"{v:.2f}")
+    for key, what in (("fid_test", "FID (test)"), ("acc_top1", "Acc top-1"), ("peak_jerk", "peak jerk")):
+        add(what, lambda r, k=key: r["evaluate"][k], lambda v: f"{v:.2f}" if v < 1.5 else f"{v:.1f}")
+    return rows
+
+
+def comparison_lines(now: dict, before: dict, label: str) -> list[str]:
+    """The card's section that shows this model's figures beside the previous model's."""
+    rows = comparison_rows(now, before)
+    if not rows:
+        return []
+    return ["", f"## Beside the previous model ({label})", "",
+            "The same benchmarks, the same seeds, on the model this one replaced (its results kept in "
+            "`benchmarks/results/previous/`).", "", "| measure | previous | this model |", "|---|---|---|",
+            *[f"| {name} | {a} | {b} |" for name, a, b in rows]]
+
+
 def _lever_lines(cfg: dict) -> list[str]:
     """The motion levers of this config, if any (ems.losses.motion_l1, MotionDecoder's oscillators)."""
     loss = cfg["loss"]
@@ -264,6 +328,10 @@ def main() -> None:
     ap.add_argument("--note", action="append", default=[], help="a line added under Training (e.g. about the run)")
     ap.add_argument("--actions", help="benchmarks/action_measures.py's result (the HDM05 actions)")
     ap.add_argument("--vocabulary", help="benchmarks/vocabulary_threshold.py's result")
+    ap.add_argument("--evaluate", help="`ems evaluate --json`'s result (FID, Acc, jerk), for the comparison")
+    ap.add_argument("--previous", help="a folder of the previous model's results (KIND.json, KIND in COMPARED): "
+                    "the card shows this model's figures beside them")
+    ap.add_argument("--previous-label", default="the model shipped before", help="what the previous model was")
     args = ap.parse_args()
     ck = Path(args.checkpoint)
     meta = json.loads((ck / "config.json").read_text())
@@ -377,6 +445,14 @@ def main() -> None:
                          f"{r['factorized_new_texts_ms']:.0f} ms | {r['full_description_ms']:.0f} ms "
                          f"({r['full_seconds_of_motion']:.0f} s) |")
         lines += ["", f"t(128)/t(16) = {sp['t128_over_t16']}; peak memory {sp['peak_rss_mb']:.0f} MB."]
+    if args.previous:
+        given = {"model_quality": args.quality, "capture_test": args.capture, "capture_test_raw": args.capture_raw,
+                 "capture_test_reconstruction": args.capture_reconstruction, "paraphrase_controls": args.paraphrases,
+                 "evaluate": args.evaluate}
+        now = {k: json.loads(Path(p).read_text()) for k, p in given.items() if p and Path(p).is_file()}
+        before = {k: json.loads((Path(args.previous) / f"{k}.json").read_text()) for k in COMPARED
+                  if (Path(args.previous) / f"{k}.json").is_file()}
+        lines += comparison_lines(now, before, args.previous_label)
     lines += ["", "## Limitations", "",
               f"Trained on {train_split_line(sources) or '2,247 clips of 3 actors, 24 action labels and 19 styles'}: "
               "actions outside that vocabulary",

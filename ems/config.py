@@ -16,7 +16,7 @@ l_1 also on frame differences, joint positions, phase-free joint speed and the r
 path (``loss.velocity``, ``loss.joints``, ``loss.energy``, ``loss.trajectory``), and on the
 distribution and spectrum of each joint's motion (``loss.distribution``, ``loss.spectrum``); z-driven
 oscillators in M_dec's queries (``decoder_oscillators``, tuned by z within ``oscillator_tuning``); a closing phase in which T_enc alone
-learns (``text_steps``); and, at generation, ``connection_keeps_root``. ``docs/training.md``
+learns (``text_steps``); and, at generation, ``connection_keeps_root`` and ``cleanup_skips_moving_toes``. ``docs/training.md``
 explains each choice with the measurements behind it (``benchmarks/``).
 ``base``: ``small``'s recipe with twice the steps in each phase and twice the training sequences
 and prior steps (the shipped ``ems-base``; ``--resume`` continues an interrupted run).
@@ -82,6 +82,9 @@ class EMSConfig:
     text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
     connection_trains_text: bool = True  # False: N_cvae's input T^i is detached (its loss does not reach T_enc)
     connection_keeps_root: bool = False  # generation: inside each action, C^i's ground speed scaled to T^i's
+    # generation: the foot cleanup leaves alone a lower toe that is rising or falling (ems.contact.contacts,
+    # MAX_VERTICAL_SPEED); False: it pins it however it moves, the rule of checkpoints trained before it
+    cleanup_skips_moving_toes: bool = False
     # what is trained (ems.methods): "ems"; "temos": whole description -> one latent -> whole
     # sequence; "teach": each action from its and the previous text plus the previous action's
     # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
@@ -210,6 +213,7 @@ PRESETS = {
                   checkpoint_every=50, train_sequences=1500, prior_steps=1500, prior_width=128,
                   max_full_seconds=20.0, text_trains_decoder=False, connection_trains_text=False,
                   decoder_oscillators=16, autoencoder_random_crop=True, connection_keeps_root=True,
+                  cleanup_skips_moving_toes=True,
                   data_shares={"hdm05": 0.3},
                   loss=dict(root=5.0, match=0.01, rec_text=0.0, velocity=1.0, joints=1.0, energy=2.0, trajectory=1.0)),
     "tiny": dict(name="tiny", width=32, layers=1, heads=2, ffn=64, latent=32, batch_size=8, lr=1e-3,

@@ -82,11 +82,12 @@ def output_motion(model, normalized: np.ndarray, texts, durations, seed, determi
 
 def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
     """Raw features with the planted feet pinned, changed in ``frames`` only (default all)."""
-    from .contact import LEG_JOINTS, plant_feet
+    from .contact import LEG_JOINTS, MAX_VERTICAL_SPEED, plant_feet
     from .rotations import matrix_to_6d
 
     motion = Motion.from_features(raw, model.transform)
-    planted = plant_feet(motion, frames=frames)
+    planted = plant_feet(motion, frames=frames,
+                         max_vertical_speed=MAX_VERTICAL_SPEED if model.cfg.cleanup_skips_moving_toes else None)
     if planted is motion:
         return raw
     out = raw.copy()

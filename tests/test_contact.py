@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from benchmarks.foot_cleanup import measures
-from ems.contact import SOFT_REACH, contacts, plant_feet, soft_reach, toe_offsets, two_bone_ik
+from ems.contact import MAX_VERTICAL_SPEED, SOFT_REACH, contacts, plant_feet, soft_reach, toe_offsets, two_bone_ik
 from ems.metrics import foot_skating, foot_swing
 from ems.motion import Motion
 from ems.skeleton import forward_kinematics, joint
@@ -54,6 +54,23 @@ def test_a_swing_between_contacts_is_bridged_with_no_velocity_jump():
     far = toe_offsets(toe, planted, fade=3, bridge=3)
     # (a gap of 4 free frames: 1 frame to rest on either side, at rest between; Hermite at u = 1/2)
     assert far[8:12, 0] == pytest.approx([-0.125, 0.0, 0.0, 0.125])
+
+
+def test_a_lower_toe_on_its_way_down_is_not_planted():
+    """Both toes slide 0.5 m/s (so the still-foot rule does not apply); the left, the lower, comes
+    down 9 -> 6 -> 3 -> 2 cm and stays. Its vertical speed by central differences, at 12.5 fps:
+    frame 1 (0.09 - 0.03) / 2 x 12.5 = 0.375 m/s (and frame 0 the same), frame 2 0.25, then 0.06
+    and 0: planted from frame 2 on; with the rule off (checkpoints trained before it), from frame
+    0. The right toe, 5 cm higher, is never planted."""
+    fps, F = 12.5, 8
+    j = np.zeros((F, 22, 3))
+    j[:, joint("left_foot"), 1] = [0.09, 0.06, 0.03, 0.02, 0.02, 0.02, 0.02, 0.02]
+    j[:, joint("right_foot"), 1] = j[:, joint("left_foot"), 1] + 0.05
+    j[:, [joint("left_foot"), joint("right_foot")], 0] = 0.04 * np.arange(F)[:, None]
+    assert MAX_VERTICAL_SPEED == pytest.approx(0.3)
+    assert contacts(j, fps)[:, 0].tolist() == [False, False] + [True] * 6
+    assert contacts(j, fps, max_vertical_speed=None)[:, 0].all()
+    assert not contacts(j, fps)[:, 1].any()
 
 
 def test_soft_reach_leaves_short_targets_alone_and_eases_long_ones():
