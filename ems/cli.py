@@ -89,11 +89,26 @@ def build_parser() -> argparse.ArgumentParser:
                       help="an atomic action and its duration; repeat in order (factorized EMS)")
     what.add_argument("--full", metavar="TEXT", help="a whole description decoded at once (needs --seconds)")
     what.add_argument("--json", metavar="FILE", help='a timeline {"texts": [...], "durations": [...]} and optionally '
-                      '"tracks": [{"text", "start", "end", "parts"}, ...]')
+                      '"tracks": [{"text", "start", "end", "parts"}, ...] and "constraints": [{"type": "waypoint", '
+                      '"time", "x", "z"}, ...] (docs/constraints.md)')
     gen.add_argument("--while", dest="tracks", action="append", metavar="TEXT:START:END[:PARTS]",
                      help="an action layered over body parts from START to END seconds of the timeline, e.g. "
                           "'waves with the left hand:1:4:left_arm'; PARTS: left_arm, right_arm, both_arms, "
                           "upper_body, legs, joined by + (default: from the text); repeat for more")
+    place = gen.add_argument_group("constraints", "where the body goes and how it ends (docs/constraints.md): x and z "
+                                   "in metres on the floor, in the frame of the first frame (the body starts at x = z = "
+                                   "0 facing +z, its left on +x), y up, times in seconds from the start")
+    place.add_argument("--waypoint", dest="waypoints", action="append", metavar="T:X:Z[:FACING]",
+                       help="the pelvis over (X, Z) at T seconds, optionally facing FACING degrees (0 = +z, 90 = +x, "
+                            "the start's left); repeat for more")
+    place.add_argument("--path", metavar="FILE", help="a dense path: JSON [[t, x, z], ...] or CSV lines t,x,z")
+    place.add_argument("--key-pose", dest="key_poses", action="append", metavar="T:FILE#FRAME",
+                       help="hold the pose of frame FRAME of a .bvh/.npz file at T seconds; repeat for more")
+    place.add_argument("--reach", dest="reaches", action="append", metavar="T:JOINT:X:Y:Z",
+                       help="a wrist or ankle (left_wrist, right_wrist, left_ankle, right_ankle) at (X, Y, Z) at T "
+                            "seconds; repeat for more")
+    place.add_argument("--loop", action="store_true", help="end in the pose and velocity of the start, to repeat "
+                                                          "without a seam")
     gen.add_argument("--seconds", type=float, help="duration of --full")
     gen.add_argument("--edit", metavar="PREV.npz", help="regenerate one action of this motion (with --index and one --action)")
     gen.add_argument("--index", type=int, help="which action --edit replaces (0-based)")
@@ -178,10 +193,12 @@ def _is_number(text: str) -> bool:
     return True
 
 
-def read_timeline(path, with_tracks: bool = False):
+def read_timeline(path, with_tracks: bool = False, with_constraints: bool = False):
     """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves) as
     ``[(text, seconds), ...]``; with ``with_tracks``, also its optional ``"tracks"`` (a list of
-    objects, [] if absent, checked later by :func:`ems.tracks.check_tracks`)."""
+    objects, [] if absent, checked later by :func:`ems.tracks.check_tracks`); with
+    ``with_constraints`` also its optional ``"constraints"`` (read as constraints, a key pose's
+    file relative to the timeline's folder; checked later by :func:`ems.constraints.check_constraints`)."""
     path = Path(path)
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
@@ -199,7 +216,14 @@ def read_timeline(path, with_tracks: bool = False):
     tracks = data.get("tracks", [])
     if not isinstance(tracks, list):
         raise EmsError(f'{path}: "tracks" must be a list of {{"text", "start", "end", "parts"}} objects')
-    return actions, tracks
+    if not with_constraints:
+        return actions, tracks
+    from .constraints.arguments import read_constraint
+
+    items = data.get("constraints", [])
+    if not isinstance(items, list):
+        raise EmsError(f'{path}: "constraints" must be a list of {{"type": ..., "time": ...}} objects')
+    return actions, tracks, [read_constraint(c, f"{path}: constraint {k}", path.parent) for k, c in enumerate(items, 1)]
 
 
 def cmd_generate(args) -> int:
@@ -215,18 +239,31 @@ def cmd_generate(args) -> int:
         raise EmsError("--edit needs --index I and exactly one --action TEXT:SECONDS")
     actions = [parse_action(a) for a in args.action] if args.action else None
     tracks = [parse_track(t) for t in args.tracks or []]
+    from .constraints import check_constraints
+    from .constraints.arguments import from_arguments
+
+    constraints = from_arguments(args)
     if args.json:
-        actions, more = read_timeline(args.json, with_tracks=True)
+        actions, more, given = read_timeline(args.json, with_tracks=True, with_constraints=True)
         tracks += more
+        constraints = given + constraints
     if tracks and (args.full is not None or args.edit):
         raise EmsError("--while layers actions over a factorized timeline (--action or --json), not over "
                        f"{'--full' if args.full is not None else '--edit'}")
+    if constraints and args.edit:
+        raise EmsError("constraints apply to a whole timeline (--action, --json or --full), not to --edit of one action")
     if actions:
         from .limits import check_actions
         from .tracks import check_tracks
 
         actions = check_actions(actions)  # every text and duration, before the model is loaded
         tracks = check_tracks(tracks, sum(s for _, s in actions))
+        constraints = check_constraints(constraints, sum(s for _, s in actions))
+    elif args.full is not None and constraints:
+        from .limits import MAX_FULL_SECONDS, MIN_ACTION_SECONDS, check_seconds
+
+        constraints = check_constraints(constraints, check_seconds(args.seconds, "--seconds", MIN_ACTION_SECONDS,
+                                                                   MAX_FULL_SECONDS))
     rig = _read_rig(args, out)  # a bad rig fails before the model is loaded
     _check_view(args, out)
     previous = load_motion(args.edit) if args.edit else None
@@ -244,19 +281,36 @@ def cmd_generate(args) -> int:
         caption = f"edited action {args.index}: {text}"
     elif args.full is not None:
         motion = model.generate_full(args.full, args.seconds, seed=args.seed, deterministic=args.deterministic,
-                                     plant_feet=args.plant_feet)
+                                     plant_feet=args.plant_feet, constraints=constraints)
         caption = "full description"
     else:
         motion = model.generate(actions, seed=args.seed, deterministic=args.deterministic, plant_feet=args.plant_feet,
-                                tracks=tracks)
+                                tracks=tracks, constraints=constraints)
         caption = f"EMS, {len(actions)} actions" + (f", {len(tracks)} layered" if tracks else "")
     seconds = time.perf_counter() - t
+    report = (motion.generation or {}).get("constraints")
+    if report:
+        for line in report["warnings"]:
+            print(f"ems: warning: {line}", file=sys.stderr)
+        print(f"constraints: {describe_errors(report)}")
     save(motion, out, args.fps, caption, rig=rig, rig_map=args.rig_map, rig_units=args.rig_units, view=args.view)
     on = f", on {args.rig}" if rig is not None else ""
     layered = f", {len(motion.tracks)} layered" if motion.tracks else ""
     print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions{layered}{on}, "
           f"generated in {seconds:.2f} s)")
     return 0
+
+
+def describe_errors(report: dict) -> str:
+    """One line of what each constraint was left with (ems.constraints.exact.errors)."""
+    parts = []
+    for k, e in enumerate(report["after"], 1):
+        if e["kind"] == "loop":
+            parts.append(f"{k} loop seam {100 * e['joint_jump']:.1f} cm (a step inside: {100 * e['step_median']:.1f})")
+        else:
+            parts.append(f"{k} {e['kind'].replace('_', ' ')} {100 * e['error']:.1f} cm"
+                         + (f" {e['facing_error']:.1f}°" if "facing_error" in e else ""))
+    return "; ".join(parts)
 
 
 def _check_view(args, out) -> None:

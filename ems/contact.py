@@ -36,6 +36,9 @@ MAX_VERTICAL_SPEED = 0.3
 #: the share of a leg's length over which soft_reach eases the hip-ankle distance to full reach
 SOFT_REACH = 0.04
 LEG_JOINTS = tuple(joint(n) for leg in LEGS.values() for n in leg[:3])  # the joints whose rotations change
+#: the two-bone chains :func:`two_bone_ik` bends (root, middle, end joint): the legs by side, the arms
+LIMBS = {side: names[:3] for side, names in LEGS.items()} | {
+    f"{side}_arm": (f"{side}_shoulder", f"{side}_elbow", f"{side}_wrist") for side in ("left", "right")}
 
 
 def contacts(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25,
@@ -154,9 +157,11 @@ def two_bone_ik(rotations: np.ndarray, root: np.ndarray, skeleton, leg: str, ank
     (F, 3) as closely as the leg allows, by turning the hip and bending the knee; the foot
     keeps its orientation in the world and no other joint changes. ``kinematics``: the
     positions and world rotations of ``forward_kinematics(..., return_global=True)``, if known
-    (the legs are separate chains, so one call serves both). ``soft``: :func:`soft_reach`'s share
-    of the leg's length (0: the target is reached exactly wherever the leg can)."""
-    hip, knee, ankle, _ = (joint(n) for n in LEGS[leg])
+    (the limbs are separate chains, so one call serves all). ``soft``: :func:`soft_reach`'s share
+    of the leg's length (0: the target is reached exactly wherever the leg can). ``leg`` may be
+    any chain of :data:`LIMBS`: an arm's wrist reaches its target the same way (shoulder, elbow),
+    the hand keeping its orientation in the world."""
+    hip, knee, ankle = (joint(n) for n in LIMBS[leg])
     pos, glob = kinematics or forward_kinematics(rotations, root, skeleton, return_global=True)
     H, K, A = pos[:, hip], pos[:, knee], pos[:, ankle]
     a = np.linalg.norm(K - H, axis=-1)

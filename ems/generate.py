@@ -23,8 +23,9 @@ from .methods import method_of
 from .methods.base import sample_latent
 from .methods.ems import connect, keep_action_root
 from .motion import Motion, Segment
-from .text import atomic_text, context, prompt_heads
+from .text import atomic_text, context, contexts, prompt_heads
 from .tracks import check_tracks, frame_span, layer, overlapping, track_seed
+from .constraints import check_constraints
 
 
 def _frames(model, seconds: float) -> int:
@@ -33,15 +34,20 @@ def _frames(model, seconds: float) -> int:
 
 @torch.no_grad()
 def generate(model, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True,
-             tracks=()) -> Motion:
+             tracks=(), constraints=()) -> Motion:
     """Factorized generation: one continuous :class:`Motion` with one segment per action.
     ``plant_feet``: pin planted feet (:mod:`ems.contact`); False gives the decoder's raw output.
     ``tracks``: actions layered over body parts while the timeline plays (:mod:`ems.tracks`;
     :class:`ems.motion.Track`, dicts or (text, start, end, parts) tuples): each generated alone
     from its own text and duration (seeded by :func:`ems.tracks.track_seed`), its parts' local
-    rotations eased in over the main motion before the feet are planted."""
+    rotations eased in over the main motion before the feet are planted. ``constraints``:
+    waypoints, paths, key poses, reach targets and loops on the timeline (:mod:`ems.constraints`),
+    met by a search of the latents and an exact correction; what is left is reported in
+    ``motion.generation["constraints"]``."""
     actions = check_actions(actions)
-    tracks = check_tracks(tracks, sum(s for _, s in actions))
+    total = sum(s for _, s in actions)
+    tracks = check_tracks(tracks, total)
+    constraints = check_constraints(constraints, total)
     model.eval()
     method = method_of(model.cfg)
     texts = [atomic_text(t) or t for t, _ in actions]
@@ -49,7 +55,12 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     fps = model.transform.fps
     ends = np.round(np.cumsum([s for _, s in actions]) * fps).astype(int)
     durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
-    feats = method.generate(model, texts, durations, seed, deterministic)
+    found = None
+    if constraints and hasattr(method, "decode_latents"):
+        found = _search_factorized(model, method, texts, durations, seed, deterministic, constraints)
+        feats = method.generate(model, texts, durations, seed, deterministic, noise=found.noise)
+    else:
+        feats = method.generate(model, texts, durations, seed, deterministic)
     raw = None
     if tracks:
         layers = []
@@ -60,34 +71,129 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
             layers.append((track, model.transform.denormalize(own)))
         raw = layer(model.transform.denormalize(feats), layers, fps)
     return output_motion(model, feats, [t for t, _ in actions], durations, seed, deterministic, plant_feet, raw=raw,
-                   tracks=tracks)
+                   tracks=tracks, constraints=constraints, found=found)
+
+
+def _search_factorized(model, method, texts, durations, seed, deterministic, constraints):
+    """The latent search (:mod:`ems.constraints.search`) over the actions' and connections' eps."""
+    from .constraints.search import search
+    from .methods.base import latent_noise
+    from .methods.ems import assemble_windows
+
+    mu, logvar = model.encode_text(contexts(prompt_heads(texts)))
+    noise = tuple(latent_noise(mu.shape, seed, deterministic, salt, model.device) for salt in (0, 1))
+
+    def decode(n):
+        return assemble_windows(*method.decode_latents(model, mu, logvar, durations, seed, deterministic, n)[:2],
+                                durations)
+
+    return search(model, decode, noise, constraints)
 
 
 def output_motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
-                  raw=None, frames: slice | None = None, tracks=()) -> Motion:
+                  raw=None, frames: slice | None = None, tracks=(), constraints=(), found=None) -> Motion:
     """The motion of decoded features, with one segment per action; ``plant_feet`` (limited to
     ``frames``) pins planted feet (:mod:`ems.contact`) and re-encodes the result as features, so
-    that the returned motion is exactly the decoding of its own features."""
+    that the returned motion is exactly the decoding of its own features. ``constraints``: met
+    exactly (:mod:`ems.constraints.exact`) before the feet are planted; ``found``: the latent
+    search that came before, for the report."""
     if raw is None:
         raw = model.transform.denormalize(normalized)
     raw[0, VELOCITIES] = 0.0
-    if plant_feet:
-        raw = _planted(model, raw, frames)
     fps = model.transform.fps
     bounds = np.concatenate([[0], np.cumsum(durations)]) / fps
     segments = [Segment(t, float(bounds[i]), float(bounds[i + 1])) for i, t in enumerate(texts)]
-    return Motion.from_features(raw, model.transform, segments=segments, tracks=tracks,
-                                generation={"seed": seed, "deterministic": deterministic, "plant_feet": plant_feet})
+    generation = {"seed": seed, "deterministic": deterministic, "plant_feet": plant_feet}
+    if constraints:
+        motion, generation["constraints"] = constrained_motion(model, raw, constraints, plant_feet, found)
+        return Motion(motion.rotations, motion.root, fps=fps, segments=segments, tracks=tracks, generation=generation)
+    if plant_feet:
+        raw = _planted(model, raw, frames)
+    return Motion.from_features(raw, model.transform, segments=segments, tracks=tracks, generation=generation)
+
+
+def constrained_motion(model, raw: np.ndarray, constraints, plant_feet: bool, found=None) -> tuple[Motion, dict]:
+    """Raw features (frame 0's velocities 0) -> the motion meeting ``constraints`` exactly, feet
+    planted after, and the report: the constraints (JSON), what was left of each
+    after the search and after the correction (:func:`ems.constraints.exact.errors`), the search's
+    steps and seconds, and warnings where a constraint could not be met as asked."""
+    from .constraints import has_loop, to_json
+    from .constraints.exact import MAX_CORRECTION_SPEED, close_loop, correct, errors
+
+    fps = model.transform.fps
+    loop = has_loop(constraints)
+    if loop:
+        raw = close_loop(raw, fps)
+    searched = Motion.from_features(raw, model.transform)
+    motion, speed = correct(searched, constraints)
+    if loop and motion is not searched:  # the root, a key pose or a target moved the end: close the seam again
+        motion = Motion.from_features(close_loop(motion.features(model.transform), fps), model.transform)
+    if plant_feet and loop:
+        motion = _plant_looped(model, motion)
+    elif plant_feet:
+        motion = _plant(model, motion)
+    after = errors(motion, constraints)
+    warnings = [w for w in (_warning(k, c, e) for k, (c, e) in enumerate(zip(constraints, after), 1)) if w]
+    if speed > MAX_CORRECTION_SPEED:
+        warnings.insert(0, f"the constraints ask the body to go where its actions do not take it: the pelvis is carried "
+                           f"up to {speed:.1f} m/s beside its own steps, so the feet may slide; give the actions more "
+                           "time, or a faster action (runs instead of walks), or bring the targets nearer")
+    report = {"constraints": to_json(constraints), "after_search": errors(searched, constraints), "after": after,
+              "correction_speed": speed, "warnings": warnings}
+    if found is not None:
+        report["search"] = {"steps": found.steps, "seconds": found.seconds, "loss_before": found.loss_before,
+                            "loss_after": found.loss_after}
+    return motion, report
+
+
+def _warning(k: int, c, e: dict) -> str | None:
+    """What to tell a user of a constraint left unmet by more than it should be."""
+    if e["kind"] == "reach" and e["error"] > 0.02:
+        return (f"constraint {k}: the {c.joint.replace('_', ' ')} misses its target at {c.time:g} s by "
+                f"{100 * e['error']:.0f} cm: it is beyond the limb's reach from where the body is then; add a waypoint "
+                "nearer to it")
+    if e["kind"] == "key_pose" and e["error"] > 0.05:
+        return (f"constraint {k}: the key pose at {c.time:g} s is met to {100 * e['error']:.0f} cm a joint (the pose's "
+                "bones are longer or shorter than the model's skeleton, or the foot cleanup moved the legs)")
+    return None
+
+
+def _plant(model, motion: Motion, frames: slice | None = None) -> Motion:
+    """:func:`ems.contact.plant_feet` with the rule the checkpoint was made for."""
+    from .contact import MAX_VERTICAL_SPEED, plant_feet
+
+    return plant_feet(motion, frames=frames,
+                      max_vertical_speed=MAX_VERTICAL_SPEED if model.cfg.cleanup_skips_moving_toes else None)
+
+
+def _plant_looped(model, motion: Motion) -> Motion:
+    """The foot cleanup of a loop: run on the loop played three times, the middle repeat's legs
+    kept (the cleanup is local, so the middle repeat nearly meets itself where it repeats)."""
+    from .constraints.exact import repeated
+    from .contact import LEG_JOINTS
+
+    from .constraints.exact import close_loop
+    from .rotations import matrix_to_6d
+
+    F = motion.num_frames
+    thrice = _plant(model, repeated(motion, 3))
+    f = motion.features(model.transform).copy()
+    before = np.repeat(f[:1], 2, 0)  # what leads into the middle repeat: the first repeat's last two frames
+    legs = np.concatenate([np.arange(joint_rotation(j).start, joint_rotation(j).stop) for j in LEG_JOINTS])
+    for j in LEG_JOINTS:
+        f[:, joint_rotation(j)] = matrix_to_6d(thrice.rotations[F:2 * F, j])
+        before[:, joint_rotation(j)] = matrix_to_6d(thrice.rotations[F - 2:F, j])
+    # the pins follow the body's drift from repeat to repeat: the legs' seam is closed on what leads in
+    return Motion.from_features(close_loop(f, motion.fps, columns=legs, before=before), model.transform)
 
 
 def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
     """Raw features with the planted feet pinned, changed in ``frames`` only (default all)."""
-    from .contact import LEG_JOINTS, MAX_VERTICAL_SPEED, plant_feet
+    from .contact import LEG_JOINTS
     from .rotations import matrix_to_6d
 
     motion = Motion.from_features(raw, model.transform)
-    planted = plant_feet(motion, frames=frames,
-                         max_vertical_speed=MAX_VERTICAL_SPEED if model.cfg.cleanup_skips_moving_toes else None)
+    planted = _plant(model, motion, frames)
     if planted is motion:
         return raw
     out = raw.copy()
@@ -99,15 +205,29 @@ def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
 
 @torch.no_grad()
 def generate_full(model, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False,
-                  plant_feet: bool = True) -> Motion:
-    """"Ours (full)": the whole description from one latent, ``seconds`` long."""
+                  plant_feet: bool = True, constraints=()) -> Motion:
+    """"Ours (full)": the whole description from one latent, ``seconds`` long; ``constraints`` as
+    in :func:`generate` (the search optimises that one latent)."""
     text = check_text(text, "the description", MAX_DESCRIPTION_CHARS)
     seconds = check_seconds(seconds, "the description", MIN_ACTION_SECONDS, MAX_FULL_SECONDS)
+    constraints = check_constraints(constraints, seconds)
     model.eval()
     mu, logvar = model.encode_text([("", text, "")])
     D = _frames(model, seconds)
-    out = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))
-    return output_motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet)
+    lengths = torch.tensor([D], device=model.device)
+    found = None
+    if constraints:
+        from .constraints.search import search
+        from .methods.base import latent_noise
+
+        found = search(model, lambda n: model.decode(mu + n[0] * (0.5 * logvar).exp(), lengths)[0],
+                       (latent_noise(mu.shape, seed, deterministic, 0, model.device),), constraints)
+        z = mu + found.noise[0] * (0.5 * logvar).exp()
+    else:
+        z = sample_latent(mu, logvar, seed, deterministic)
+    out = model.decode(z, lengths)
+    return output_motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet,
+                         constraints=constraints, found=found)
 
 
 @torch.no_grad()

@@ -5,11 +5,13 @@ dependency. The layers, bottom to top (docs/model.md has the map):
 
 0. foundations: errors, io, rotations, skeleton, limits, config, shipped
 1. representation and text: features, motion, text
-2. data and motion operations: data, augment, contact, metrics, action_measures, tracks
+2. data and motion operations: data, augment, contact, metrics, action_measures, tracks, constraints
+   (their structures and checks) and constraints.exact (the exact correction)
 3. the model's parts: model.layers, model.prior, model.critic, losses, objective, motion_cache
-4. the methods (EMS and the baselines): methods
+4. the methods (EMS and the baselines): methods, and constraints.search (the latent search)
 5. the model and its files: model.ems, checkpoint, prior_training
-6. what uses a model or writes files: generate, train, evaluate, recognition, export, rig, views
+6. what uses a model or writes files: generate, train, evaluate, recognition, export, rig, views,
+   constraints.arguments (constraints read from the command line's forms and files)
 7. applications: cli, demo, and the package's front door ``ems``
 """
 from __future__ import annotations
@@ -24,11 +26,11 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ems"
 LAYERS = [
     ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
     ("features", "motion", "text"),
-    ("data", "augment", "contact", "metrics", "action_measures", "tracks"),
+    ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact"),
     ("model.layers", "model.prior", "model.critic", "losses", "objective", "motion_cache"),
-    ("methods",),
+    ("methods", "constraints.search"),
     ("model.ems", "model", "checkpoint", "prior_training"),
-    ("generate", "train", "evaluate", "recognition", "export", "rig", "views"),
+    ("generate", "train", "evaluate", "recognition", "export", "rig", "views", "constraints.arguments"),
     ("cli", "demo", ""),
 ]
 

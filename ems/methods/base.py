@@ -40,14 +40,20 @@ def noise_sampler(batch: TrainingBatch):
     return sample
 
 
+def latent_noise(shape, seed, deterministic: bool, salt: int = 0, device=None) -> torch.Tensor:
+    """The eps of :func:`sample_latent` (0 if ``deterministic``): drawn from ``seed`` and ``salt``."""
+    if deterministic:
+        return torch.zeros(shape, device=device)
+    g = torch.Generator(device="cpu").manual_seed(int(seed or 0) * 1_000_003 + salt)
+    return torch.randn(shape, generator=g).to(device)
+
+
 def sample_latent(mu, logvar, seed, deterministic: bool, salt: int = 0):
     """Generation's reparameterisation z = mu + sigma * eps, with eps drawn from ``seed`` and
     ``salt`` (0: text latents, 1: connection latents); z = mu if ``deterministic``."""
     if deterministic:
         return mu
-    g = torch.Generator(device="cpu").manual_seed(int(seed or 0) * 1_000_003 + salt)
-    eps = torch.randn(mu.shape, generator=g).to(mu.device)
-    return mu + eps * (0.5 * logvar).exp()
+    return mu + latent_noise(mu.shape, seed, False, salt, mu.device) * (0.5 * logvar).exp()
 
 
 class Method:

@@ -118,20 +118,30 @@ class EMSMethod(Method):
         return terms, (T.detach() if self.connects else None)  # the motion cache serves N_cvae only
 
     # -- generation -------------------------------------------------------------------------
-    def generate(self, model, texts, durations, seed, deterministic) -> np.ndarray:
+    def generate(self, model, texts, durations, seed, deterministic, noise=None) -> np.ndarray:
+        """Normalised features (sum(durations), 136) of the timeline; ``noise``: (eps of the texts'
+        latents, eps of the connections'), each (actions, latent), instead of drawing them from
+        ``seed`` (what the constraints' latent search found, :mod:`ems.constraints.search`)."""
         mu, logvar = model.encode_text(contexts(prompt_heads(texts)))
+        C, pads = self.decode_latents(model, mu, logvar, durations, seed, deterministic, noise)
+        return assemble_windows([c.cpu().numpy() for c in C], pads, durations)
+
+    def decode_latents(self, model, mu, logvar, durations, seed, deterministic, noise=None):
+        """Steps 1-2 from the texts' distributions (mu, logvar): each C^i and its (P_prev, P_next),
+        differentiable in ``noise`` (see :meth:`generate`)."""
         lengths = torch.tensor(durations, device=model.device)
-        out = model.decode(sample_latent(mu, logvar, seed, deterministic), lengths)
+        z = sample_latent(mu, logvar, seed, deterministic) if noise is None else mu + noise[0] * (0.5 * logvar).exp()
+        out = model.decode(z, lengths)
         T = [out[k, :d] for k, d in enumerate(durations)]
         P = model.cfg.window
         none = T[0][:0]
         rows = [(T[i - 1][-P:] if i and P else none, T[i], T[i + 1][:P] if i + 1 < len(T) and P else none)
                 for i in range(len(T))]
-        C, pads = connect(model, rows, seed, deterministic)
+        C, pads = connect(model, rows, seed, deterministic, noise=None if noise is None else noise[1])
         if model.cfg.connection_keeps_root:
             C = [keep_action_root(c, t, pp, P, model.transform.mean, model.transform.std)
                  for c, t, (pp, _) in zip(C, T, pads)]
-        return assemble_windows([c.cpu().numpy() for c in C], pads, durations)
+        return C, pads
 
 
 def connection_inputs(batch: TrainingBatch, text_out: torch.Tensor, cache: MotionCache | None, atom_len):
@@ -164,12 +174,14 @@ def update_cache(cache: MotionCache, batch: TrainingBatch, text_out: torch.Tenso
             cache.offer(key, "head", text_out[k, :P].cpu(), x[k, :P])
 
 
-def connect(model, rows, seed, deterministic, salt: int = 1):
-    """N_cvae on (previous frames, T^i, next frames) triples -> C^i and its (P_prev, P_next)."""
+def connect(model, rows, seed, deterministic, salt: int = 1, noise=None):
+    """N_cvae on (previous frames, T^i, next frames) triples -> C^i and its (P_prev, P_next);
+    ``noise``: the eps of the connection latents, instead of drawing them from ``seed``."""
     pads = [(len(r[0]), len(r[2])) for r in rows]
     x, lengths = pad([torch.cat(r) for r in rows], model.device)
     mu, logvar = model.encode_connection(x, lengths_to_valid(lengths))
-    C = model.decode(sample_latent(mu, logvar, seed, deterministic, salt), lengths)
+    z = sample_latent(mu, logvar, seed, deterministic, salt) if noise is None else mu + noise * (0.5 * logvar).exp()
+    C = model.decode(z, lengths)
     return [C[k, :int(lengths[k])] for k in range(len(rows))], pads
 
 
@@ -195,20 +207,39 @@ def keep_action_root(c: torch.Tensor, t: torch.Tensor, pp: int, P: int, mean, st
     return out
 
 
-def assemble_windows(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
-    """Cross-fade connection outputs C^i (P_prev + D_i + P_next frames each) into one sequence
-    of sum(D_i) frames: around each boundary the two windows overlap by P_prev + P_next frames."""
-    total = sum(durations)
-    starts = np.concatenate([[0], np.cumsum(durations)[:-1]])
-    out = np.zeros((total, pieces[0].shape[1]))
-    weight = np.zeros(total)
-    for c, (pp, pn), s, d in zip(pieces, pads, starts, durations):
-        w = np.ones(len(c))
+def window_weights(pads, durations: list[int]) -> list[np.ndarray]:
+    """Each C^i's cross-fade weight per frame (:func:`assemble_windows`)."""
+    out = []
+    for (pp, pn), d in zip(pads, durations):
+        w = np.ones(pp + d + pn)
         if pp:
             w[:2 * pp] = ramp(2 * pp)[: len(w[:2 * pp])]
         if pn:
-            tail = w[max(0, len(c) - 2 * pn):]
+            tail = w[max(0, len(w) - 2 * pn):]
             tail[:] = np.minimum(tail, (1 - ramp(2 * pn))[-len(tail):])
+        out.append(w)
+    return out
+
+
+def assemble_windows(pieces: list[np.ndarray], pads, durations: list[int]) -> np.ndarray:
+    """Cross-fade connection outputs C^i (P_prev + D_i + P_next frames each) into one sequence
+    of sum(D_i) frames: around each boundary the two windows overlap by P_prev + P_next frames.
+    ``pieces`` may be torch tensors (the latent search differentiates through this)."""
+    total = sum(durations)
+    starts = np.concatenate([[0], np.cumsum(durations)[:-1]])
+    weights = window_weights(pads, durations)
+    if isinstance(pieces[0], torch.Tensor):
+        full = torch.zeros(total, dtype=pieces[0].dtype, device=pieces[0].device)
+        rows = []
+        for c, w, (pp, _), s in zip(pieces, weights, pads, starts):
+            wt = torch.as_tensor(w, dtype=c.dtype, device=c.device)
+            lo = int(s) - pp
+            rows.append(torch.nn.functional.pad(wt[:, None] * c, (0, 0, lo, total - lo - len(c))))
+            full = full + torch.nn.functional.pad(wt, (lo, total - lo - len(c)))
+        return torch.stack(rows).sum(0) / full.clamp(min=1e-8)[:, None]
+    out = np.zeros((total, pieces[0].shape[1]))
+    weight = np.zeros(total)
+    for c, w, (pp, pn), s, d in zip(pieces, weights, pads, starts, durations):
         lo, hi = s - pp, s + d + pn
         out[lo:hi] += w[:, None] * c
         weight[lo:hi] += w

@@ -133,20 +133,24 @@ class EMS(nn.Module):
 
     # -- generation (ems.generate) --------------------------------------------------------------
     def generate(self, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True,
-                 tracks=()):
+                 tracks=(), constraints=()):
         """Factorized EMS: ``[(text, seconds), ...]`` -> one connected :class:`ems.Motion`
         (``plant_feet``: foot contact cleanup, :mod:`ems.contact`; ``tracks``: actions layered
-        over body parts meanwhile, ``[(text, start, end, parts), ...]``, :mod:`ems.tracks`)."""
+        over body parts meanwhile, ``[(text, start, end, parts), ...]``, :mod:`ems.tracks`;
+        ``constraints``: waypoints, paths, key poses, reach targets, a loop, :mod:`ems.constraints`)."""
         from ..generate import generate
 
-        return generate(self, actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=tracks)
+        return generate(self, actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=tracks,
+                        constraints=constraints)
 
     def generate_full(self, text: str, seconds: float, seed: int | None = 0, deterministic: bool = False,
-                      plant_feet: bool = True):
-        """"Ours (full)": the whole description decoded from one latent."""
+                      plant_feet: bool = True, constraints=()):
+        """"Ours (full)": the whole description decoded from one latent (``constraints`` as in
+        :meth:`generate`)."""
         from ..generate import generate_full
 
-        return generate_full(self, text, seconds, seed=seed, deterministic=deterministic, plant_feet=plant_feet)
+        return generate_full(self, text, seconds, seed=seed, deterministic=deterministic, plant_feet=plant_feet,
+                             constraints=constraints)
 
     def regenerate(self, motion, index: int, text: str | None = None, seconds: float | None = None,
                    seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True):

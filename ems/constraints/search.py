@@ -1,0 +1,148 @@
+"""The latent search: the motion that meets the constraints, found within the model.
+
+Generation samples each latent as z = mu + sigma * eps, eps ~ N(0, I) (section 3.4), for the
+atomic actions (from their texts, T_enc) and for the connections (M_con). With constraints,
+the eps are not kept as drawn but optimised: a few dozen Adam steps on
+
+    sum over constraints of its squared error (m^2; a facing as 2 (1 - cos), a loop as the
+    squared seam of the normalised features)
+    + PRIOR_WEIGHT * 1/2 |eps|^2 / latent size   (the negative log-likelihood of z under the
+                                                   action's own distribution N(mu, sigma^2))
+
+differentiating through M_dec, M_con and the cross-fade of the windows to the pelvis's path
+(the features' velocities integrated) and the joints (forward kinematics), the model's weights
+frozen. The search starts from the seed's eps (or 0 for ``deterministic``), so without
+constraints nothing changes, and the prior keeps each z where its text's distribution puts
+motion: the actions still do what their texts say. What it leaves is closed by
+:mod:`ems.constraints.exact`; benchmarks/constraints.py measures both (docs/constraints.md).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import torch
+
+from ..features import VELOCITIES
+from ..skeleton import DEFAULT_SKELETON, NUM_JOINTS, forward_kinematics, joint
+from . import KeyPose, Loop, Reach, RootPath, Waypoint, facing_targets, root_targets
+
+#: Adam steps, their learning rate on eps, and the weight of the prior term (chosen by
+#: benchmarks/constraints.py: docs/constraints.md, "What is search and what is correction")
+STEPS = 30
+LEARNING_RATE = 0.1
+PRIOR_WEIGHT = 0.05
+#: a facing's squared error is 2 (1 - cos) radians^2, weighted so that 1 rad counts as 0.5 m
+FACING_WEIGHT = 0.25
+LOOP_WEIGHT = 0.05
+
+
+@dataclass
+class Search:
+    """What a search did: the eps found (a tuple as ``decode`` takes them), the constraint loss
+    before and after (m^2), the steps and the seconds it took."""
+
+    noise: tuple
+    loss_before: float
+    loss_after: float
+    steps: int
+    seconds: float
+
+
+def _at(values: torch.Tensor, t: float, fps: float) -> torch.Tensor:
+    u = min(max(t * fps, 0.0), values.shape[0] - 1.0)
+    i = int(math.floor(u))
+    j = min(i + 1, values.shape[0] - 1)
+    return (1 - (u - i)) * values[i] + (u - i) * values[j]
+
+
+def world_parts(raw: torch.Tensor, fps: float):
+    """Heading (F,), root ground path (F, 2) and body-frame joints (F, 22, 3) of raw features
+    (F, 136) as :meth:`ems.features.FeatureTransform.motion_parts` integrates them (frame 0's
+    velocities are 0: the motion starts at the origin facing +z)."""
+    from ..rotations import sixd_to_matrix
+
+    raw = torch.cat([raw[:1].index_fill(1, torch.arange(VELOCITIES.start, VELOCITIES.stop), 0.0), raw[1:]])
+    heading = torch.cumsum(raw[:, 3], 0) / fps
+    c, s = torch.cos(heading), torch.sin(heading)
+    vx, vz = raw[:, 1], raw[:, 2]
+    xz = torch.cumsum(torch.stack([c * vx + s * vz, -s * vx + c * vz], -1), 0) / fps
+    rots = sixd_to_matrix(raw[:, 4:].reshape(-1, NUM_JOINTS, 6))
+    h = raw[:, 0:1]
+    body = forward_kinematics(rots, torch.cat([torch.zeros_like(h), h, torch.zeros_like(h)], -1), DEFAULT_SKELETON)
+    return heading, xz, body
+
+
+def constraint_loss(raw: torch.Tensor, normalized: torch.Tensor, constraints, fps: float) -> torch.Tensor:
+    """The constraints' squared errors (see the module text) of one motion's features."""
+    heading, xz, body = world_parts(raw, fps)
+    terms = []
+    targets = root_targets([c for c in constraints if not isinstance(c, RootPath)])
+    for t, x, z in targets:
+        terms.append(((_at(xz, t, fps) - torch.tensor([x, z], dtype=xz.dtype)) ** 2).sum())
+    for c in constraints:
+        if isinstance(c, RootPath):
+            p = torch.tensor([[x, z] for _, x, z in c.points], dtype=xz.dtype)
+            got = torch.stack([_at(xz, t, fps) for t, _, _ in c.points])
+            terms.append(((got - p) ** 2).sum(-1).mean())
+        elif isinstance(c, KeyPose):
+            k = min(max(int(round(c.time * fps)), 0), raw.shape[0] - 1)
+            want = torch.as_tensor(c.joints, dtype=body.dtype)
+            terms.append(((body[k] - want) ** 2).sum(-1).mean())
+        elif isinstance(c, Reach):
+            k = min(max(int(round(c.time * fps)), 0), raw.shape[0] - 1)
+            a = heading[k]
+            p = body[k, joint(c.joint)]
+            world = torch.stack([torch.cos(a) * p[0] + torch.sin(a) * p[2] + xz[k, 0], p[1],
+                                 -torch.sin(a) * p[0] + torch.cos(a) * p[2] + xz[k, 1]])
+            terms.append(((world - torch.tensor(c.position, dtype=world.dtype)) ** 2).sum())
+        elif isinstance(c, Loop):
+            x = normalized
+            start = torch.cat([x[0, :VELOCITIES.start], x[1, VELOCITIES], x[0, VELOCITIES.stop:]])
+            step = x[1] - start
+            terms.append(LOOP_WEIGHT * (((x[-1] - (start - step)) ** 2).mean()
+                                        + ((x[-1] - x[-2] - step) ** 2).mean()))
+    for t, want in facing_targets(constraints):
+        terms.append(FACING_WEIGHT * 2 * (1 - torch.cos(_at(heading, t, fps) - want)))
+    if not terms:
+        return raw.sum() * 0
+    return torch.stack(terms).sum()
+
+
+def search(model, decode, noise: tuple, constraints, steps: int | None = None, lr: float | None = None,
+           prior_weight: float | None = None) -> Search:
+    """Optimise ``noise`` (a tuple of eps tensors) so that ``decode(noise)`` (normalised
+    features (F, 136)) meets ``constraints``; the model's weights stay as they are. ``steps``,
+    ``lr``, ``prior_weight``: default :data:`STEPS`, :data:`LEARNING_RATE`, :data:`PRIOR_WEIGHT`."""
+    from ..model.layers import frozen
+
+    steps = STEPS if steps is None else steps
+    lr = LEARNING_RATE if lr is None else lr
+    prior_weight = PRIOR_WEIGHT if prior_weight is None else prior_weight
+
+    t0 = time.perf_counter()
+    fps = model.transform.fps
+    mean = torch.as_tensor(model.transform.mean, dtype=torch.float32, device=model.device)
+    std = torch.as_tensor(model.transform.std, dtype=torch.float32, device=model.device)
+    eps = [n.detach().clone().requires_grad_(True) for n in noise]
+    opt = torch.optim.Adam(eps, lr=lr)
+    best, before, best_loss = [e.detach().clone() for e in eps], None, math.inf
+    with torch.enable_grad(), frozen(model):
+        for step in range(steps + 1):
+            x = decode(tuple(eps))
+            fit = constraint_loss(x * std + mean, x, constraints, fps)
+            prior = sum(0.5 * (e ** 2).sum() / e.shape[-1] for e in eps)
+            loss = fit + prior_weight * prior
+            value = float(fit.detach())
+            if before is None:
+                before = value
+            if float(loss.detach()) < best_loss:
+                best_loss, best = float(loss.detach()), [e.detach().clone() for e in eps]
+                best_fit = value
+            if step == steps:
+                break
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    return Search(tuple(best), before, best_fit, steps, time.perf_counter() - t0)
