@@ -213,10 +213,14 @@ def main() -> None:
                                      "unconstrained_median": round(statistics.median(timed_free), 3),
                                      "ratio": round(statistics.median(timed) / statistics.median(timed_free), 2)},
         }
+        seams = [r for r in per_case["loop"]["seeds"]]
+        settings[str(steps)]["loop_seam"] = {
+            key: {k: round(float(np.median([r[key][k] for r in seams])), 4) for k in seams[0][key]}
+            for key in ("seam", "seam_search", "seam_free")}
         s = settings[str(steps)]
         print(f"steps {steps:3d}: search {s['errors_after_search']} exact {s['errors_after_correction']} capture "
               f"{s['capture_test']} skating {s['foot_skating']} jerk {s['peak_jerk']} recognised {s['recognised']} "
-              f"time {s['seconds_12s_timeline']}", flush=True)
+              f"time {s['seconds_12s_timeline']} loop seam {s['loop_seam']['seam']}", flush=True)
     try:
         model.generate([("runs", 2.0)], constraints=[Waypoint(2.0, 0.0, 30.0)])
         refused = None

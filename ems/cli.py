@@ -292,25 +292,15 @@ def cmd_generate(args) -> int:
     if report:
         for line in report["warnings"]:
             print(f"ems: warning: {line}", file=sys.stderr)
-        print(f"constraints: {describe_errors(report)}")
+        from .constraints import describe_report
+
+        print(f"constraints: {describe_report(report)}")
     save(motion, out, args.fps, caption, rig=rig, rig_map=args.rig_map, rig_units=args.rig_units, view=args.view)
     on = f", on {args.rig}" if rig is not None else ""
     layered = f", {len(motion.tracks)} layered" if motion.tracks else ""
     print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions{layered}{on}, "
           f"generated in {seconds:.2f} s)")
     return 0
-
-
-def describe_errors(report: dict) -> str:
-    """One line of what each constraint was left with (ems.constraints.exact.errors)."""
-    parts = []
-    for k, e in enumerate(report["after"], 1):
-        if e["kind"] == "loop":
-            parts.append(f"{k} loop seam {100 * e['joint_jump']:.1f} cm (a step inside: {100 * e['step_median']:.1f})")
-        else:
-            parts.append(f"{k} {e['kind'].replace('_', ' ')} {100 * e['error']:.1f} cm"
-                         + (f" {e['facing_error']:.1f}°" if "facing_error" in e else ""))
-    return "; ".join(parts)
 
 
 def _check_view(args, out) -> None:

@@ -126,8 +126,10 @@ def constrained_motion(model, raw: np.ndarray, constraints, plant_feet: bool, fo
         raw = close_loop(raw, fps)
     searched = Motion.from_features(raw, model.transform)
     motion, speed = correct(searched, constraints)
-    if loop and motion is not searched:  # the root, a key pose or a target moved the end: close the seam again
-        motion = Motion.from_features(close_loop(motion.features(model.transform), fps), model.transform)
+    if loop and motion is not searched:  # a key pose or a target moved the end: close the pose's seam again
+        pose = np.r_[0, np.arange(VELOCITIES.stop, raw.shape[1])]  # not the velocities: the root stays on its targets
+        motion = _same_place(Motion.from_features(close_loop(motion.features(model.transform), fps, columns=pose),
+                                                  model.transform), motion)
     if plant_feet and loop:
         motion = _plant_looped(model, motion)
     elif plant_feet:
@@ -184,7 +186,13 @@ def _plant_looped(model, motion: Motion) -> Motion:
         f[:, joint_rotation(j)] = matrix_to_6d(thrice.rotations[F:2 * F, j])
         before[:, joint_rotation(j)] = matrix_to_6d(thrice.rotations[F - 2:F, j])
     # the pins follow the body's drift from repeat to repeat: the legs' seam is closed on what leads in
-    return Motion.from_features(close_loop(f, motion.fps, columns=legs, before=before), model.transform)
+    return _same_place(Motion.from_features(close_loop(f, motion.fps, columns=legs, before=before), model.transform),
+                       motion)
+
+
+def _same_place(new: Motion, old: Motion) -> Motion:
+    """``new`` (decoded from features: it starts at the origin facing +z) moved to start where ``old`` does."""
+    return new.placed(old.root[0, [0, 2]], float(old.heading[0]))
 
 
 def _planted(model, raw: np.ndarray, frames: slice | None = None) -> np.ndarray:
@@ -247,6 +255,9 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     segs = list(motion.segments)
     if not segs:
         raise EmsError("this motion has no atomic actions to edit (it has no segments)")
+    if (motion.generation or {}).get("constraints"):
+        raise EmsError("this motion meets constraints (waypoints, key poses, a loop), which editing one action alone "
+                       "would not keep: generate the whole timeline again with the changed action and its constraints")
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < len(segs):
         raise EmsError(f"action index must be 0-{len(segs) - 1}, got {index!r}")
     fps = model.transform.fps

@@ -257,6 +257,8 @@ def test_a_key_pose_a_reach_target_and_a_loop_from_the_model(shipped_model):
         s = loop.generation["constraints"]["after"][0]
         assert s["joint_jump"] <= 1.5 * s["step_median"] + 0.005 and s["velocity_jump"] <= s["velocity_change_p95"]
         assert foot_skating(loop.joints, loop.fps) < 0.15
+    with pytest.raises(EmsError, match="editing one action alone would not keep"):
+        shipped_model.regenerate(m, 0, text="walks forward")
     # the full-description side meets the same constraints
     full = shipped_model.generate_full("a person walks forward", 6.0, constraints=[Waypoint(6.0, 1.0, 6.0)])
     assert full.generation["constraints"]["after"][0]["error"] < 0.01
@@ -288,3 +290,49 @@ def test_constraints_on_the_command_line_and_in_the_json_timeline(shipped_model,
         assert main([*base, *bad, "--out", str(tmp_path / "bad.npz")]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "bad.npz").exists()
+
+
+def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_model):
+    import gzip
+    from types import SimpleNamespace
+
+    from ems.demo import app
+    from ems.demo.placing import click_on_floor, waypoints_from_table
+    from ems.demo.timeline import Row, constraints_from_json, timeline_json, values_from_rows, values_from_track_rows
+
+    from .conftest import clip_path
+
+    rows = [Row("a person walks forward", 4), Row("walks forward", 4)]
+    values = values_from_rows(rows) + values_from_track_rows([])
+    data = gzip.decompress(clip_path("dataset-2_raise-up-both-hands_active_086").read_bytes())
+    keys, listed, message = app.on_key_pose(data, 40, 6.0, [])
+    assert "uploaded .bvh#40 at 6 s" in listed and "held at 6 s" in message
+    table = [[4, 0, 4.5, ""], [8, -3, 6, -90]]
+    out = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, table, True, keys)
+    assert len(out) == app.RESULT_OUTPUTS
+    res, image, maps = out[4], out[5], out[6]
+    for motion in (res.factorized, res.full):  # both sides meet the same constraints
+        after = motion.generation["constraints"]["after"]
+        assert [e["kind"] for e in after] == ["waypoint", "waypoint", "key_pose", "loop"]
+        assert after[0]["error"] < 0.01 and after[1]["error"] < 0.01 and after[2]["error"] < 0.02
+    assert "Constraints, factorized: 1 waypoint" in out[-1] and "Constraints, full description" in out[-1]
+    assert image.shape[2] == 3 and len(maps) == 2
+    # a click on the floor view adds a waypoint there; outside the plots it says so
+    m = maps[0]
+    col = m.left + (-1.0 - m.x_left) / (m.x_right - m.x_left) * (m.right - m.left)
+    row = m.top + (2.0 - m.z_top) / (m.z_bottom - m.z_top) * (m.bottom - m.top)
+    assert click_on_floor(maps, col, row) == pytest.approx((-1.0, 2.0), abs=1e-6)
+    added, note = app.on_floor_click(maps, 2.0, table, SimpleNamespace(index=[col, row]))
+    assert waypoints_from_table(added)[0] == Waypoint(2.0, -1.0, 2.0)
+    assert "outside" not in note and "Waypoint added" in note
+    assert "Click inside one of the floor plots" in app.on_floor_click(maps, 2.0, table, SimpleNamespace(index=[0, 0]))[1]
+    # the saved timeline keeps them and opening it gives them back; one row of a constrained motion is not redone
+    text = timeline_json(rows, (), waypoints_from_table(table) + keys)
+    back = constraints_from_json(text)
+    assert back[:2] == waypoints_from_table(table) and np.allclose(back[2].rotations, keys[0].rotations, atol=1e-5)
+    redo = app.on_regenerate(shipped_model, 1, res, len(rows), 0, True, *values)
+    assert "would not keep" in redo[-1]
+    bad = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, [[4, 0, ""]], False, [])
+    assert "Waypoint row 1: give its time (s), x and z" in bad[-1]
+    bad = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, [[2, 0, 40]], False, [])
+    assert "Waypoint row 1 (waypoint at 2 s) is 40.0 m from the start" in bad[-1] and "faster than a person" in bad[-1]

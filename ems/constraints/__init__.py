@@ -304,22 +304,22 @@ def to_json(constraints: Sequence[Constraint]) -> list[dict]:
 
 
 # -- checking a list ----------------------------------------------------------------------------
-def _anchors(constraints) -> list[tuple[float, np.ndarray, float, str]]:
+def _anchors(constraints, label=lambda k: f"constraint {k}") -> list[tuple[float, np.ndarray, float, str]]:
     """(time, floor point, slack, name) of everything that fixes where the body is: the start,
     waypoints, path points, placed key poses, and reach targets (slack: how far from the pelvis
     the joint can be)."""
     out = [(0.0, np.zeros(2), 0.0, "the start")]
     for k, c in constraints:
         if isinstance(c, Waypoint):
-            out.append((c.time, np.array([c.x, c.z]), 0.0, f"constraint {k} (waypoint at {c.time:g} s)"))
+            out.append((c.time, np.array([c.x, c.z]), 0.0, f"{label(k)} (waypoint at {c.time:g} s)"))
         elif isinstance(c, RootPath):
-            out += [(t, np.array([x, z]), 0.0, f"constraint {k} (path point at {t:g} s)") for t, x, z in c.points]
+            out += [(t, np.array([x, z]), 0.0, f"{label(k)} (path point at {t:g} s)") for t, x, z in c.points]
         elif isinstance(c, KeyPose) and c.placed is not None:
-            out.append((c.time, np.array(c.placed[:2]), 0.0, f"constraint {k} (key pose at {c.time:g} s)"))
+            out.append((c.time, np.array(c.placed[:2]), 0.0, f"{label(k)} (key pose at {c.time:g} s)"))
         elif isinstance(c, Reach):
             span = REST["wrist_span" if "wrist" in c.joint else "ankle_span"]
             out.append((c.time, np.array([c.position[0], c.position[2]]), span,
-                        f"constraint {k} ({c.joint.replace('_', ' ')} at {c.time:g} s)"))
+                        f"{label(k)} ({c.joint.replace('_', ' ')} at {c.time:g} s)"))
     return sorted(out, key=lambda a: a[0])
 
 
@@ -358,7 +358,7 @@ def check_constraints(constraints, total_seconds: float, label=lambda k: f"const
                                f"out of a body's reach (0-{REST[part]:.2f} m); y is the height in metres")
     if sum(isinstance(c, Loop) for c in out) > 1:
         raise EmsError("a timeline has one loop at most")
-    anchors = _anchors(list(enumerate(out, 1)))
+    anchors = _anchors(list(enumerate(out, 1)), label)
     for (t0, p0, s0, n0), (t1, p1, s1, n1) in zip(anchors, anchors[1:]):
         gap = max(0.0, float(np.linalg.norm(p1 - p0)) - s0 - s1)
         if gap > MAX_GROUND_SPEED * (t1 - t0) + 1e-6:
@@ -397,3 +397,16 @@ def facing_targets(constraints) -> list[tuple[float, float]]:
 
 def has_loop(constraints) -> bool:
     return any(isinstance(c, Loop) for c in constraints)
+
+
+def describe_report(report: dict) -> str:
+    """One line of what each constraint was left with (a generated motion's
+    ``generation["constraints"]["after"]``, :func:`ems.constraints.exact.errors`)."""
+    parts = []
+    for k, e in enumerate(report["after"], 1):
+        if e["kind"] == "loop":
+            parts.append(f"{k} loop seam {100 * e['joint_jump']:.1f} cm (a step inside: {100 * e['step_median']:.1f})")
+        else:
+            parts.append(f"{k} {e['kind'].replace('_', ' ')} {100 * e['error']:.1f} cm"
+                         + (f" {e['facing_error']:.1f}°" if "facing_error" in e else ""))
+    return "; ".join(parts)

@@ -6,6 +6,7 @@ the eps are not kept as drawn but optimised: a few dozen Adam steps on
 
     sum over constraints of its squared error (m^2; a facing as 2 (1 - cos), a loop as the
     squared seam of the normalised features)
+    + SKATE_WEIGHT * the feet's sliding           (only with root targets: :func:`skating`)
     + PRIOR_WEIGHT * 1/2 |eps|^2 / latent size   (the negative log-likelihood of z under the
                                                    action's own distribution N(mu, sigma^2))
 
@@ -36,6 +37,10 @@ PRIOR_WEIGHT = 0.05
 #: a facing's squared error is 2 (1 - cos) radians^2, weighted so that 1 rad counts as 0.5 m
 FACING_WEIGHT = 0.25
 LOOP_WEIGHT = 0.05
+#: the weight of the feet's sliding (:func:`skating`) in a search with root targets: free to move the
+#: root alone, it finds latents whose pelvis glides over still legs (without root targets the term
+#: is left out: it would reward standing still)
+SKATE_WEIGHT = 5.0
 
 
 @dataclass
@@ -110,8 +115,20 @@ def constraint_loss(raw: torch.Tensor, normalized: torch.Tensor, constraints, fp
     return torch.stack(terms).sum()
 
 
+def skating(heading: torch.Tensor, xz: torch.Tensor, body: torch.Tensor, fps: float) -> torch.Tensor:
+    """The feet's sliding (m^2/s^2): each toe's squared ground speed, weighted by how near the
+    floor it is (exp(-height / 3 cm)), averaged over the weighted frames."""
+    toes = body[:, [joint("left_foot"), joint("right_foot")]]
+    c, s = torch.cos(heading)[:, None], torch.sin(heading)[:, None]
+    ground = torch.stack([c * toes[..., 0] + s * toes[..., 2] + xz[:, None, 0],
+                          -s * toes[..., 0] + c * toes[..., 2] + xz[:, None, 1]], -1)
+    v2 = ((ground[1:] - ground[:-1]) * fps).pow(2).sum(-1)
+    w = torch.exp(-0.5 * (toes[1:, :, 1] + toes[:-1, :, 1]).clamp(min=0) / 0.03)
+    return (w * v2).sum() / w.sum().clamp(min=1e-6)
+
+
 def search(model, decode, noise: tuple, constraints, steps: int | None = None, lr: float | None = None,
-           prior_weight: float | None = None) -> Search:
+           prior_weight: float | None = None, skate_weight: float | None = None) -> Search:
     """Optimise ``noise`` (a tuple of eps tensors) so that ``decode(noise)`` (normalised
     features (F, 136)) meets ``constraints``; the model's weights stay as they are. ``steps``,
     ``lr``, ``prior_weight``: default :data:`STEPS`, :data:`LEARNING_RATE`, :data:`PRIOR_WEIGHT`."""
@@ -120,6 +137,8 @@ def search(model, decode, noise: tuple, constraints, steps: int | None = None, l
     steps = STEPS if steps is None else steps
     lr = LEARNING_RATE if lr is None else lr
     prior_weight = PRIOR_WEIGHT if prior_weight is None else prior_weight
+    skate_weight = SKATE_WEIGHT if skate_weight is None else skate_weight
+    moves = bool(root_targets(constraints))  # only a search that moves the root can glide it
 
     t0 = time.perf_counter()
     fps = model.transform.fps
@@ -131,7 +150,10 @@ def search(model, decode, noise: tuple, constraints, steps: int | None = None, l
     with torch.enable_grad(), frozen(model):
         for step in range(steps + 1):
             x = decode(tuple(eps))
-            fit = constraint_loss(x * std + mean, x, constraints, fps)
+            raw = x * std + mean
+            fit = constraint_loss(raw, x, constraints, fps)
+            if skate_weight and moves:
+                fit = fit + skate_weight * skating(*world_parts(raw, fps), fps)
             prior = sum(0.5 * (e ** 2).sum() / e.shape[-1] for e in eps)
             loss = fit + prior_weight * prior
             value = float(fit.detach())

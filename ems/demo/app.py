@@ -16,11 +16,14 @@ from pathlib import Path
 from ..errors import EmsError
 from ..text.describe import STYLES
 from .loading import DemoModel
+from .placing import (WAYPOINT_COLUMNS, click_on_floor, describe_keys, floor_view, key_pose_from_upload,
+                      page_constraints, table_rows, with_click)
 from .results import (Result, check_rig, error_markdown, generate_both, regenerate_row, render_video,
                       results_root, status_markdown, timeline_plot, write_on_rig)
 from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, examples_for, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, TRACK_FIELDS, Row,
                        TrackRow, add_row, check_rows, check_track_rows, composed_preview, example_rows, example_tracks,
                        move_row, remove_row, rows_from_values, split_values, timeline_from_json, timeline_json,
+                       constraint_values, constraints_from_json,
                        track_rows_from_values, values_from_rows, values_from_track_rows)
 
 INTRO = """# EMS: compose a motion from atomic actions
@@ -59,10 +62,10 @@ def suggestions(actions) -> list[str]:
 KEEP_TIMELINES = 64
 
 
-def saved_timeline(rows: list[Row], tracks: list[TrackRow] = ()) -> str | None:
+def saved_timeline(rows: list[Row], tracks: list[TrackRow] = (), constraints=()) -> str | None:
     """A file holding the rows' timeline JSON (named by its content), or None if a row is invalid."""
     try:
-        text = timeline_json(rows, tracks)
+        text = timeline_json(rows, tracks, constraints)
     except EmsError:
         return None
     folder = results_root() / "timelines"
@@ -114,9 +117,11 @@ def guarded(n_outputs: int):
 # visibilities, message]; the generation callbacks [factorized viewer, full viewer, factorized
 # files, full files, the Result kept in the session, message].
 EDITOR_OUTPUTS = 1 + MAX_ROWS * len(FIELDS) + MAX_ROWS + 1
-#: opening an example or a file also sets the "while" rows (their values before the message)
-PAGE_OUTPUTS = EDITOR_OUTPUTS + MAX_TRACK_ROWS * len(TRACK_FIELDS)
-RESULT_OUTPUTS = 6
+#: opening an example or a file also sets the "while" rows and the constraints (the waypoint table,
+#: the loop, the key poses; their values before the message)
+PAGE_OUTPUTS = EDITOR_OUTPUTS + MAX_TRACK_ROWS * len(TRACK_FIELDS) + 3
+#: ... and the floor view with its pixel maps after the Result
+RESULT_OUTPUTS = 8
 
 
 def show(rows: list[Row], note: str = "") -> list:
@@ -140,10 +145,16 @@ def on_move(k, step, n, *vals):
     return show(move_row(rows_from_values(n, vals), k, step))
 
 
-def show_page(rows: list[Row], tracks: list[TrackRow], note: str = "") -> list:
-    """:func:`show` with the "while" rows' values before the message."""
+def show_page(rows: list[Row], tracks: list[TrackRow], note: str = "", constraints=()) -> list:
+    """:func:`show` with the constraints (waypoint table, loop, key poses) and the "while" rows'
+    values before the message."""
+    from ..constraints import KeyPose, Loop, Waypoint
+
     out = show(rows, note)
-    return out[:-1] + values_from_track_rows(tracks) + out[-1:]
+    table = table_rows([c for c in constraints if isinstance(c, Waypoint)])
+    keys = [c for c in constraints if isinstance(c, KeyPose)]
+    return (out[:-1] + [table, any(isinstance(c, Loop) for c in constraints), keys] + values_from_track_rows(tracks)
+            + out[-1:])
 
 
 @guarded(PAGE_OUTPUTS)
@@ -154,8 +165,10 @@ def on_example(name):
 @guarded(PAGE_OUTPUTS)
 def on_upload(data):
     rows, tracks = timeline_from_json(data)
+    constraints = constraints_from_json(data)
     layered = f' and {len(tracks)} "while" rows' if tracks else ""
-    return show_page(rows, tracks, f"Opened a timeline of {len(rows)} rows{layered}.")
+    placed = f", {len(constraints)} constraints" if constraints else ""
+    return show_page(rows, tracks, f"Opened a timeline of {len(rows)} rows{layered}{placed}.", constraints)
 
 
 def _while_note(rows: list[Row], tracks: list[TrackRow]) -> str:
@@ -173,13 +186,21 @@ def _while_note(rows: list[Row], tracks: list[TrackRow]) -> str:
 
 def on_refresh(model, n, *vals):
     """Per row the text the model reads (or what is wrong, or that it is far from everything the
-    model was trained on), the timeline plot, what is wrong with the "while" rows, the saved JSON."""
+    model was trained on), the timeline plot, what is wrong with the "while" rows or the
+    constraints, the saved JSON. ``vals``: the rows', the "while" rows', then the waypoint table,
+    the loop and the key poses."""
     row_values, track_values = split_values(vals)
     rows, tracks = rows_from_values(n, row_values), track_rows_from_values(track_values)
     model = model.current() if isinstance(model, DemoModel) else model
     said = composed_preview(rows, model.nearest if model is not None else None)
-    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows, tracks), _while_note(rows, tracks),
-            saved_timeline(rows, tracks)]
+    note = _while_note(rows, tracks)
+    try:
+        constraints = page_constraints(*constraint_values(vals))
+        page_constraints(*constraint_values(vals), sum(s for _, s in check_rows(rows)))
+    except EmsError as e:
+        constraints, note = (), note or error_markdown(e)
+    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows, tracks), note,
+            saved_timeline(rows, tracks, constraints)]
 
 
 def viewer(res: Result, which: str):
@@ -194,11 +215,16 @@ def viewer(res: Result, which: str):
 
 @guarded(RESULT_OUTPUTS)
 def on_generate(model, n, seed, mode, plant, *vals):
+    """``vals``: the rows', the "while" rows', then the waypoint table, the loop and the key poses."""
     row_values, track_values = split_values(vals)
-    res = generate_both(_loaded(model), rows_from_values(n, row_values), seed, mode == MODES[1], bool(plant),
-                        smpl=_smpl(model), tracks=track_rows_from_values(track_values))
+    table, loop, keys = constraint_values(vals)
+    rows = rows_from_values(n, row_values)
+    constraints = page_constraints(table, bool(loop), keys, sum(s for _, s in check_rows(rows)))  # the page's names
+    res = generate_both(_loaded(model), rows, seed, mode == MODES[1], bool(plant), smpl=_smpl(model),
+                        tracks=track_rows_from_values(track_values), constraints=constraints)
+    image, maps = floor_view(res, res.constraints)
     return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
-            status_markdown(res)]
+            image, maps, status_markdown(res)]
 
 
 @guarded(RESULT_OUTPUTS)
@@ -212,7 +238,8 @@ def on_regenerate(model, k, res, n, seed, plant, *vals):
     new, note = regenerate_row(_loaded(model), res, rows_from_values(n, row_values), k, edit_seed, bool(plant),
                                smpl=_smpl(model), tracks=track_rows_from_values(track_values))
     new.edits = edits
-    return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new,
+    image, maps = floor_view(new, new.constraints)
+    return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new, image, maps,
             status_markdown(new, f"{note} (seed {edit_seed})")]
 
 
@@ -228,8 +255,9 @@ def on_open(model):
     res = model.example
     if res is None or not res.folder.is_dir():
         return [gr.skip()] * RESULT_OUTPUTS
+    image, maps = floor_view(res, res.constraints)
     return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
-            "The default example, made when the demo started (seed 0). Edit the rows, then **Generate**."]
+            image, maps, "The default example, made when the demo started (seed 0). Edit the rows, then **Generate**."]
 
 
 def _video(res, which: str):
@@ -292,17 +320,55 @@ def on_rig_files(res, rig):
     return [_downloads(res, "factorized"), _downloads(res, "full"), gr.skip()]
 
 
+@guarded(3)
+def on_floor(res, table, loop, keys):
+    """The floor view redrawn with the page's constraints (and the last result's motions)."""
+    import gradio as gr
+
+    try:
+        constraints = page_constraints(table, bool(loop), keys)
+    except EmsError:
+        return [gr.skip(), gr.skip(), gr.skip()]  # the refresh says what is wrong
+    image, maps = floor_view(res if res is not None and res.folder.is_dir() else None, constraints)
+    return [image, maps, gr.skip()]
+
+
+def on_floor_click(maps, time, table, evt=None):
+    """A click on the floor view: a waypoint there at the time in the box. Outputs: table, message."""
+    import gradio as gr
+
+    try:
+        if evt is None or evt.index is None:
+            raise EmsError("Click inside one of the floor plots to add a waypoint there.")
+        x, z = click_on_floor(maps, *evt.index[:2])
+        return [with_click(table, time, x, z), f"Waypoint added: ({x:.2f}, {z:.2f}) m at {float(time):g} s."]
+    except EmsError as e:
+        return [gr.skip(), error_markdown(e)]
+
+
+@guarded(3)
+def on_key_pose(data, frame, time, keys):
+    """Hold frame ``frame`` of the uploaded BVH (bytes, never a path) at ``time``. Outputs: key
+    poses, their list, message."""
+    key = key_pose_from_upload(data, frame, time)
+    keys = sorted([*(keys or []), key], key=lambda k: k.time)
+    return [keys, describe_keys(keys), f"Key pose added: {key.source} held at {key.time:g} s."]
+
+
 def api_generate(model, timeline: str, seed=0, deterministic=False):
     """The API (``gradio_client``): a timeline JSON in; the two GLBs and the numbers out."""
     import gradio as gr
 
     try:
         rows, tracks = timeline_from_json(timeline)
-        res = generate_both(_loaded(model), rows, seed, bool(deterministic), smpl=_smpl(model), tracks=tracks)
+        res = generate_both(_loaded(model), rows, seed, bool(deterministic), smpl=_smpl(model), tracks=tracks,
+                            constraints=constraints_from_json(timeline))
     except EmsError as e:
         raise gr.Error(str(e)) from None
     info = {"texts": [t for t, _ in res.actions], "durations": [s for _, s in res.actions],
             "tracks": [t.to_json() for t in res.tracks], "description": res.description, "seconds": res.seconds,
+            "constraints": {"factorized": (res.factorized.generation or {}).get("constraints"),
+                            "full": (res.full.generation or {}).get("constraints")},
             "frames": {"factorized": res.factorized.num_frames, "full": res.full.num_frames},
             "segments": [[s.text, s.start, s.end] for s in res.factorized.segments]}
     return str(res.folder / "factorized.glb"), str(res.folder / "full.glb"), info
@@ -369,6 +435,30 @@ def build(gr, model: DemoModel):
                                 allow_custom_value=True, elem_id=f"while-{i}-part")]
         while_note = gr.Markdown(elem_id="while-note")
         plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
+        with gr.Accordion("Where it goes: waypoints, key poses, a loop", open=True, elem_id="constraints"):
+            gr.Markdown("Metres on the floor, seen from above: the body starts at x = z = 0 facing +z (up the plot), "
+                        "its left on +x (to the left). Click the floor to add a waypoint at the time in the box, or "
+                        "type rows; both sides meet the same constraints (docs/constraints.md).")
+            with gr.Row():
+                floor = gr.Image(label="the floor from above: click to add a waypoint", interactive=False,
+                                 elem_id="floor", scale=3, buttons=[])
+                with gr.Column(scale=2):
+                    click_time = gr.Number(3.0, label="a click adds a waypoint at (s)", elem_id="click-time")
+                    table = gr.Dataframe(headers=WAYPOINT_COLUMNS, value=[], col_count=(4, "fixed"),
+                                         row_count=(0, "dynamic"), interactive=True, label="waypoints",
+                                         elem_id="waypoints")
+                    clear = gr.Button("Clear waypoints", size="sm")
+                    loop = gr.Checkbox(False, label="loop: end as it starts (pose and velocity), to repeat "
+                                                    "without a seam", elem_id="loop")
+            with gr.Row(equal_height=True):
+                key_frame = gr.Number(0, precision=0, label="key pose: frame of the .bvh", elem_id="key-frame")
+                key_time = gr.Number(2.0, label="hold it at (s)", elem_id="key-time")
+                key_upload = gr.UploadButton("Key pose from a .bvh", file_types=[".bvh"], type="binary",
+                                             elem_id="key-upload")
+                key_clear = gr.Button("Clear key poses", size="sm")
+            key_list = gr.Markdown(describe_keys([]), elem_id="key-list")
+        keys = gr.State([])  # the key poses (ems.constraints.KeyPose) held on this page
+        floor_maps = gr.State(None)  # the floor view's pixel maps (ems.views.plan.PlanAxes), for clicks
         with gr.Row(equal_height=True):
             seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
             mode = gr.Radio(list(MODES), value=MODES[0], label="latent", elem_id="mode")
@@ -405,23 +495,34 @@ def build(gr, model: DemoModel):
 
         # ---- the timeline editor
         editor = [n_rows, *values, *containers, message]
-        page_out = [n_rows, *values, *containers, *track_values, message]  # an example or a file: "while" rows too
+        page_out = [n_rows, *values, *containers, table, loop, keys, *track_values, message]  # an example or a file
         rows_in = [n_rows, *values, *track_values]
+        refresh_in = [*rows_in, table, loop, keys]
         refreshed = [*composed, plot, while_note, save]
         for i, (up, down, rm) in enumerate(row_buttons):
             for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
                                (rm, partial(on_remove, i))):
-                button.click(fn, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
-        add.click(on_add, rows_in, editor, **page).then(refresh, rows_in, refreshed, **page)
-        load_example.click(on_example, [example], page_out, **page).then(refresh, rows_in, refreshed, **page)
-        upload.upload(on_upload, [upload], page_out, **page).then(refresh, rows_in, refreshed, **page)
+                button.click(fn, rows_in, editor, **page).then(refresh, refresh_in, refreshed, **page)
+        add.click(on_add, rows_in, editor, **page).then(refresh, refresh_in, refreshed, **page)
+        load_example.click(on_example, [example], page_out, **page).then(refresh, refresh_in, refreshed, **page)
+        upload.upload(on_upload, [upload], page_out, **page).then(refresh, refresh_in, refreshed, **page)
         for comp in [*values, *track_values]:
-            comp.change(refresh, rows_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
+            comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
+        floor_in, floor_out = [last, table, loop, keys], [floor, floor_maps, message]
+        for comp in (table, loop, keys):
+            comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
+            comp.change(on_floor, floor_in, floor_out, trigger_mode="always_last", show_progress="hidden", **page)
+        on_floor_click.__annotations__["evt"] = gr.SelectData  # Gradio hands the click's pixel to this argument
+        floor.select(on_floor_click, [floor_maps, click_time, table], [table, message], **page)
+        clear.click(lambda: [], [], [table], **page)
+        key_upload.upload(on_key_pose, [key_upload, key_frame, key_time, keys], [keys, key_list, message], **page)
+        key_clear.click(lambda: [[], describe_keys([])], [], [keys, key_list], **page)
 
         # ---- generation: both 3D results first, then the videos
-        results = [fact3d, full3d, fact_files, full_files, last, message]
+        results = [fact3d, full3d, fact_files, full_files, last, floor, floor_maps, message]
         downloads = [fact_files, full_files]
-        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values, *track_values], results,
+        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values, *track_values, table, loop, keys],
+                 results,
                  concurrency_id="model", **page).then(on_rig_files, [last, rig], [*downloads, message], **page) \
             .then(on_preview, [last], [video], concurrency_id="render", **page) \
             .then(on_video_files, [last], downloads, concurrency_id="render", **page)
@@ -433,7 +534,7 @@ def build(gr, model: DemoModel):
         rig_upload.upload(on_rig, [rig_upload, last], [rig, *downloads, message], **page)
         api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
                      concurrency_id="model")
-        app.load(refresh, rows_in, refreshed, **page)
+        app.load(refresh, refresh_in, refreshed, **page)
         app.load(partial(on_open, model), [], results, concurrency_limit=None, **page)
     return app
 

@@ -28,6 +28,7 @@ class Result:
     seconds: dict
     edits: int = 0  # rows regenerated since the last Generate (each edit draws a new seed)
     tracks: tuple = ()  # the "while" rows layered over the factorized motion (ems.motion.Track)
+    constraints: tuple = ()  # waypoints, key poses, a loop (ems.constraints), met by both sides
 
     def files(self, which: str) -> list[str]:
         """The downloads of one motion: GLB, BVH, npz, and the BVH on the user's rig once there is one."""
@@ -102,43 +103,48 @@ def prune(root: Path, keep: int = KEEP_RESULTS, max_age: float = KEEP_SECONDS) -
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _write_files(motion, folder: Path, stem: str, smpl=None) -> None:
+def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=()) -> None:
     from ..export import save_bvh, save_npz
     from ..views.body import default_body
     from ..views.glb import save_glb
 
-    save_glb(folder / f"{stem}.glb", motion, body=default_body(motion.skeleton, smpl))
+    save_glb(folder / f"{stem}.glb", motion, body=default_body(motion.skeleton, smpl), constraints=constraints)
     save_bvh(folder / f"{stem}.bvh", motion)
     save_npz(folder / f"{stem}.npz", motion)
 
 
 def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
                   root: Path | None = None, folder: Path | None = None, smpl=None,
-                  tracks: list[TrackRow] = ()) -> Result:
+                  tracks: list[TrackRow] = (), constraints=()) -> Result:
     """Factorized EMS and the full description, with their GLB / BVH / npz files (in ``folder``,
     else a new :func:`work_folder` under ``root``); the GLBs wear the SMPL body of model file
     ``smpl`` if given (:func:`ems.views.body.default_body`). ``tracks``: "while" rows, layered
     over the factorized motion (:mod:`ems.tracks`) and joined into the full description's
     paragraph ("... walks forward while waves with the left hand, ..."), so both sides are asked
-    for the same thing."""
+    for the same thing. ``constraints``: :mod:`ems.constraints`, met by both sides."""
+    from ..constraints import check_constraints
     from ..tracks import paragraph_with_tracks
 
     actions = check_rows(rows)
-    layered = check_track_rows(list(tracks), sum(s for _, s in actions))
+    total = sum(s for _, s in actions)
+    layered = check_track_rows(list(tracks), total)
+    constraints = tuple(check_constraints(constraints, total))
     seed = _seed(seed)
     description = full_description(paragraph_with_tracks(actions, layered))
     t0 = time.perf_counter()
-    fact = model.generate(actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=layered)
+    fact = model.generate(actions, seed=seed, deterministic=deterministic, plant_feet=plant_feet, tracks=layered,
+                          constraints=constraints)
     t1 = time.perf_counter()
-    full = model.generate_full(description, sum(s for _, s in actions), seed=seed, deterministic=deterministic,
-                               plant_feet=plant_feet)
+    full = model.generate_full(description, total, seed=seed, deterministic=deterministic, plant_feet=plant_feet,
+                               constraints=constraints)
     t2 = time.perf_counter()
     folder = Path(folder) if folder is not None else work_folder(root)
-    _write_files(fact, folder, "factorized", smpl)
-    _write_files(full, folder, "full", smpl)
+    _write_files(fact, folder, "factorized", smpl, constraints)
+    _write_files(full, folder, "full", smpl, constraints)
     t3 = time.perf_counter()
     return Result(fact, full, actions, description, folder,
-                  {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2}, tracks=tuple(layered))
+                  {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2}, tracks=tuple(layered),
+                  constraints=constraints)
 
 
 def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, plant_feet: bool = True,
@@ -148,6 +154,9 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
     changed."""
     if previous is None:
         raise EmsError("Generate first; then a row can be regenerated on its own.")
+    if previous.constraints:
+        raise EmsError("This motion meets waypoints, key poses or a loop, which regenerating one row alone would "
+                       "not keep; click Generate to make the whole timeline again.")
     actions = check_rows(rows)
     old = previous.actions
     if len(actions) != len(old) or any(a != b for i, (a, b) in enumerate(zip(actions, old)) if i != k):
@@ -262,6 +271,14 @@ def status_markdown(result: Result, extra: str = "") -> str:
              f"full description {1000 * s['full']:.0f} ms, files {1000 * s['files']:.0f} ms."]
     if extra:
         lines.append(extra)
+    if result.constraints:
+        from ..constraints import describe_report
+
+        for name, motion in (("factorized", result.factorized), ("full description", result.full)):
+            report = (motion.generation or {}).get("constraints")
+            if report:
+                lines.append(f"Constraints, {name}: {describe_report(report)}."
+                             + "".join(f"\n\n⚠ {w}" for w in report["warnings"]))
     lines.append(f"Full description given to the model: *{result.description}*")
     return "\n\n".join(lines)
 

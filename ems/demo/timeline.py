@@ -109,10 +109,18 @@ def values_from_track_rows(tracks: list[TrackRow]) -> list:
 
 
 def split_values(values) -> tuple[list, list]:
-    """The page's values: the rows' (``MAX_ROWS`` x ``FIELDS``), then the "while" rows' (if any)."""
+    """The page's values: the rows' (``MAX_ROWS`` x ``FIELDS``), then the "while" rows' (if any;
+    what follows them, the constraints' inputs, is :func:`constraint_values`')."""
     values = list(values)
-    n = MAX_ROWS * len(FIELDS)
-    return values[:n], values[n:]
+    n, m = MAX_ROWS * len(FIELDS), MAX_TRACK_ROWS * len(TRACK_FIELDS)
+    return values[:n], values[n:n + m]
+
+
+def constraint_values(values) -> tuple:
+    """The constraints' inputs after the rows' and "while" rows' values: (waypoint table, loop,
+    key poses), or nothing asked if the page gave none."""
+    rest = list(values)[MAX_ROWS * len(FIELDS) + MAX_TRACK_ROWS * len(TRACK_FIELDS):]
+    return tuple(rest) if len(rest) == 3 else ([], False, [])
 
 
 def check_track_rows(tracks: list[TrackRow], total_seconds: float) -> list[Track]:
@@ -228,15 +236,44 @@ def move_row(rows: list[Row], k: int, step: int) -> list[Row]:
     return rows
 
 
-def timeline_json(rows: list[Row], tracks: list[TrackRow] = ()) -> str:
+def timeline_json(rows: list[Row], tracks: list[TrackRow] = (), constraints=()) -> str:
     """The timeline as ``ems generate --json`` reads it, plus the rows' controls; with its
-    "while" rows as ``"tracks"``."""
+    "while" rows as ``"tracks"`` and its waypoints, key poses and loop as ``"constraints"``."""
+    from ..constraints import check_constraints, to_json
+
     actions = check_rows(rows)
     doc = {"texts": [t for t, _ in actions], "durations": [s for _, s in actions], "rows": [asdict(r) for r in rows]}
-    layered = check_track_rows(list(tracks), sum(s for _, s in actions))
+    total = sum(s for _, s in actions)
+    layered = check_track_rows(list(tracks), total)
     if layered:
         doc["tracks"] = [t.to_json() for t in layered]
+    if constraints:
+        doc["constraints"] = to_json(check_constraints(constraints, total))
     return json.dumps(doc, indent=2)
+
+
+def constraints_from_json(data: bytes | str) -> list:
+    """The constraints of a timeline JSON (``"constraints"``, [] if absent), as the page holds
+    them: waypoints, key poses carried in the file (their rotations) and the loop; a dense path,
+    a reach target or a key pose naming a file is for ``ems generate --json``."""
+    from ..constraints import KeyPose, Loop, Waypoint, as_constraint, check_constraints
+
+    doc = json.loads(data)
+    items = doc.get("constraints", []) if isinstance(doc, dict) else []
+    if not isinstance(items, list):
+        raise EmsError('The timeline file\'s "constraints" must be a list of {"type": ..., "time": ...} objects.')
+    out = []
+    for k, item in enumerate(items, 1):
+        what = f"The timeline file's constraint {k}"
+        if isinstance(item, dict) and item.get("type") == "key_pose" and "file" in item:
+            raise EmsError(f"{what} is a key pose from a file, which the page does not open; upload the file as a key "
+                           "pose here, or run `ems generate --json` with the timeline.")
+        c = as_constraint(item, what)
+        if not isinstance(c, (Waypoint, KeyPose, Loop)):
+            raise EmsError(f"{what} is a {c.kind.replace('_', ' ')}, which this page does not hold (waypoints, key "
+                           "poses and the loop); run `ems generate --json` with the timeline.")
+        out.append(c)
+    return check_constraints(out, sum(s for _, s in check_rows(rows_from_json(data))))
 
 
 def timeline_from_json(data: bytes | str) -> tuple[list[Row], list[TrackRow]]:

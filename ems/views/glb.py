@@ -58,6 +58,41 @@ def _add_floor(b, meshes: list, nodes: list, scene: list, xz_min: np.ndarray, xz
     scene.append(len(nodes) - 1)
 
 
+def _add_marks(b, meshes: list, nodes: list, scene: list, line: np.ndarray, points: np.ndarray,
+               width: float = 0.05, radius: float = 0.14) -> None:
+    """The asked path on the floor (:func:`ems.views.plan.target_path`): a red ribbon along
+    ``line`` (N, 2) x, z and a red disc at each of ``points`` (M, 2), just above the floor."""
+    pos, tri = [], []
+    y = 0.004
+    for a, c in zip(line[:-1], line[1:]):
+        d = c - a
+        n = np.linalg.norm(d)
+        if n < 1e-6:
+            continue
+        side = np.array([-d[1], d[0]]) / n * width / 2
+        k = len(pos)
+        pos += [[*(a + side)], [*(a - side)], [*(c - side)], [*(c + side)]]
+        tri += [[k, k + 1, k + 2], [k, k + 2, k + 3]]
+    ring = np.linspace(0, 2 * np.pi, 17)[:-1]
+    for p in points:
+        k = len(pos)
+        pos.append([*p])
+        pos += [[p[0] + radius * np.cos(a), p[1] + radius * np.sin(a)] for a in ring]
+        tri += [[k, k + 1 + i, k + 1 + (i + 1) % 16] for i in range(16)]
+    if not tri:
+        return
+    xyz = np.array([[x, y, z] for x, z in pos], dtype=np.float32)
+    faces = np.array(tri, dtype=np.uint32)
+    faces = np.concatenate([faces, faces[:, ::-1]])  # seen from either side
+    meshes.append({"name": "asked path", "primitives": [{
+        "attributes": {"POSITION": b.accessor(xyz, "VEC3", 34962, bounds=True),
+                       "NORMAL": b.accessor(np.tile(np.float32([0, 1, 0]), (len(xyz), 1)), "VEC3", 34962),
+                       "COLOR_0": b.accessor(np.tile(np.float32([0.84, 0.15, 0.16]), (len(xyz), 1)), "VEC3", 34962)},
+        "indices": b.accessor(faces.reshape(-1), "SCALAR", 34963), "material": 0}]})
+    nodes.append({"name": "asked path", "mesh": len(meshes) - 1})
+    scene.append(len(nodes) - 1)
+
+
 def _label_atlas(texts: list[str], w: int = 640, h: int = 64) -> bytes:
     from PIL import Image, ImageDraw, ImageFont
 
@@ -99,10 +134,12 @@ class _Builder:
         return len(self.accessors) - 1
 
 
-def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floor: bool = True) -> bytes:
+def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floor: bool = True,
+                  constraints=()) -> bytes:
     """The motion as an animated, skinned GLB (bytes); see the module docstring. ``body``: the
     mesh (default: the SMPL body if ``EMS_SMPL_MODEL`` names a model file, else the capsule
-    mannequin on the motion's skeleton; see :mod:`ems.views.body`)."""
+    mannequin on the motion's skeleton; see :mod:`ems.views.body`). ``constraints``: the
+    timeline's (:mod:`ems.constraints`), whose asked path is drawn on the floor in red."""
     skel = motion.skeleton
     body = body or default_body(skel)
     parents, names, n_j = skel.parents, skel.names, len(skel.names)
@@ -143,8 +180,16 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
         samplers.append({"input": t_in, "output": b.accessor(np.ascontiguousarray(quats[:, j]), "VEC4"),
                          "interpolation": "LINEAR"})
         channels.append({"sampler": len(samplers) - 1, "target": {"node": j, "path": "rotation"}})
+    line, points = (None, None)
+    if constraints:
+        from .plan import target_path
+
+        line, points = target_path(constraints)
     if floor:
-        _add_floor(b, meshes, nodes, scene, root[:, [0, 2]].min(0), root[:, [0, 2]].max(0))
+        xz = root[:, [0, 2]] if line is None else np.concatenate([root[:, [0, 2]], line, points])
+        _add_floor(b, meshes, nodes, scene, xz.min(0), xz.max(0))
+    if line is not None:
+        _add_marks(b, meshes, nodes, scene, line, points)
     gltf = {"asset": {"version": "2.0", "generator": "ems"}, "scene": 0}
     segs = list(motion.segments)
     if labels and 0 < len(segs) <= MAX_LABELS:

@@ -60,6 +60,18 @@ def footprints(motion) -> list[tuple[str, np.ndarray]]:
     return out
 
 
+def target_path(constraints) -> tuple[np.ndarray, np.ndarray]:
+    """The path a timeline's constraints ask for, on the floor: the polyline (N, 2) x, z from the
+    start through every root target in time order, and the points (M, 2) of its waypoints and
+    reach targets (what the 3D view marks)."""
+    from ..constraints import Reach, Waypoint, root_targets
+
+    line = np.array([(0.0, 0.0)] + [(x, z) for _, x, z in root_targets(constraints)])
+    points = [(c.x, c.z) for c in constraints if isinstance(c, Waypoint)]
+    points += [(c.position[0], c.position[2]) for c in constraints if isinstance(c, Reach)]
+    return line, np.array(points, dtype=np.float64).reshape(-1, 2)
+
+
 def _extent(motions, constraints, margin: float = 0.6) -> tuple[float, float, float, float]:
     pts = [m.root[:, [0, 2]] for m in motions] + [np.zeros((1, 2))]
     for c in constraints:
