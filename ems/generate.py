@@ -118,7 +118,7 @@ def constrained_motion(model, raw: np.ndarray, constraints, plant_feet: bool, fo
     after the search and after the correction (:func:`ems.constraints.exact.errors`), the search's
     steps and seconds, and warnings where a constraint could not be met as asked."""
     from .constraints import has_loop, to_json
-    from .constraints.exact import MAX_CORRECTION_SPEED, close_loop, correct, errors
+    from .constraints.exact import MAX_CORRECTION_SPEED, close_loop, correct, errors, hold_key_poses, reach_targets
 
     fps = model.transform.fps
     loop = has_loop(constraints)
@@ -130,10 +130,9 @@ def constrained_motion(model, raw: np.ndarray, constraints, plant_feet: bool, fo
         pose = np.r_[0, np.arange(VELOCITIES.stop, raw.shape[1])]  # not the velocities: the root stays on its targets
         motion = _same_place(Motion.from_features(close_loop(motion.features(model.transform), fps, columns=pose),
                                                   model.transform), motion)
-    if plant_feet and loop:
-        motion = _plant_looped(model, motion)
-    elif plant_feet:
-        motion = _plant(model, motion)
+    if plant_feet:  # the cleanup moves the legs: key poses and reach targets are set once more after it
+        motion = _plant_looped(model, motion) if loop else _plant(model, motion)
+        motion = reach_targets(hold_key_poses(motion, constraints), constraints)
     after = errors(motion, constraints)
     warnings = [w for w in (_warning(k, c, e) for k, (c, e) in enumerate(zip(constraints, after), 1)) if w]
     if speed > MAX_CORRECTION_SPEED:

@@ -250,6 +250,20 @@ def test_the_page_in_a_browser(served, bandai_dir):
         link = page.locator("#factorized-files a[href*='factorized_on_your_rig.bvh']").first.get_attribute("href")
         body = page.request.get(link if link.startswith("http") else served.rstrip("/") + link).body()
         assert b"mixamorig:LeftForeArm" in body
+        # where it goes: a click on the floor view adds a waypoint (at the time in its box); Generate meets it
+        floor = page.locator("#floor img").first
+        floor.wait_for(timeout=60_000)
+        box = floor.bounding_box()
+        page.fill("#click-time input", "3")
+        floor.click(position={"x": box["width"] * 0.27, "y": box["height"] * 0.45})
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Waypoint added')",
+                               timeout=60_000)
+        assert " at 3 s" in page.inner_text("#message")
+        page.click("#generate")
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Constraints, full')",
+                               timeout=180_000)
+        message = page.inner_text("#message")
+        assert "Constraints, factorized: 1 waypoint" in message and "Traceback" not in page.content()
         page.wait_for_timeout(1500)  # let the bodies walk a little
         page.screenshot(path=str(ARTIFACTS / "demo.png"), full_page=True)
         # a bad row: a visible message, no traceback, the results stay

@@ -19,7 +19,8 @@ closes the last centimetres as an animator's tools do:
   (:func:`ems.contact.two_bone_ik`) moves the wrist or ankle by the missing offset, eased in and
   out the same way.
 
-The foot cleanup runs after all of it (:mod:`ems.generate`). :func:`errors` measures what is
+The foot cleanup runs after all of it (:mod:`ems.generate`), and the key poses and reach targets
+are set once more after the cleanup (it moves the legs), so that they stay exact. :func:`errors` measures what is
 left, in the units a user gave (metres, degrees).
 """
 from __future__ import annotations
