@@ -64,7 +64,8 @@ def frame_of(time: float, fps: float, frames: int) -> int:
 
 
 def at_time(values: np.ndarray, time: float, fps: float) -> np.ndarray:
-    """``values`` (F, ...) linearly interpolated at ``time`` seconds (frame k is at k / fps)."""
+    """``values`` (F, ...) linearly interpolated at ``time`` seconds (frame k is at k / fps); numpy
+    arrays or torch tensors (the latent search differentiates through it)."""
     u = min(max(time * fps, 0.0), len(values) - 1.0)
     i = int(math.floor(u))
     j = min(i + 1, len(values) - 1)

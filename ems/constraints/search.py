@@ -27,7 +27,8 @@ import torch
 
 from ..features import VELOCITIES
 from ..skeleton import DEFAULT_SKELETON, NUM_JOINTS, forward_kinematics, joint
-from . import KeyPose, Loop, Reach, RootPath, Waypoint, facing_targets, root_targets
+from . import KeyPose, Loop, Reach, RootPath, facing_targets, root_targets
+from .exact import at_time, frame_of
 
 #: Adam steps, their learning rate on eps, and the weight of the prior term (chosen by
 #: benchmarks/constraints.py: docs/constraints.md, "What is search and what is correction")
@@ -55,13 +56,6 @@ class Search:
     seconds: float
 
 
-def _at(values: torch.Tensor, t: float, fps: float) -> torch.Tensor:
-    u = min(max(t * fps, 0.0), values.shape[0] - 1.0)
-    i = int(math.floor(u))
-    j = min(i + 1, values.shape[0] - 1)
-    return (1 - (u - i)) * values[i] + (u - i) * values[j]
-
-
 def world_parts(raw: torch.Tensor, fps: float):
     """Heading (F,), root ground path (F, 2) and body-frame joints (F, 22, 3) of raw features
     (F, 136) as :meth:`ems.features.FeatureTransform.motion_parts` integrates them (frame 0's
@@ -85,18 +79,18 @@ def constraint_loss(raw: torch.Tensor, normalized: torch.Tensor, constraints, fp
     terms = []
     targets = root_targets([c for c in constraints if not isinstance(c, RootPath)])
     for t, x, z in targets:
-        terms.append(((_at(xz, t, fps) - torch.tensor([x, z], dtype=xz.dtype)) ** 2).sum())
+        terms.append(((at_time(xz, t, fps) - torch.tensor([x, z], dtype=xz.dtype)) ** 2).sum())
     for c in constraints:
         if isinstance(c, RootPath):
             p = torch.tensor([[x, z] for _, x, z in c.points], dtype=xz.dtype)
-            got = torch.stack([_at(xz, t, fps) for t, _, _ in c.points])
+            got = torch.stack([at_time(xz, t, fps) for t, _, _ in c.points])
             terms.append(((got - p) ** 2).sum(-1).mean())
         elif isinstance(c, KeyPose):
-            k = min(max(int(round(c.time * fps)), 0), raw.shape[0] - 1)
+            k = frame_of(c.time, fps, raw.shape[0])
             want = torch.as_tensor(c.joints, dtype=body.dtype)
             terms.append(((body[k] - want) ** 2).sum(-1).mean())
         elif isinstance(c, Reach):
-            k = min(max(int(round(c.time * fps)), 0), raw.shape[0] - 1)
+            k = frame_of(c.time, fps, raw.shape[0])
             a = heading[k]
             p = body[k, joint(c.joint)]
             world = torch.stack([torch.cos(a) * p[0] + torch.sin(a) * p[2] + xz[k, 0], p[1],
@@ -109,7 +103,7 @@ def constraint_loss(raw: torch.Tensor, normalized: torch.Tensor, constraints, fp
             terms.append(LOOP_WEIGHT * (((x[-1] - (start - step)) ** 2).mean()
                                         + ((x[-1] - x[-2] - step) ** 2).mean()))
     for t, want in facing_targets(constraints):
-        terms.append(FACING_WEIGHT * 2 * (1 - torch.cos(_at(heading, t, fps) - want)))
+        terms.append(FACING_WEIGHT * 2 * (1 - torch.cos(at_time(heading, t, fps) - want)))
     if not terms:
         return raw.sum() * 0
     return torch.stack(terms).sum()
