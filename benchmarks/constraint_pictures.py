@@ -49,9 +49,9 @@ def paths(model, out: Path, seed: int) -> None:
 
 def _draw(ax, motion, constraints, title) -> None:
     """One panel of :func:`ems.views.plan.plan_figure` drawn into ``ax`` (its own extent)."""
-    from ems.views.plan import LEFT_COLOUR, PATH_COLOUR, RIGHT_COLOUR, _draw_constraints, _extent, footprints
+    from ems.views.plan import LEFT_COLOUR, PATH_COLOUR, RIGHT_COLOUR, draw_constraints, footprints, plan_extent
 
-    x0, x1, z0, z1 = _extent([motion], constraints)
+    x0, x1, z0, z1 = plan_extent([motion], constraints)
     ax.set_facecolor("#f4f4f0")
     ax.grid(True, color="#ddddd5", lw=0.8)
     ax.set_xlim(x1, x0)
@@ -63,7 +63,7 @@ def _draw(ax, motion, constraints, title) -> None:
     ax.plot(xz[:, 0], xz[:, 1], "-", color=PATH_COLOUR, lw=1.5)
     for side, p in footprints(motion):
         ax.plot([p[0]], [p[1]], "s", ms=4, color=LEFT_COLOUR if side == "left" else RIGHT_COLOUR)
-    _draw_constraints(ax, motion, constraints)
+    draw_constraints(ax, motion, constraints)
 
 
 def loop(model, out: Path, seed: int) -> None:

@@ -30,7 +30,8 @@ import numpy as np
 import torch
 
 from ems.errors import EmsError
-from ems.evaluate import LW, RW, _rise
+from ems.evaluate import LW, RW
+from ems.metrics import wrist_rise
 from ems.metrics import displacement_along_facing, heading_change, planar_speed
 from ems.text.heldout import CONTROLS, HELDOUT, PAIRED_CONTROLS, HeldOutText, heldout_texts, pairs
 
@@ -47,7 +48,7 @@ def measure(record: HeldOutText, joints: np.ndarray, fps: float) -> float:
     < 0 for backwards and turn right; speeds (m/s) are compared within a pair."""
     if record.control == "side":
         mine, other = (LW, RW) if record.expected == "left" else (RW, LW)
-        return _rise(joints, mine) - _rise(joints, other)
+        return wrist_rise(joints, mine) - wrist_rise(joints, other)
     if record.control == "backwards":
         return displacement_along_facing(joints)
     if record.control == "turn":

@@ -35,7 +35,7 @@ import numpy as np
 import torch
 
 from ems.io import atomic_write_bytes
-from ems.metrics import foot_skating, heading_change, planar_speed, transition_jerk
+from ems.metrics import foot_skating, heading_change, planar_speed, transition_jerk, wrist_rise
 from ems.skeleton import joint
 from ems.tracks import frame_span
 from ems.motion import Track
@@ -71,13 +71,9 @@ def main_holds(control: str, joints: np.ndarray, fps: float) -> tuple[bool, floa
     return value > (1.5 if control == "run" else 0.5), value
 
 
-def rise(joints: np.ndarray, wrist: int) -> float:
-    return float(joints[:, wrist, 1].max() - joints[0, wrist, 1])
-
-
 def judge(control, wrists, joints, fps) -> dict:
     ok_main, value = main_holds(control, joints, fps)
-    rises = [rise(joints, w) for w in wrists]
+    rises = [wrist_rise(joints, w) for w in wrists]
     return {"main": value, "rise": min(rises), "both": bool(ok_main and min(rises) > 0.3)}
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from .features import moving_start
 from .metrics import (ape_ave, displacement_along_facing, facing_drift, foot_height_range, foot_skating, foot_swing,
                       heading_change, planar_speed, stride_frequency, wave_frequency, wave_oscillation,
-                      wrist_wave_distance)
+                      wrist_rise, wrist_wave_distance)
 from .skeleton import joint
 from .text.describe import describe
 
@@ -43,18 +43,14 @@ def sequence_errors(model, builder, count: int = 50) -> dict:
     return {"sequences": count, "factorized": ape_ave(factorized), "full_description": ape_ave(full)}
 
 
-def _rise(j: np.ndarray, w: int) -> float:
-    return float(j[:, w, 1].max() - j[0, w, 1])
-
-
 def control_checks(model, seeds: int = 20) -> dict:
     """Fractions of seeds in which each control does what its text says."""
     out = {}
     gen = lambda text, s, seed: model.generate([(text, s)], seed=seed).joints
     for side, mine, other in (("left", LW, RW), ("right", RW, LW)):
-        ok = [_rise(j, mine) > _rise(j, other) for j in
+        ok = [wrist_rise(j, mine) > wrist_rise(j, other) for j in
               (gen(f"a person waves with the {side} hand", 4.0, s) for s in range(seeds))]
-        ok += [_rise(j, mine) > _rise(j, other) for j in
+        ok += [wrist_rise(j, mine) > wrist_rise(j, other) for j in
                (gen(f"a person raises the {side} hand", 3.0, s) for s in range(seeds))]
         out[f"{side}_hand_rises_more"] = float(np.mean(ok))
     fps = model.transform.fps

@@ -133,6 +133,14 @@ def foot_swing(joints: np.ndarray, fps: float = 12.5) -> float:
     return float(np.mean([lj[:, joint(n), 2].std() for n in ("left_ankle", "right_ankle")]))
 
 
+def wrist_rise(joints: np.ndarray, wrist) -> float:
+    """How far a wrist rises above where it starts (m): its highest point minus its height at
+    frame 0 (``wrist``: a joint index or name). The side control's test: for "waves with the left
+    hand" the left wrist should rise more than the right."""
+    w = joint(wrist) if isinstance(wrist, str) else int(wrist)
+    return float(joints[:, w, 1].max() - joints[0, w, 1])
+
+
 def wave_oscillation(joints: np.ndarray, wrist: str, fps: float) -> float:
     """Hand-wave oscillation (m): the standard deviation of the wrist's body-frame position
     after removing a 1 s moving average, summed over the horizontal axes and height."""

@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ems.views.floor import (BACKGROUND, DARK, LIGHT, PRINT, TILE, Footprint, Rays, _filtered_checker, floor_image,
+from ems.views.floor import (BACKGROUND, DARK, LIGHT, PRINT, TILE, Footprint, Rays, filtered_checker, floor_image,
                              over, rays)
 
 DOWN = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # camera -> world: looking straight down, image up = -z
@@ -39,14 +39,14 @@ def _pixel(width_x: float, width_z: float) -> Rays:
 def test_the_checker_is_dark_light_by_tile_and_grey_when_a_pixel_spans_many():
     # a point-like footprint at tile centres: tile (0, 0) dark, (1, 0), (0, 1), (-1, 0) light, (1, 1) dark
     for (tx, tz), light in (((0, 0), 0.0), ((1, 0), 1.0), ((0, 1), 1.0), ((1, 1), 0.0), ((-1, 0), 1.0)):
-        np.testing.assert_allclose(_filtered_checker(_pixel(1e-3, 1e-3), np.array([tx + 0.5, tz + 0.5])), [[light]],
+        np.testing.assert_allclose(filtered_checker(_pixel(1e-3, 1e-3), np.array([tx + 0.5, tz + 0.5])), [[light]],
                                    atol=1e-3)
     # a footprint of 2 x 2 tiles (a whole period each way) covers exactly half light, half dark
-    np.testing.assert_allclose(_filtered_checker(_pixel(2.0, 2.0), np.array([0.3, 0.7])), [[0.5]], atol=1e-5)
+    np.testing.assert_allclose(filtered_checker(_pixel(2.0, 2.0), np.array([0.3, 0.7])), [[0.5]], atol=1e-5)
     # half a tile wide across a tile's edge in x: half on the dark tile (0, 0), half on the light (1, 0)
-    np.testing.assert_allclose(_filtered_checker(_pixel(0.5, 1e-3), np.array([1.0, 0.5])), [[0.5]], atol=1e-3)
+    np.testing.assert_allclose(filtered_checker(_pixel(0.5, 1e-3), np.array([1.0, 0.5])), [[0.5]], atol=1e-3)
     # a quarter tile across, three quarters on the dark side: a quarter light
-    np.testing.assert_allclose(_filtered_checker(_pixel(0.5, 1e-3), np.array([0.875, 0.5])), [[0.25]], atol=1e-3)
+    np.testing.assert_allclose(filtered_checker(_pixel(0.5, 1e-3), np.array([0.875, 0.5])), [[0.25]], atol=1e-3)
 
 
 def test_floor_colours_shadow_and_a_footprint():

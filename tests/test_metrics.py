@@ -190,3 +190,14 @@ def test_dominant_frequency_reads_a_sine_between_the_bins():
     assert dominant_frequency(two, fps) == pytest.approx(1.1, abs=0.03)
     assert dominant_frequency(np.full(62, 2.0), fps) == 0.0
     assert dominant_frequency(np.sin(2 * np.pi * 0.2 * t), fps) == pytest.approx(0.5, abs=0.05)  # below the band: its edge
+
+
+def test_wrist_rise_by_hand():
+    from ems.metrics import wrist_rise
+    from ems.skeleton import joint
+
+    j = np.zeros((4, 22, 3))
+    j[:, joint("left_wrist"), 1] = [1.0, 1.2, 1.7, 1.1]  # starts at 1.0, highest 1.7
+    assert wrist_rise(j, "left_wrist") == pytest.approx(0.7)
+    assert wrist_rise(j, joint("left_wrist")) == pytest.approx(0.7)
+    assert wrist_rise(j, "right_wrist") == 0.0

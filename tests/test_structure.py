@@ -179,3 +179,17 @@ def test_code_and_docs_cite_only_files_in_the_repository():
     missing = sorted({(str(src), cited) for src, cited in cited_paths()
                       if not (REPO / cited).exists() and not cited.startswith(generated) and "*" not in cited})
     assert not missing, "files cited but not in the repository: " + "; ".join(f"{s} cites {c}" for s, c in missing)
+
+
+def test_no_private_name_is_imported_across_modules():
+    """A name with a leading underscore is its module's own: no other module of ``ems``, no
+    benchmark and no test imports it (make it public, with a docstring, where it is shared)."""
+    roots = [PACKAGE, PACKAGE.parent / "benchmarks", PACKAGE.parent / "tests"]
+    found = []
+    for root in roots:
+        for path in root.rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "").split(".")[0] == "ems"):
+                    found += [f"{path.relative_to(PACKAGE.parent)}: {a.name}" for a in node.names
+                              if a.name.startswith("_") and not a.name.startswith("__")]
+    assert found == [], found

@@ -14,7 +14,7 @@ from ems.errors import EmsError
 from ems.text import (CONTENTS, STYLES, Label, add_speed, all_descriptions, atomic_text, compose,
                       describe, full_description, names_side, prompt_heads, segment_labels,
                       simultaneous, swap_sides, vocabulary)
-from ems.text.describe import _SPEED_RE, DATASET_CONTENTS, FAST_WORDS, SLOW_WORDS
+from ems.text.describe import SPEED_PATTERN, DATASET_CONTENTS, FAST_WORDS, SLOW_WORDS
 
 BANDAI, HDM05 = DATASET_CONTENTS["bandai-namco"], DATASET_CONTENTS["hdm05"]
 #: the HDM05 classes (shared/data/hdm05-subset/README.md) and their content labels, as fixed
@@ -326,7 +326,7 @@ def test_style_phrases_name_no_side():
 
 def test_no_template_says_a_speed():
     phrases = [p for v in list(CONTENTS.values()) + list(STYLES.values()) for p in v]
-    assert [p for p in phrases if _SPEED_RE.search(p)] == []
+    assert [p for p in phrases if SPEED_PATTERN.search(p)] == []
 
 
 @pytest.mark.parametrize("left, right", [("walk-left", "walk-right"),
@@ -405,15 +405,15 @@ def test_the_canonical_speed_words_come_without_rng():
 @pytest.mark.parametrize("phrase", [*FAST_WORDS, *SLOW_WORDS, "briskly", "hurriedly", "unhurriedly",
                                     "at a leisurely pace", "at a brisk pace", "at a slow pace"])
 def test_speed_words_are_recognised_whole(phrase):
-    assert [m.group(0) for m in _SPEED_RE.finditer(f"walks {phrase} sadly")] == [phrase]
+    assert [m.group(0) for m in SPEED_PATTERN.finditer(f"walks {phrase} sadly")] == [phrase]
 
 
 @pytest.mark.parametrize("seed", range(6))
 def test_re_timing_twice_never_doubles_the_speed(seed):
     once = add_speed("walks forward like an old person", 2.0, seed)
     twice = add_speed(once, 0.5, seed + 1)
-    assert len(_SPEED_RE.findall(twice)) == 1 and twice.endswith("like an old person")
-    assert twice.replace(_SPEED_RE.search(twice).group(0), "").split() == "walks forward like an old person".split()
+    assert len(SPEED_PATTERN.findall(twice)) == 1 and twice.endswith("like an old person")
+    assert twice.replace(SPEED_PATTERN.search(twice).group(0), "").split() == "walks forward like an old person".split()
 
 
 def test_slower_motion_gets_slowly():

@@ -280,7 +280,7 @@ SUBJECTS: tuple[str, ...] = ("a person", "someone", "the person")
 _PREFIX_RE = re.compile(r"^dataset-\d+_")
 # Speed expressions that add_speed / compose replace: every word add_speed writes, and the
 # adverbs and "at a ... pace / speed" phrases people type (the held-out set's among them).
-_SPEED_RE = re.compile(
+SPEED_PATTERN = re.compile(
     r"\b(?:slowly|quickly|fast|rapidly|swiftly|speedily|sluggishly|briskly|hurriedly|unhurriedly"
     r"|lazily|casually|calmly|in a rush"
     r"|leisurely(?!\s+(?:walk|stroll|pace|manner|way)\b)"
@@ -452,21 +452,21 @@ def _join(core: str, style_phrase: str, punct: str) -> str:
     if not core:
         return style_phrase + punct
     one_adverb = " " not in style_phrase and style_phrase.lower().endswith("ly")
-    ends_with_speed = bool(re.search(_SPEED_RE.pattern + r"$", core, re.IGNORECASE))
+    ends_with_speed = bool(re.search(SPEED_PATTERN.pattern + r"$", core, re.IGNORECASE))
     glue = " and " if one_adverb and ends_with_speed else " "
     return f"{core}{glue}{style_phrase}{punct}"
 
 
 def _set_speed(core: str, word: str) -> str:
     """Replace the speed expressions in ``core`` by ``word``, or append it if there is none."""
-    found = list(_SPEED_RE.finditer(core))
+    found = list(SPEED_PATTERN.finditer(core))
     if not found:
         return f"{core} {word}".strip()
     first = found[0]
     out = core[: first.start()] + _match_case(word, first.group(0)) + core[first.end():]
     if len(found) > 1:                               # drop any further, now redundant, ones
         head, tail = out[: first.start() + len(word)], out[first.start() + len(word):]
-        tail = _SPEED_RE.sub("", tail)
+        tail = SPEED_PATTERN.sub("", tail)
         tail = re.sub(r"\s+and\s*(?=[,.]|$)", "", tail)
         out = re.sub(r"\s{2,}", " ", head + tail).rstrip()
     return out

@@ -96,7 +96,7 @@ def rays(rotation: np.ndarray, height: float, yfov: float, width: int, height_px
                 ((1 - haze) * (LIGHT - DARK)).astype(np.float32), np.asarray(rotation, float), float(yfov))
 
 
-def _filtered_checker(r: Rays, origin: np.ndarray) -> np.ndarray:
+def filtered_checker(r: Rays, origin: np.ndarray) -> np.ndarray:
     """Per pixel, the fraction of its footprint on the floor (a box) that lies on light tiles
     (those whose x and z tile numbers add up to an odd number), ``origin`` (x, z, in tiles) being
     the camera's place: per axis, the mean of the +-1 square wave of period 2 tiles over the box
@@ -124,7 +124,7 @@ def floor_image(r: Rays, eye: np.ndarray, *, shadow: tuple[float, float, float] 
     :class:`Rays` ``r``; ``shadow`` is (x, z, radius) of the soft shadow, ``prints`` the
     footprints shown."""
     origin = np.asarray(eye, float)[[0, 2]] / TILE
-    colour = _filtered_checker(r, origin)[..., None] * r.contrast
+    colour = filtered_checker(r, origin)[..., None] * r.contrast
     colour += r.base
     if shadow is not None:
         x, z, radius = shadow

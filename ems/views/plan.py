@@ -72,7 +72,8 @@ def target_path(constraints) -> tuple[np.ndarray, np.ndarray]:
     return line, np.array(points, dtype=np.float64).reshape(-1, 2)
 
 
-def _extent(motions, constraints, margin: float = 0.6) -> tuple[float, float, float, float]:
+def plan_extent(motions, constraints, margin: float = 0.6) -> tuple[float, float, float, float]:
+    """(x0, x1, z0, z1): a square of the floor holding the motions' paths and the constraints."""
     pts = [m.root[:, [0, 2]] for m in motions] + [np.zeros((1, 2))]
     for c in constraints:
         for p in _points(c):
@@ -99,7 +100,8 @@ def _points(c) -> list:
     return []
 
 
-def _draw_constraints(ax, motion, constraints) -> None:
+def draw_constraints(ax, motion, constraints) -> None:
+    """The constraints' marks on a panel ``ax`` (``motion``: where a key pose is drawn on its path)."""
     from ..constraints import KeyPose, Reach, RootPath, Waypoint
     from ..constraints.exact import at_time
 
@@ -137,7 +139,7 @@ def plan_figure(motions: Sequence, constraints=(), captions: Sequence[str] = (),
 
     n = max(1, len(motions))
     fig, axes = plt.subplots(1, n, figsize=(size * n, size), squeeze=False, dpi=100)
-    x0, x1, z0, z1 = extent or _extent(motions, constraints)
+    x0, x1, z0, z1 = extent or plan_extent(motions, constraints)
     for k, ax in enumerate(axes[0]):
         m = motions[k] if k < len(motions) else None
         ax.set_facecolor("#f4f4f0")
@@ -163,7 +165,7 @@ def plan_figure(motions: Sequence, constraints=(), captions: Sequence[str] = (),
                 ax.annotate("", (xz[i, 0] + 0.25 * np.sin(a), xz[i, 1] + 0.25 * np.cos(a)), tuple(xz[i]),
                             arrowprops=dict(arrowstyle="-|>", color=PATH_COLOUR, lw=0.8, mutation_scale=8), zorder=3)
             ax.plot([xz[0, 0]], [xz[0, 1]], "o", color=PATH_COLOUR, ms=5, zorder=4)
-        _draw_constraints(ax, m, constraints)
+        draw_constraints(ax, m, constraints)
     fig.tight_layout()
     return fig, axes[0]
 
