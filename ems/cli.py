@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from .errors import EmsError
+from .limits import is_number
 from .shipped import checkpoint_folder, default_recognizer
 
 
@@ -175,22 +176,14 @@ def parse_track(item: str):
 
     fields = str(item).rsplit(":", 3)
     parts = None
-    if len(fields) == 4 and not _is_number(fields[3]):
+    if len(fields) == 4 and not is_number(fields[3]):
         parts = fields.pop()
     elif len(fields) == 4:  # a ':' inside the text: put it back
         fields = [fields[0] + ":" + fields[1], fields[2], fields[3]]
-    if len(fields) != 3 or not fields[0].strip() or not all(_is_number(f) for f in fields[1:]):
+    if len(fields) != 3 or not fields[0].strip() or not all(is_number(f) for f in fields[1:]):
         raise EmsError(f"--while needs TEXT:START:END[:PARTS], e.g. 'waves with the left hand:1:4:left_arm' "
                        f"(PARTS: {', '.join(PARTS)}), got '{item}'")
     return fields[0].strip(), float(fields[1]), float(fields[2]), parts
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
 
 
 def read_timeline(path, with_tracks: bool = False, with_constraints: bool = False):

@@ -19,6 +19,28 @@ MAX_TEXT_CHARS = 300  # an atomic action
 MAX_DESCRIPTION_CHARS = 2000  # a whole description (full-description mode)
 
 
+def number(value, what: str, unit: str = "") -> float:
+    """``value`` as a finite float, or one clear error naming ``what`` (and the ``unit`` it is in,
+    e.g. "seconds"): the one number parser of every entry point."""
+    noun = f"a number of {unit}" if unit else "a number"
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise EmsError(f"{what} must be {noun}, got {value!r}") from None
+    if not math.isfinite(x):
+        raise EmsError(f"{what} must be a finite number{' of ' + unit if unit else ''}, got {value!r}")
+    return x
+
+
+def is_number(text) -> bool:
+    """Does ``text`` read as a finite number (a field of a command-line form)?"""
+    try:
+        number(text, "")
+    except EmsError:
+        return False
+    return True
+
+
 def check_text(text, what: str = "an action", limit: int = MAX_TEXT_CHARS) -> str:
     if not isinstance(text, str):
         raise EmsError(f"{what} must be text, got {type(text).__name__}")

@@ -24,14 +24,13 @@ and the demo check a request before a model loads) and :func:`layer`; generation
 """
 from __future__ import annotations
 
-import math
 import re
 from typing import Iterable, Sequence
 
 import numpy as np
 
 from .errors import EmsError
-from .limits import MAX_ACTION_SECONDS, MIN_ACTION_SECONDS, check_text
+from .limits import MAX_ACTION_SECONDS, MIN_ACTION_SECONDS, check_text, number
 from .motion import Track
 from .skeleton import JOINT_NAMES
 
@@ -78,16 +77,6 @@ def parts_for(text: str) -> tuple[str, ...]:
     return ("upper_body",)
 
 
-def _number(value, what: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise EmsError(f"{what} must be a number of seconds, got {value!r}") from None
-    if not math.isfinite(x):
-        raise EmsError(f"{what} must be a finite number of seconds, got {value!r}")
-    return x
-
-
 def _parts(value, what: str, text: str) -> tuple[str, ...]:
     if value is None or value == "" or value == []:
         return parts_for(text)
@@ -122,7 +111,7 @@ def as_track(item, what: str = "track") -> Track:
     else:
         raise EmsError(f"{what} must be (text, start, end, parts) or a dict with those keys, got {item!r}")
     text = check_text(text, what)
-    start, end = _number(start, f"{what}: start"), _number(end, f"{what}: end")
+    start, end = number(start, f"{what}: start", "seconds"), number(end, f"{what}: end", "seconds")
     return Track(text, start, end, _parts(parts, what, text))
 
 

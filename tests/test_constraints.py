@@ -336,3 +336,15 @@ def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_m
     assert "Waypoint row 1: give its time (s), x and z" in bad[-1]
     bad = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, [[2, 0, 40]], False, [])
     assert "Waypoint row 1 (waypoint at 2 s) is 40.0 m from the start" in bad[-1] and "faster than a person" in bad[-1]
+
+
+def test_the_one_number_parser():
+    from ems.limits import is_number, number
+
+    assert number("2.5", "the start", "seconds") == 2.5 and number(3, "x") == 3.0
+    for bad, message in [("soon", "the start must be a number of seconds, got 'soon'"),
+                         ("inf", "the start must be a finite number of seconds, got 'inf'"),
+                         (None, "the start must be a number of seconds, got None")]:
+        with pytest.raises(EmsError, match=message):
+            number(bad, "the start", "seconds")
+    assert is_number("-0.5") and not is_number("left_arm") and not is_number("nan")

@@ -30,6 +30,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import EmsError
+from ..limits import number
 from ..skeleton import DEFAULT_SKELETON, JOINT_NAMES, NUM_JOINTS, forward_kinematics, joint
 
 #: the fastest a person's pelvis crosses the floor (m/s): about a sprinter's top speed. A request
@@ -163,16 +164,6 @@ KINDS = ("waypoint", "path", "key_pose", "reach", "loop")
 
 
 # -- building one -------------------------------------------------------------------------------
-def number(value, what: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise EmsError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(x):
-        raise EmsError(f"{what} must be a finite number, got {value!r}")
-    return x
-
-
 def _triple(value, what: str) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
         raise EmsError(f"{what} must be three numbers [x, y, z] in metres, got {value!r}")

@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EmsError
-from . import REACH_JOINTS, KeyPose, Reach, RootPath, Waypoint, as_constraint, key_pose_from_motion, number, reach_joint
+from ..limits import number
+from . import REACH_JOINTS, KeyPose, Reach, RootPath, Waypoint, as_constraint, key_pose_from_motion, reach_joint
 
 
 def _fields(item: str, flag: str, form: str, counts: tuple[int, ...], example: str) -> list[str]:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..errors import DataNotFound, EmsError
+from ..limits import number
 from ..motion import Motion
 from .bandai import SPLITS, ClipIndex, ClipInfo, resolve_data_dir
 from .files import capture_length, find_asf, is_capture_file, read_capture, stem
@@ -71,12 +72,10 @@ class Label:
 
 
 def _number(value, what: str, where: str) -> float | None:
+    """A label's start or end: None if blank, else :func:`ems.limits.number` in seconds."""
     if value is None or str(value).strip() == "":
         return None
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise EmsError(f"{where}: {what} must be a number of seconds, got {value!r}") from None
+    return number(value, f"{where}: {what}", "seconds")
 
 
 def _row(d: dict, where: str) -> Label:

@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import math
 
-from ..constraints import KeyPose, Loop, Waypoint, check_constraints, key_pose_from_motion, number
+from ..constraints import KeyPose, Loop, Waypoint, check_constraints, key_pose_from_motion
 from ..errors import EmsError
+from ..limits import number
 
 WAYPOINT_COLUMNS = ["time (s)", "x (m)", "z (m)", "facing (°)"]
 MAX_WAYPOINT_ROWS = 32
