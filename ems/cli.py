@@ -186,39 +186,6 @@ def parse_track(item: str):
     return fields[0].strip(), float(fields[1]), float(fields[2]), parts
 
 
-def read_timeline(path, with_tracks: bool = False, with_constraints: bool = False):
-    """A JSON timeline ``{"texts": [...], "durations": [...]}`` (what the demo saves) as
-    ``[(text, seconds), ...]``; with ``with_tracks``, also its optional ``"tracks"`` (a list of
-    objects, [] if absent, checked later by :func:`ems.tracks.check_tracks`); with
-    ``with_constraints`` also its optional ``"constraints"`` (read as constraints, a key pose's
-    file relative to the timeline's folder; checked later by :func:`ems.constraints.check_constraints`)."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise EmsError(f"{path}: no such file") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
-        raise EmsError(f"{path} is not valid JSON ({e})") from None
-    if not isinstance(data, dict) or not isinstance(data.get("texts"), list) or not isinstance(data.get("durations"), list):
-        raise EmsError(f'{path} must hold {{"texts": [...], "durations": [...]}}')
-    if len(data["texts"]) != len(data["durations"]):
-        raise EmsError(f"{path}: {len(data['texts'])} texts but {len(data['durations'])} durations")
-    actions = list(zip(data["texts"], data["durations"]))
-    if not with_tracks:
-        return actions
-    tracks = data.get("tracks", [])
-    if not isinstance(tracks, list):
-        raise EmsError(f'{path}: "tracks" must be a list of {{"text", "start", "end", "parts"}} objects')
-    if not with_constraints:
-        return actions, tracks
-    from .constraints.arguments import read_constraint
-
-    items = data.get("constraints", [])
-    if not isinstance(items, list):
-        raise EmsError(f'{path}: "constraints" must be a list of {{"type": ..., "time": ...}} objects')
-    return actions, tracks, [read_constraint(c, f"{path}: constraint {k}", path.parent) for k, c in enumerate(items, 1)]
-
-
 def cmd_generate(args) -> int:
     from .export import MOTION_SUFFIXES, load_motion, save
     from .io import check_output_path
@@ -237,9 +204,13 @@ def cmd_generate(args) -> int:
 
     constraints = from_arguments(args)
     if args.json:
-        actions, more, given = read_timeline(args.json, with_tracks=True, with_constraints=True)
-        tracks += more
-        constraints = given + constraints
+        from .constraints.arguments import read_constraint
+        from .timeline import read_timeline
+
+        timeline = read_timeline(args.json)
+        actions, tracks = timeline.actions, timeline.tracks + tracks
+        constraints = [read_constraint(c, f"{args.json}: constraint {k}", Path(args.json).parent)
+                       for k, c in enumerate(timeline.constraints, 1)] + constraints
     if tracks and (args.full is not None or args.edit):
         raise EmsError("--while layers actions over a factorized timeline (--action or --json), not over "
                        f"{'--full' if args.full is not None else '--edit'}")

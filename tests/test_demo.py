@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
 
-from ems.cli import read_timeline  # noqa: E402
+from ems.timeline import read_timeline  # noqa: E402
 from ems.demo import app  # noqa: E402
 from ems.demo.results import generate_both, regenerate_row  # noqa: E402
 from ems.demo.timeline import (EXAMPLES, FIELDS, MAX_ROWS, Row, add_row, check_rows,  # noqa: E402
@@ -131,7 +131,7 @@ def test_timeline_json_round_trip_and_the_cli_reads_it(tmp_path):
     assert rows_from_json(text) == FIG1
     assert rows_from_json(text.encode()) == FIG1
     (tmp_path / "t.json").write_text(text)
-    assert read_timeline(tmp_path / "t.json") == [(r, s) for r, s in check_rows(FIG1)]
+    assert read_timeline(tmp_path / "t.json").actions == [(r, s) for r, s in check_rows(FIG1)]
     plain = json.dumps({"texts": ["walks forward", "waves with the left hand"], "durations": [3, 2]})
     assert rows_from_json(plain) == [Row("walks forward", 3), Row("waves with the left hand", 2)]
 

@@ -6,7 +6,7 @@ dependency. The layers, bottom to top (docs/model.md has the map):
 0. foundations: errors, io, rotations, skeleton, limits, config, shipped
 1. representation and text: features, motion, text
 2. data and motion operations: data, augment, contact, metrics, action_measures, tracks, constraints
-   (their structures and checks) and constraints.exact (the exact correction)
+   (their structures and checks) and constraints.exact (the exact correction), timeline (the file)
 3. the model's parts: model.layers, model.prior, model.critic, losses, objective, motion_cache
 4. the methods (EMS and the baselines): methods, and constraints.search (the latent search)
 5. the model and its files: model.ems, checkpoint, prior_training
@@ -26,7 +26,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ems"
 LAYERS = [
     ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
     ("features", "motion", "text"),
-    ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact"),
+    ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact",
+     "timeline"),
     ("model.layers", "model.prior", "model.critic", "losses", "objective", "motion_cache"),
     ("methods", "constraints.search"),
     ("model.ems", "model", "checkpoint", "prior_training"),

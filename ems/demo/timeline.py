@@ -5,7 +5,6 @@ one clear message; moving, adding and removing rows; the timeline JSON of ``ems 
 """
 from __future__ import annotations
 
-import json
 from dataclasses import asdict, dataclass
 
 from ..errors import EmsError
@@ -237,35 +236,28 @@ def move_row(rows: list[Row], k: int, step: int) -> list[Row]:
 
 
 def timeline_json(rows: list[Row], tracks: list[TrackRow] = (), constraints=()) -> str:
-    """The timeline as ``ems generate --json`` reads it, plus the rows' controls; with its
-    "while" rows as ``"tracks"`` and its waypoints, key poses and loop as ``"constraints"``."""
-    from ..constraints import check_constraints, to_json
+    """The timeline file (:mod:`ems.timeline`) of the page: its actions, its "while" rows as
+    ``"tracks"``, its waypoints, key poses and loop as ``"constraints"``, and the rows' controls."""
+    from ..constraints import check_constraints
+    from ..timeline import timeline_json as write
 
     actions = check_rows(rows)
-    doc = {"texts": [t for t, _ in actions], "durations": [s for _, s in actions], "rows": [asdict(r) for r in rows]}
     total = sum(s for _, s in actions)
-    layered = check_track_rows(list(tracks), total)
-    if layered:
-        doc["tracks"] = [t.to_json() for t in layered]
-    if constraints:
-        doc["constraints"] = to_json(check_constraints(constraints, total))
-    return json.dumps(doc, indent=2)
+    return write(actions, check_track_rows(list(tracks), total), check_constraints(constraints, total) if constraints
+                 else (), rows=[asdict(r) for r in rows])
 
 
 def constraints_from_json(data: bytes | str) -> list:
-    """The constraints of a timeline JSON (``"constraints"``, [] if absent), as the page holds
-    them: waypoints, key poses carried in the file (their rotations) and the loop; a dense path,
-    a reach target or a key pose naming a file is for ``ems generate --json``."""
+    """The constraints of a timeline file as the page holds them: waypoints, key poses carried in
+    the file (their rotations) and the loop; a dense path, a reach target or a key pose naming a
+    file is for ``ems generate --json``."""
     from ..constraints import KeyPose, Loop, Waypoint, as_constraint, check_constraints
+    from ..timeline import parse_timeline
 
-    doc = json.loads(data)
-    items = doc.get("constraints", []) if isinstance(doc, dict) else []
-    if not isinstance(items, list):
-        raise EmsError('The timeline file\'s "constraints" must be a list of {"type": ..., "time": ...} objects.')
     out = []
-    for k, item in enumerate(items, 1):
+    for k, item in enumerate(parse_timeline(data).constraints, 1):
         what = f"The timeline file's constraint {k}"
-        if isinstance(item, dict) and item.get("type") == "key_pose" and "file" in item:
+        if item.get("type") == "key_pose" and "file" in item:
             raise EmsError(f"{what} is a key pose from a file, which the page does not open; upload the file as a key "
                            "pose here, or run `ems generate --json` with the timeline.")
         c = as_constraint(item, what)
@@ -277,13 +269,11 @@ def constraints_from_json(data: bytes | str) -> list:
 
 
 def timeline_from_json(data: bytes | str) -> tuple[list[Row], list[TrackRow]]:
-    """Rows and "while" rows from a timeline JSON (``{"texts": [...], "durations": [...]}``;
-    ``rows`` and ``tracks`` if present)."""
+    """Rows and "while" rows from a timeline file (:mod:`ems.timeline`)."""
+    from ..timeline import parse_timeline
+
     rows = rows_from_json(data)
-    doc = json.loads(data)
-    tracks = doc.get("tracks", [])
-    if not isinstance(tracks, list) or not all(isinstance(t, dict) for t in tracks):
-        raise EmsError('The timeline file\'s "tracks" must be a list of {"text", "start", "end", "parts"} objects.')
+    tracks = parse_timeline(data).tracks
     if len(tracks) > MAX_TRACK_ROWS:
         raise EmsError(f'The timeline file has {len(tracks)} tracks; this page holds {MAX_TRACK_ROWS} "while" rows '
                        "(use `ems generate --json` for more).")
@@ -294,23 +284,14 @@ def timeline_from_json(data: bytes | str) -> tuple[list[Row], list[TrackRow]]:
 
 
 def rows_from_json(data: bytes | str) -> list[Row]:
-    """Rows from a timeline JSON (``{"texts": [...], "durations": [...]}``; ``rows`` if present)."""
-    try:
-        doc = json.loads(data)
-    except (ValueError, UnicodeDecodeError) as e:
-        raise EmsError(f"The timeline file is not valid JSON ({e}). Expected {{\"texts\": [...], \"durations\": [...]}}.") from None
-    if isinstance(doc, dict) and isinstance(doc.get("rows"), list):
-        try:
-            rows = [Row(**{f: r.get(f, Row.__dataclass_fields__[f].default) for f in FIELDS}) for r in doc["rows"]]
-        except AttributeError:
-            raise EmsError("The timeline file's \"rows\" must be a list of objects.") from None
-    elif isinstance(doc, dict) and isinstance(doc.get("texts"), list) and isinstance(doc.get("durations"), list):
-        if len(doc["texts"]) != len(doc["durations"]):
-            raise EmsError(f"The timeline file has {len(doc['texts'])} texts but {len(doc['durations'])} durations.")
-        rows = [Row(t if isinstance(t, str) else "", d) for t, d in zip(doc["texts"], doc["durations"])]
-        if any(not isinstance(t, str) for t in doc["texts"]):
-            raise EmsError("Every entry of the timeline file's \"texts\" must be text.")
+    """Rows from a timeline file (:mod:`ems.timeline`): its ``"rows"`` (the page's controls) if
+    present, else one row per text and duration."""
+    from ..timeline import parse_timeline
+
+    timeline = parse_timeline(data)
+    if timeline.rows is not None:
+        rows = [Row(**{f: r.get(f, Row.__dataclass_fields__[f].default) for f in FIELDS}) for r in timeline.rows]
     else:
-        raise EmsError('The timeline file must be a JSON object {"texts": [...], "durations": [...]}.')
+        rows = [Row(t, d) for t, d in timeline.actions]
     check_rows(rows)
     return rows
