@@ -36,7 +36,7 @@ class Timeline:
 def parse_timeline(data: bytes | str, where: str = "The timeline file") -> Timeline:
     """A :class:`Timeline` from JSON text; every message starts with ``where``."""
     try:
-        doc = json.loads(data)
+        doc = json.loads(data.decode("utf-8") if isinstance(data, (bytes, bytearray)) else data)  # JSON is UTF-8
     except (ValueError, UnicodeDecodeError) as e:
         raise EmsError(f'{where} is not valid JSON ({e}). Expected {{"texts": [...], "durations": [...]}}.') from None
     if not isinstance(doc, dict):

@@ -160,3 +160,23 @@ def pytest_make_collect_report(collector):
     ``pytest.importorskip("gradio")``), which never reaches ``pytest_runtest_makereport``."""
     outcome = yield
     _fail_if_skipped_in_ci(outcome.get_result())
+
+
+#: fixtures that bring real data, a trained model or a served demo
+DATA_FIXTURES = {"bandai_dir", "hdm05_dir", "hdm05", "dataset", "prepared", "tiny_run", "tiny_model_dir", "tiny",
+                 "shipped_model", "served", "demo_process", "fig1_result"}
+#: the modules of the data-free unit tier (``pytest -m unit``, about 15 s): their tests that use none
+#: of DATA_FIXTURES read no data, load no language model or checkpoint and start no browser
+#: (tests/test_docs.py runs the tier with no data folder to keep it so)
+UNIT_MODULES = {"test_units.py", "test_metrics.py", "test_constraints.py", "test_structure.py", "test_docs.py",
+                "test_tracks.py", "test_contact.py", "test_critic.py", "test_floor.py", "test_glb.py",
+                "test_losses_cache.py", "test_motion_losses.py", "test_skeleton_features.py", "test_model_card.py",
+                "test_ci_skips.py", "test_demo.py", "test_text.py", "test_motion_export.py", "test_render.py",
+                "test_model.py"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.nodeid.split("::")[0].rsplit("/", 1)[-1]
+        if module in UNIT_MODULES and not DATA_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.unit)

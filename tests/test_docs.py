@@ -56,3 +56,18 @@ def test_the_quoted_counts_are_the_codes():
     size = sum(p.stat().st_size for p in (REPO / "checkpoints_stub").rglob("*") if p.is_file()) / 1e6
     said = re.search(r"about (\d+) MB", " ".join((DOCS / "install.md").read_text().split()))
     assert said and abs(int(said.group(1)) - size) <= 0.15 * size, (said and said.group(0), f"{size:.1f} MB")
+
+
+def test_the_unit_tier_needs_no_data(tmp_path):
+    """The README's first test command, ``pytest -m unit``, passes with no data folder at all
+    (this test left out of the inner run)."""
+    import os
+    import subprocess
+    import sys
+
+    env = os.environ | {"EMS_TEST_SHARED_DATA": str(tmp_path / "no-data")}
+    done = subprocess.run([sys.executable, "-m", "pytest", "-q", "-m", "unit", "-p", "no:cacheprovider",
+                           "-k", "not test_the_unit_tier_needs_no_data"], cwd=REPO, env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stdout[-3000:]
+    assert " passed" in done.stdout and "deselected" in done.stdout

@@ -444,9 +444,8 @@ def build(gr, model: DemoModel):
                                  elem_id="floor", scale=3, buttons=[])
                 with gr.Column(scale=2):
                     click_time = gr.Number(3.0, label="a click adds a waypoint at (s)", elem_id="click-time")
-                    table = gr.Dataframe(headers=WAYPOINT_COLUMNS, value=[], col_count=(4, "fixed"),
-                                         row_count=(0, "dynamic"), interactive=True, label="waypoints",
-                                         elem_id="waypoints")
+                    table = gr.Dataframe(headers=WAYPOINT_COLUMNS, value=[], column_count=4,
+                                         interactive=True, label="waypoints", elem_id="waypoints")
                     clear = gr.Button("Clear waypoints", size="sm")
                     loop = gr.Checkbox(False, label="loop: end as it starts (pose and velocity), to repeat "
                                                     "without a seam", elem_id="loop")
