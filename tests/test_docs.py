@@ -5,7 +5,6 @@ checkpoints) are the code's own."""
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 from ems.shipped import checkpoint_meta
 from ems.text.vocab import trained_actions
