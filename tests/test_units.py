@@ -241,3 +241,43 @@ def test_the_cache_offers_ground_truth_until_a_close_window_replaces_it():
     assert not cache.offer(("s", 1), "tail", -gt, gt)  # far from the ground truth: refused
     assert cache.offer(("s", 1), "tail", gt + 0.01, gt)
     torch.testing.assert_close(cache.get(("s", 1), "tail", gt), gt + 0.01)
+
+
+# ----------------------------------------------------------------------------- inference
+def test_the_cross_fade_by_hand_and_in_torch_as_in_numpy():
+    from ems.features import ramp
+    from ems.methods.ems import assemble_windows, window_weights
+
+    # two actions of 4 frames, P = 1: window 0 = [a0 a1 a2 a3 | n], window 1 = [p | b0 b1 b2 b3]
+    c0, c1 = np.zeros((5, 2)), np.ones((5, 2))
+    pads, durations = [(0, 1), (1, 0)], [4, 4]
+    w0, w1 = window_weights(pads, durations)
+    r = ramp(2)  # the cross-fade over the 2P frames around the boundary
+    np.testing.assert_allclose(w0, [1, 1, 1, 1 - r[0], 1 - r[1]])
+    np.testing.assert_allclose(w1, [r[0], r[1], 1, 1, 1])
+    out = assemble_windows([c0, c1], pads, durations)
+    assert out.shape == (8, 2)
+    want = np.array([0, 0, 0, r[0] / (r[0] + 1 - r[0]), r[1] / (r[1] + 1 - r[1]), 1, 1, 1])
+    np.testing.assert_allclose(out[:, 0], want)  # frames 3 and 4 blend; the rest is one window's own
+    rng = np.random.default_rng(0)
+    pieces = [rng.normal(size=(3 + d + 3, 6)) for d in (5, 7, 4)]
+    pads = [(0, 3), (3, 3), (3, 0)]
+    pieces = [p[3 - a:len(p) - 3 + b] for p, (a, b) in zip(pieces, pads)]
+    ref = assemble_windows(pieces, pads, [5, 7, 4])
+    got = assemble_windows([torch.tensor(p) for p in pieces], pads, [5, 7, 4])
+    np.testing.assert_allclose(got.numpy(), ref, atol=1e-12)  # the latent search differentiates this same sum
+
+
+def test_an_edit_changes_only_its_action_and_the_windows_around_it():
+    model = stub_model()
+    actions = [("walks forward", 2.0), ("waves", 2.0), ("turns left", 2.0)]
+    motion = model.generate(actions, seed=0, plant_feet=False)
+    edited = model.regenerate(motion, 1, text="bows", seed=1, plant_feet=False)
+    a, b = motion.features(model.transform), edited.features(model.transform)
+    fps, P = model.transform.fps, model.cfg.window
+    start, end = int(round(2.0 * fps)), int(round(4.0 * fps))
+    changed = np.flatnonzero(np.abs(a - b).max(1) > 0)
+    assert len(changed) and changed.min() >= start - P and changed.max() < end + P
+    np.testing.assert_array_equal(a[:start - P], b[:start - P])  # bit for bit outside
+    np.testing.assert_array_equal(a[end + P:], b[end + P:])
+    assert [s.text for s in edited.segments] == ["walks forward", "bows", "turns left"]
