@@ -39,7 +39,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from capture_test import cross_validated, real_windows, window_features  # noqa: E402
 
-from ems.constraints import Loop, Reach, RootPath, Waypoint, key_pose_from_motion  # noqa: E402
+from ems.constraints import MAX_JOINT_SPEED, Loop, Reach, RootPath, Waypoint, key_pose_from_motion  # noqa: E402
 from ems.constraints import search as search_module  # noqa: E402
 from ems.constraints.exact import seam  # noqa: E402
 from ems.data.bandai import BandaiNamco  # noqa: E402
@@ -108,6 +108,20 @@ def recognised(recognizer, motion, labels) -> list[bool]:
     parts = [m.crop(int(round(s.start * fps)), int(round(s.end * fps))) for s in motion.segments]
     logits = recognizer.logits(parts)
     return [recognizer.labels[int(i)] == want for i, want in zip(logits.argmax(1), labels)]
+
+
+def fastest_joint(ds, prepared) -> dict:
+    """The fastest any joint moves relative to the pelvis (m/s) in the real punches, kicks and
+    slashes (every split), at the model's frame rate: what ``MAX_JOINT_SPEED`` is set above."""
+    best = {"m_s": 0.0}
+    for label in ("punch", "kick", "slash"):
+        for name in ds.names(content=label):
+            m = prepared.motion(name)
+            j = m.joints - m.joints[:, :1]
+            v = np.linalg.norm(np.diff(j, axis=0), axis=-1) * m.fps
+            if v.max() > best["m_s"]:
+                best = {"m_s": round(float(v.max()), 2), "clip": name, "joint": int(v.max(0).argmax())}
+    return best
 
 
 def main() -> None:
@@ -228,6 +242,7 @@ def main() -> None:
         refused = str(e)
     result = {"checkpoint": str(args.checkpoint or "default"), "seeds": args.seeds, "default_steps": default_steps,
               "real_walk": real_walk, "key_pose_source": key.source, "settings": settings,
+              "fastest_joint_in_capture": fastest_joint(ds, prepared), "max_joint_speed": MAX_JOINT_SPEED,
               "impossible": {"asked": "a waypoint 30 m ahead at 2 s of 'runs'", "refused": refused},
               "torch_threads": torch.get_num_threads(), "seconds": round(time.perf_counter() - t_start, 1)}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
