@@ -67,6 +67,13 @@ def _intervals(flags: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)))
 
 
+def contact_intervals(joints: np.ndarray, fps: float) -> list[tuple[str, int, int]]:
+    """(side, start, end) of each contact: the half-open frame runs in which a foot is planted
+    (:func:`contacts`, default rule), left foot first (the footprints of the views)."""
+    planted = contacts(joints, fps)
+    return [(side, int(a), int(b)) for col, side in enumerate(("left", "right")) for a, b in _intervals(planted[:, col])]
+
+
 def _hermite(p0: np.ndarray, m0: np.ndarray, p1: np.ndarray, m1: np.ndarray, steps: int) -> np.ndarray:
     """The cubic Hermite curve from ``p0`` (slope ``m0`` per frame) to ``p1`` (slope ``m1``) over
     ``steps`` frames, at the ``steps - 1`` frames strictly between its ends: value and velocity

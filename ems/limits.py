@@ -32,6 +32,18 @@ def number(value, what: str, unit: str = "") -> float:
     return x
 
 
+def bounded_list(items, noun: str, limit: int, form: str) -> list:
+    """``items`` as a list of at most ``limit`` (``noun``: "actions", "tracks", ...), or one clear
+    error: not a list of ``form``, or more than the limit."""
+    try:
+        out = list(items)
+    except TypeError:
+        raise EmsError(f"{noun} must be a list of {form}") from None
+    if len(out) > limit:
+        raise EmsError(f"{len(out)} {noun} is more than the limit of {limit}")
+    return out
+
+
 def is_number(text) -> bool:
     """Does ``text`` read as a finite number (a field of a command-line form)?"""
     try:
@@ -67,14 +79,9 @@ def check_seconds(seconds, what: str, low: float = MIN_ACTION_SECONDS, high: flo
 
 def check_actions(actions) -> list[tuple[str, float]]:
     """Validate ``[(text, seconds), ...]`` against the input limits; one clear error if not."""
-    try:
-        actions = list(actions)
-    except TypeError:
-        raise EmsError("actions must be a list of (text, seconds) pairs") from None
+    actions = bounded_list(actions, "actions", MAX_ACTIONS, "(text, seconds) pairs")
     if not actions:
         raise EmsError("give at least one action, e.g. [('walks forward', 3.0)]")
-    if len(actions) > MAX_ACTIONS:
-        raise EmsError(f"{len(actions)} actions is more than the limit of {MAX_ACTIONS}")
     out = []
     for k, a in enumerate(actions, 1):
         if not isinstance(a, (tuple, list)) or len(a) != 2:

@@ -30,7 +30,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .errors import EmsError
-from .limits import MAX_ACTION_SECONDS, MIN_ACTION_SECONDS, check_text, number
+from .limits import MAX_ACTION_SECONDS, MIN_ACTION_SECONDS, bounded_list, check_text, number
 from .motion import Track
 from .skeleton import JOINT_NAMES
 
@@ -121,12 +121,7 @@ def check_tracks(tracks, total_seconds: float, label=lambda k: f"track {k}") -> 
     name the k-th track (1-based) ``label(k)``."""
     if tracks is None:
         return []
-    try:
-        items = list(tracks)
-    except TypeError:
-        raise EmsError("tracks must be a list of (text, start, end, parts)") from None
-    if len(items) > MAX_TRACKS:
-        raise EmsError(f"{len(items)} tracks is more than the limit of {MAX_TRACKS}")
+    items = bounded_list(tracks, "tracks", MAX_TRACKS, "(text, start, end, parts)")
     out = [as_track(t, label(k)) for k, t in enumerate(items, 1)]
     for k, t in enumerate(out, 1):
         if t.start < 0 or t.end > total_seconds + 1e-6 or t.end <= t.start:

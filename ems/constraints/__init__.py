@@ -25,12 +25,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
 
 from ..errors import EmsError
-from ..limits import number
+from ..limits import bounded_list, number
 from ..skeleton import DEFAULT_SKELETON, JOINT_NAMES, NUM_JOINTS, forward_kinematics, joint
 
 #: the fastest a person's pelvis crosses the floor (m/s): about a sprinter's top speed. A request
@@ -120,9 +121,10 @@ class KeyPose:
     source: str = ""
     kind = "key_pose"
 
-    @property
+    @cached_property
     def joints(self) -> np.ndarray:
-        """(22, 3) joint positions on the default skeleton, pelvis over the origin facing +z."""
+        """(22, 3) joint positions on the default skeleton, pelvis over the origin facing +z
+        (computed once: the latent search reads them every step)."""
         return forward_kinematics(self.rotations[None], np.array([[0.0, self.height, 0.0]]), DEFAULT_SKELETON)[0]
 
     def to_json(self) -> dict:
@@ -322,12 +324,7 @@ def check_constraints(constraints, total_seconds: float, label=lambda k: f"const
     (:data:`MAX_JOINT_SPEED`), an unknown joint, or a second loop."""
     if constraints is None:
         return []
-    try:
-        items = list(constraints)
-    except TypeError:
-        raise EmsError("constraints must be a list of constraint objects or dicts") from None
-    if len(items) > MAX_CONSTRAINTS:
-        raise EmsError(f"{len(items)} constraints is more than the limit of {MAX_CONSTRAINTS}")
+    items = bounded_list(constraints, "constraints", MAX_CONSTRAINTS, "constraint objects or dicts")
     out = [as_constraint(c, label(k)) for k, c in enumerate(items, 1)]
     end = float(total_seconds)
     for k, c in enumerate(out, 1):

@@ -224,16 +224,22 @@ def _halves(frames: list[int], fps: float, seconds: float = None) -> list[float]
     return out
 
 
+def _timed(motion: Motion, constraints, kind) -> list[tuple]:
+    """(constraint, its frame, its blend half-width) of each constraint of type ``kind``."""
+    items = [c for c in constraints if isinstance(c, kind)]
+    frames = [frame_of(c.time, motion.fps, motion.num_frames) for c in items]
+    return list(zip(items, frames, _halves(frames, motion.fps)))
+
+
 def hold_key_poses(motion: Motion, constraints) -> Motion:
     """``motion`` in each key pose at its frame, eased in and out (see the module text)."""
-    keys = [c for c in constraints if isinstance(c, KeyPose)]
+    keys = _timed(motion, constraints, KeyPose)
     if not keys:
         return motion
-    fps, F = motion.fps, motion.num_frames
-    frames = [frame_of(c.time, fps, F) for c in keys]
+    F = motion.num_frames
     rotations, root = motion.rotations.copy(), motion.root.copy()
     turn = rot_y(motion.heading)
-    for key, k, half in zip(keys, frames, _halves(frames, fps)):
+    for key, k, half in keys:
         w = bump(F, k, half)
         on = np.flatnonzero(w > 0)
         target = np.broadcast_to(key.rotations, (len(on), NUM_JOINTS, 3, 3)).copy()
@@ -249,13 +255,12 @@ def reach_targets(motion: Motion, constraints) -> Motion:
     from ..contact import two_bone_ik
     from ..skeleton import forward_kinematics
 
-    reaches = [c for c in constraints if isinstance(c, Reach)]
+    reaches = _timed(motion, constraints, Reach)
     if not reaches:
         return motion
-    fps, F = motion.fps, motion.num_frames
-    frames = [frame_of(c.time, fps, F) for c in reaches]
+    F = motion.num_frames
     rotations = motion.rotations.copy()
-    for c, k, half in zip(reaches, frames, _halves(frames, fps)):
+    for c, k, half in reaches:
         side, part = c.joint.split("_")
         limb = side if part == "ankle" else f"{side}_arm"
         pos = forward_kinematics(rotations, motion.root, motion.skeleton)

@@ -195,8 +195,7 @@ def on_refresh(model, n, *vals):
     said = composed_preview(rows, model.nearest if model is not None else None)
     note = _while_note(rows, tracks)
     try:
-        constraints = page_constraints(*constraint_values(vals))
-        page_constraints(*constraint_values(vals), sum(s for _, s in check_rows(rows)))
+        constraints = page_constraints(*constraint_values(vals), sum(s for _, s in check_rows(rows)))
     except EmsError as e:
         constraints, note = (), note or error_markdown(e)
     return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows, tracks), note,

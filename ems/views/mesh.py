@@ -117,19 +117,13 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 def footprints(positions: np.ndarray, fps: float) -> list[tuple[int, Footprint]]:
     """One print per contact interval of each foot (:func:`ems.contact.contacts`), from the ankle
     to the toe where it stood, with the frame it plants; sorted by that frame."""
-    from ..contact import contacts
+    from ..contact import contact_intervals
 
     out = []
-    planted = contacts(positions, fps)
-    for k, side in enumerate(("left", "right")):
-        ankle, toe = joint(f"{side}_ankle"), joint(f"{side}_foot")
-        flags = np.r_[False, planted[:, k], False]
-        starts, ends = np.flatnonzero(~flags[:-1] & flags[1:]), np.flatnonzero(flags[:-1] & ~flags[1:])
-        for a, b in zip(starts, ends):
-            heel, tip = positions[a:b, ankle].mean(0), positions[a:b, toe].mean(0)
-            along = tip - heel
-            out.append((int(a), Footprint((heel[0] + tip[0]) / 2, (heel[2] + tip[2]) / 2,
-                                          float(np.arctan2(along[0], along[2])))))
+    for side, a, b in contact_intervals(positions, fps):
+        heel, tip = positions[a:b, joint(f"{side}_ankle")].mean(0), positions[a:b, joint(f"{side}_foot")].mean(0)
+        along = tip - heel
+        out.append((a, Footprint((heel[0] + tip[0]) / 2, (heel[2] + tip[2]) / 2, float(np.arctan2(along[0], along[2])))))
     return sorted(out, key=lambda p: p[0])
 
 

@@ -46,18 +46,10 @@ class PlanAxes:
 
 def footprints(motion) -> list[tuple[str, np.ndarray]]:
     """(side, toe point (x, z)) of each contact: the middle frame of each planted run."""
-    from ..contact import contacts
+    from ..contact import contact_intervals
 
     j = motion.joints
-    planted = contacts(j, motion.fps)
-    out = []
-    for col, side in ((0, "left"), (1, "right")):
-        toe = j[:, joint(f"{side}_foot"), :][:, [0, 2]]
-        flags = np.r_[False, planted[:, col], False]
-        starts = np.flatnonzero(flags[1:] & ~flags[:-1])
-        ends = np.flatnonzero(~flags[1:] & flags[:-1])
-        out += [(side, toe[(a + b - 1) // 2]) for a, b in zip(starts, ends)]
-    return out
+    return [(side, j[(a + b - 1) // 2, joint(f"{side}_foot")][[0, 2]]) for side, a, b in contact_intervals(j, motion.fps)]
 
 
 def target_path(constraints) -> tuple[np.ndarray, np.ndarray]:
