@@ -5,7 +5,7 @@ For each of the 11 HDM05 content labels (and the mirrors of the sided ones: ``re
 measures the real clips of the test actor (``mm``) at the model's 12.5 fps: their median, min and
 max, and the clip count. Then the label's canonical text (``CONTENTS[label][0]``, mirrored by
 ``swap_sides`` for a mirrored label; ``--texts all``: every phrasing) is generated alone for the
-median duration of those clips (at least 1.0 s, to 0.1 s), ``EMS.generate([(text, seconds)],
+median duration of those clips (at least 1.0 s, to 0.1 s), ``MotionModel.generate([(text, seconds)],
 seed=k)`` for k = 0 .. seeds-1. A (text, seed) passes when every measure of its label passes
 :func:`ems.action_measures.passes` against the real median (0.6-1.6 x real; where small is the
 goal at most 2 x real + 0.10 m). Per row: pass share, median generated value, its ratio to real.
@@ -189,9 +189,9 @@ def main() -> None:
             raise EmsError(f"--seeds and --threads must be >= 1, got {args.seeds} and {args.threads}.")
         torch.set_num_threads(args.threads)
         from ems.data.hdm05 import HDM05
-        from ems.model.ems import EMS
+        from ems.model.motion_model import MotionModel
 
-        model = EMS.from_pretrained(args.checkpoint)
+        model = MotionModel.from_pretrained(args.checkpoint)
         if abs(model.transform.fps - FPS) > 1e-6:
             raise EmsError(f"the model runs at {model.transform.fps} fps; the real medians are measured at {FPS}")
         start = time.perf_counter()

@@ -34,7 +34,7 @@ from ems.evaluate import autoencoder_direction, autoencoder_fidelity
 from ems.features import FeatureTransform
 from ems.io import atomic_write_bytes
 from ems.methods.base import autoencoder_terms
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 from ems.objective import learning_rate, phase_at
 
 RESULTS = Path(__file__).parent / "results" / "autoencoder_levers"
@@ -54,10 +54,10 @@ SHOWN = ("wave_left_wrist_distance_m", "wave_right_wrist_distance_m", "walk_foot
          "run_foot_height_range_m", "walk_foot_swing_m", "run_foot_swing_m", "walk_speed_m_s", "run_speed_m_s")
 
 
-def train_autoencoder(cfg, clips: list[np.ndarray], transform) -> EMS:
+def train_autoencoder(cfg, clips: list[np.ndarray], transform) -> MotionModel:
     """``cfg.steps`` steps of the preset's autoencoder phase on ``clips`` (normalised features)."""
     torch.manual_seed(cfg.seed)
-    model = EMS(cfg, transform, text_dim=384)  # the text side is built but neither read nor trained
+    model = MotionModel(cfg, transform, text_dim=384)  # the text side is built but neither read nor trained
     params = list(model.motion_encoder.parameters()) + list(model.decoder.parameters())
     opt = torch.optim.AdamW(params, lr=cfg.autoencoder_lr, weight_decay=cfg.weight_decay)
     rng = np.random.default_rng(cfg.seed)

@@ -33,7 +33,7 @@ import numpy as np
 import torch
 
 from ems.data.bandai import BandaiNamco
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 from ems.text.describe import describe
 
 LABELS = ("walk", "run", "walk-turn-left", "walk-turn-right", "wave-left-hand", "wave-right-hand",
@@ -185,7 +185,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     t = time.perf_counter()
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     frames = int(round(WINDOW_SECONDS * model.transform.fps))

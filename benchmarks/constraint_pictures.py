@@ -26,7 +26,7 @@ from constraints import WALKS, circle, line  # noqa: E402
 
 from ems.constraints import Loop, Waypoint, key_pose_from_motion  # noqa: E402
 from ems.constraints.exact import repeated  # noqa: E402
-from ems.model.ems import EMS  # noqa: E402
+from ems.model.motion_model import MotionModel  # noqa: E402
 from ems.skeleton import joint  # noqa: E402
 
 
@@ -133,7 +133,7 @@ def main() -> None:
     torch.set_num_threads(2)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    model = EMS.from_pretrained()
+    model = MotionModel.from_pretrained()
     paths(model, out, args.seed)
     loop(model, out, args.seed)
     key_pose(model, out, args.seed, args.data_dir)

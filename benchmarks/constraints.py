@@ -45,7 +45,7 @@ from ems.constraints.exact import seam  # noqa: E402
 from ems.data.bandai import BandaiNamco  # noqa: E402
 from ems.errors import EmsError  # noqa: E402
 from ems.metrics import foot_skating, jerk_curve  # noqa: E402
-from ems.model.ems import EMS  # noqa: E402
+from ems.model.motion_model import MotionModel  # noqa: E402
 from ems.recognition import ActionRecognizer  # noqa: E402
 from ems.shipped import default_recognizer  # noqa: E402
 
@@ -136,7 +136,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(2)
     t_start = time.perf_counter()
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     recognizer = ActionRecognizer.load(default_recognizer())
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)

@@ -69,12 +69,12 @@ def main(argv=None) -> int:
     from ems.data.bandai import BandaiNamco
     from ems.io import atomic_write_bytes
     from ems.metrics import foot_skating
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.text.describe import describe
 
     torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     rows, ratios = {}, {w: [] for w in WAYS}

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import torch
 
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 
 TEXTS = ["a person walks forward", "waves with the left hand", "turns left while walking", "runs forward quickly",
          "raises both hands", "walks backward slowly", "waves the right hand happily", "walks and turns right"]
@@ -44,7 +44,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "generation_speed.json"))
     args = ap.parse_args()
     torch.set_num_threads(os.cpu_count() or 1)
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     rows = []
     for n in (1, 4, 16, 64, 128):
         actions = [(TEXTS[k % len(TEXTS)], 3.0) for k in range(n)]

@@ -43,7 +43,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "mesh_render_speed.json"))
     args = ap.parse_args()
-    motion = ems.EMS.from_pretrained().generate(TIMELINE, seed=0).resample(args.fps)
+    motion = ems.MotionModel.from_pretrained().generate(TIMELINE, seed=0).resample(args.fps)
     frames = motion.num_frames
     view = MeshView(motion)
     view.image(0, args.size)  # the GL context and shaders, once

@@ -21,7 +21,7 @@ from ems.data.bandai import BandaiNamco
 from ems.data.sequences import SequenceBuilder
 from ems.evaluate import (autoencoder_direction, autoencoder_fidelity, control_checks, fidelity, real_fidelity_clips,
                           sequence_errors)
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 from ems.motion import Motion
 from ems.skeleton import joint
 from ems.text.describe import describe
@@ -72,7 +72,7 @@ def main() -> None:
                     help="also write the picture into the checkpoint folder as fidelity.png (for the model card)")
     args = ap.parse_args()
     torch.manual_seed(0)
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     out = Path(args.out)

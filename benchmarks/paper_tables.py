@@ -5,7 +5,7 @@ evaluates EMS, its baselines and its ablations with the same code, data, budget 
     python benchmarks/paper_tables.py --budget paper        # section 4.3 sizes, for a GPU
     python benchmarks/paper_tables.py --budget tiny         # a minute: checks the pipeline
 
-Rows (``ems.methods`` for the methods, config switches for the ablations): EMS, TEMOS-like,
+Rows (``ems.methods`` for the methods, config switches for the ablations): MotionModel, TEMOS-like,
 TEACH-like, text-context only (no N_cvae), motion-context only (no neighbour texts), P = 1 / 5,
 without synthetic data, without L_nat, shared M_con. The headline rows are trained with
 ``--seeds`` seeds (default 3), the ablations with ``--ablation-seeds`` (default 3), and reported
@@ -37,7 +37,7 @@ from ems.config import preset
 from ems.data.bandai import BandaiNamco
 from ems.evaluate import evaluate_sequences
 from ems.io import atomic_write_bytes
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 from ems.recognition import ActionRecognizer, train_recognizer
 from ems.train import train
 
@@ -227,7 +227,7 @@ def main(argv=None) -> int:
                 ev = json.loads(done.read_text())
             else:
                 t = time.perf_counter()
-                model = EMS.from_pretrained(ckpt)
+                model = MotionModel.from_pretrained(ckpt)
                 prepared = ds.prepared(fps=model.transform.fps)
                 if real_train is None:
                     real_train = recognizer.features([prepared.clip_features(n) for n in ds.names(split="train")])

@@ -1,6 +1,6 @@
 """Do the text controls hold for words training never saw? (the held-out paraphrase set)
 
-Every text of :mod:`ems.text.heldout` is generated alone, ``EMS.generate([(text, seconds)],
+Every text of :mod:`ems.text.heldout` is generated alone, ``MotionModel.generate([(text, seconds)],
 seed=k)`` for k = 0 .. seeds-1, and judged as :func:`ems.evaluate.control_checks` judges the
 training phrasings, with the same measures:
 
@@ -135,9 +135,9 @@ def main() -> None:
         if args.seeds < 1 or args.threads < 1:
             raise EmsError(f"--seeds and --threads must be >= 1, got {args.seeds} and {args.threads}.")
         torch.set_num_threads(args.threads)
-        from ems import EMS
+        from ems import MotionModel
 
-        model = EMS.from_pretrained(args.checkpoint)
+        model = MotionModel.from_pretrained(args.checkpoint)
         start = time.perf_counter()
         values = measure_all(model, args.seeds)
         result = {"checkpoint": str(args.checkpoint), "seeds": args.seeds, "seconds": SECONDS,

@@ -6,7 +6,7 @@
 Top row: the timeline generated the EMS way, one atomic action at a time, each refined and
 connected to its neighbours ("walks forward" 3 s, "waves with the right hand" 2.5 s, "turns left"
 2 s). Bottom row: what the same model makes of the same actions written as one paragraph for the
-total duration (the paper's "Ours (full)", ``EMS.generate_full``). Both from the shipped default
+total duration (the paper's "Ours (full)", ``MotionModel.generate_full``). Both from the shipped default
 checkpoint with seed 0. Each frame is a stick-figure still from ``ems.views.render_frames``
 (left limbs blue, right limbs red, the timeline strip below with the playhead and the action
 playing); the frames are taken at the same times in both rows.
@@ -37,13 +37,13 @@ def main(argv=None) -> int:
     from matplotlib.figure import Figure
 
     from ems.io import atomic_write_bytes
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.shipped import default_checkpoint
     from ems.skeleton import LEFT, RIGHT
     from ems.text import full_description
     from ems.views import Panel, render_frames
 
-    model = EMS.from_pretrained(args.checkpoint) if args.checkpoint else EMS.from_pretrained()
+    model = MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else MotionModel.from_pretrained()
     name = Path(args.checkpoint or default_checkpoint()).name
     total = sum(s for _, s in ACTIONS)
     factorized = model.generate(ACTIONS, seed=SEED)

@@ -81,9 +81,9 @@ def bad_inputs() -> dict:
 
 def library_memory(n: int, checkpoint) -> dict:
     """RSS over ``n`` generations in this process."""
-    from ems import EMS
+    from ems import MotionModel
 
-    model = EMS.from_pretrained(checkpoint)
+    model = MotionModel.from_pretrained(checkpoint)
     rng = random.Random(0)
     from ems.demo.timeline import EXAMPLES, Row, check_rows
 

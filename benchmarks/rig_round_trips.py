@@ -43,7 +43,7 @@ from ems.data.humanoid import bvh_to_motion, map_skeleton, smpl_joints  # noqa: 
 from ems.export import load_motion, save_bvh  # noqa: E402
 from ems.motion import Motion  # noqa: E402
 from ems.rig import motion_on_rig, rig_frame  # noqa: E402
-from ems.skeleton import JOINT_NAMES, PARENTS  # noqa: E402
+from ems.skeleton import JOINT_NAMES  # noqa: E402
 
 #: one clip per kind of movement: locomotion, arms, kicks, whole-body
 CLIP_CONTENTS = ["walk", "run", "dash", "walk-turn-left", "wave-left-hand", "wave-right-hand", "kick", "punch",
@@ -164,7 +164,7 @@ def proportion_rigs(bvh) -> list:
 def proportions(ds: BandaiNamco, checkpoint: str | None, seeds: int) -> dict:
     import ems
 
-    model = ems.EMS.from_pretrained(checkpoint)
+    model = ems.MotionModel.from_pretrained(checkpoint)
     rest_clip = ds.bvh(ds.names(content="walk")[0])
     rigs = proportion_rigs(rest_clip)
     results = {}

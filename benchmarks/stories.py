@@ -3,7 +3,7 @@
     python benchmarks/stories.py --seeds 10 [--checkpoint DIR] [--videos]
 
 For each story (:data:`STORIES`), over seeds 0 .. seeds-1, the factorized motion
-(``EMS.generate``) and the same model given the whole paragraph (``EMS.generate_full``) are
+(``MotionModel.generate``) and the same model given the whole paragraph (``MotionModel.generate_full``) are
 measured:
 
 - per HDM05 action of the story, its physical measure (:mod:`ems.action_measures`) on its own
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
     from ems.text import full_description
 
     started = time.perf_counter()
-    model = ems.EMS.from_pretrained(args.checkpoint) if args.checkpoint else ems.EMS.from_pretrained()
+    model = ems.MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else ems.MotionModel.from_pretrained()
     medians = real_medians()
     result = {"benchmark": "stories", "checkpoint": str(args.checkpoint or "shipped default"), "seeds": args.seeds,
               "real_joins": real_references(args.reference_sequences), "real_medians": medians, "stories": []}

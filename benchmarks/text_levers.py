@@ -38,7 +38,7 @@ from ems.data.bandai import BandaiNamco  # noqa: E402
 from ems.evaluate import control_checks  # noqa: E402
 from ems.io import atomic_write_bytes  # noqa: E402
 from ems.methods.base import text_match_terms  # noqa: E402
-from ems.model.ems import EMS  # noqa: E402
+from ems.model.motion_model import MotionModel  # noqa: E402
 from ems.objective import learning_rate  # noqa: E402
 
 RESULTS = HERE / "results" / "text_levers"
@@ -52,7 +52,7 @@ VARIANTS = {
 }
 
 
-def text_phase(model: EMS, samples: AtomicSamples, steps: int, seed: int) -> float:
+def text_phase(model: MotionModel, samples: AtomicSamples, steps: int, seed: int) -> float:
     """``steps`` steps of the closing text phase on ``model`` (its own cfg); returns seconds."""
     cfg = model.cfg
     params = list(model.text_encoder.parameters())
@@ -78,7 +78,7 @@ def text_phase(model: EMS, samples: AtomicSamples, steps: int, seed: int) -> flo
 
 
 def run_variant(name: str, args) -> dict:
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     for key, value in VARIANTS[name].items():
         setattr(model.cfg, key, value)
     model.cfg.validate()

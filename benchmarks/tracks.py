@@ -2,10 +2,10 @@
 
 For each pair (a main action and a gesture at once) and each seed, three motions of 4 s:
 
-- **tracks**: ``EMS.generate([(main, 4)], tracks=[(gesture, 0.5, 3.5, parts)])``;
+- **tracks**: ``MotionModel.generate([(main, 4)], tracks=[(gesture, 0.5, 3.5, parts)])``;
 - **one text**: the pair said in one atomic action, as the paper's prompts would ("a person
-  walks forward while waving the left hand"), ``EMS.generate([(text, 4)])``;
-- **main alone**: ``EMS.generate([(main, 4)])``, the reference for the jerk.
+  walks forward while waving the left hand"), ``MotionModel.generate([(text, 4)])``;
+- **main alone**: ``MotionModel.generate([(main, 4)])``, the reference for the jerk.
 
 Both controls of a pair must hold in one motion: the main's (ground speed > 0.5 m/s for a walk,
 > 1.5 m/s for a run, heading change > 45 degrees for a left turn) and the gesture's (the named
@@ -128,7 +128,7 @@ def main(argv=None) -> int:
     import ems
 
     torch.set_num_threads(1)
-    model = ems.EMS.from_pretrained(args.checkpoint) if args.checkpoint else ems.EMS.from_pretrained()
+    model = ems.MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else ems.MotionModel.from_pretrained()
     result = run(model, args.seeds)
     result["checkpoint"] = args.checkpoint or "shipped default"
     out = Path(args.out)

@@ -47,12 +47,12 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import torch
 
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.text import atomic_text
     from ems.text.heldout import HELDOUT, action_label
     from ems.text.vocab import ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, Match, is_far, model_phrasings
 
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     phrasings = model_phrasings(model.actions)  # only what this model was trained on
     form = lambda t: "The person " + atomic_text(t)
 

@@ -37,7 +37,7 @@ def main(argv=None) -> int:
     from ems.data.bandai import BandaiNamco
     from ems.evaluate import reconstruct
     from ems.metrics import wave_frequency
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.text.describe import describe
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     tf, fps = model.transform, model.transform.fps
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=fps)

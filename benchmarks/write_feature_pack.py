@@ -7,7 +7,7 @@ Which texts: the canonical description of every (content, style) label of the tr
 (``ems.text.describe``), the short label phrases, and the README's and the demo's examples,
 each in the four places an atomic action can take in a sequence ("The person X", "The person
 firstly X", "then X", "finally, X", by ``ems.text.prompt_heads`` as generation forms them), every
-phrasing of every label as the single action "The person X" (what ``EMS.nearest`` compares
+phrasing of every label as the single action "The person X" (what ``MotionModel.vocabulary.nearest`` compares
 with), plus the full descriptions of the demo's and README's examples (those with "while" rows
 both with and without them joined in, :func:`ems.tracks.paragraph_with_tracks`). Writes
 ``checkpoints_stub/text-features/ENCODER.safetensors`` (float16; read by ``ems.text.encoder``).
@@ -49,14 +49,14 @@ def main(argv=None) -> int:
     from ems.shipped import MODELS, OPT_IN, checkpoint_meta, shipped
     from ems.text.vocab import trained_actions
     from ems.demo.timeline import EXAMPLES, Row, check_rows, check_track_rows, example_tracks
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.limits import check_text
     from ems.text import full_description, prompt_heads
     from ems.text.encoder import pack_path
     from ems.text.feature_cache import write_pack
     from ems.text.vocab import known_phrasings
 
-    model = EMS.from_pretrained(args.checkpoint)
+    model = MotionModel.from_pretrained(args.checkpoint)
     encoder = model.text_features
     encoder.persistent, encoder._stores = False, []  # neither read from nor write to any store
     shared = HERE.parent.parent / "shared" / "data"

@@ -344,7 +344,7 @@ def main() -> None:
         *data_lines(sources), "",
         "## Files", "",
         "* `model.safetensors`: weights (no pickles); `config.json`: the full config, the feature transform with its",
-        "  normalisation statistics, and training facts. Load with `ems.EMS.from_pretrained(folder)` — no network.",
+        "  normalisation statistics, and training facts. Load with `ems.MotionModel.from_pretrained(folder)` — no network.",
         "* `prior/`: the frozen transition prior used by the natural loss during training (not needed to generate).", "",
         "## Training", "",
         f"* Command: `{args.command}`" + (f" at commit `{args.commit}`" if args.commit else "")

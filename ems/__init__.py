@@ -14,7 +14,7 @@ Where things are (the layout follows the paper; docs/model.md has the map and th
                       training samples and typed batches
 * ``ems.augment``     synthetic samples: mirroring and speed change (section 3.3)
 * ``ems.tracks``      simultaneous actions: a gesture layered over body parts (after STMC; not in the paper)
-* ``ems.model``       the networks of Figure 2 (``ems.EMS``: N_avae + N_cvae) and the transition prior
+* ``ems.model``       the networks of Figure 2 and their paths (``ems.MotionModel``) and the transition prior
 * ``ems.losses``      each loss term; ``ems.objective``: eq. 3 with its weights, the training phases
 * ``ems.methods``     EMS and the baselines of tables 1, 2 and 4 as one interface
 * ``ems.train``       the training loop; ``ems.generate``: generation and editing; ``ems.evaluate``
@@ -26,13 +26,13 @@ from .motion import Motion, Segment, Track
 from .skeleton import JOINT_NAMES, Skeleton
 
 __version__ = "0.1.0"
-__all__ = ["EMS", "EmsError", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment", "Track",
+__all__ = ["EmsError", "MotionModel", "FEATURE_SIZE", "MODEL_FPS", "FeatureTransform", "Motion", "Segment", "Track",
            "JOINT_NAMES", "Skeleton", "__version__"]
 
 
-def __getattr__(name):  # ``ems.EMS`` imports torch only when asked for
-    if name == "EMS":
-        from .model.ems import EMS
+def __getattr__(name):  # ``ems.MotionModel`` imports torch only when asked for
+    if name in ("MotionModel", "EMS"):  # EMS: its name in 0.1 (it holds the baselines too)
+        from .model.motion_model import MotionModel
 
-        return EMS
+        return MotionModel
     raise AttributeError(f"module 'ems' has no attribute {name!r}")

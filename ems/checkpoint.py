@@ -1,7 +1,7 @@
 """Checkpoints: loading a model by folder or default, and a training run's resumable state.
 
 A model checkpoint is a folder of ``model.safetensors`` + ``config.json``
-(:meth:`ems.model.ems.EMS.save_pretrained` / :meth:`~ems.model.ems.EMS.from_pretrained`).
+(:meth:`ems.model.motion_model.MotionModel.save_pretrained` / :meth:`~ems.model.motion_model.MotionModel.from_pretrained`).
 A training run also keeps ``training_state.safetensors`` + ``training_state.json`` (optimiser
 moments, step, random states, config, data folder) beside its ``checkpoint/`` folder, so that
 ``ems train --resume RUN`` continues where a killed run stopped. Nothing here unpickles anything.
@@ -24,13 +24,13 @@ STATE_JSON, STATE_TENSORS = "training_state.json", "training_state.safetensors"
 def load_model(path=None, device: str | torch.device = "cpu"):
     """The model in checkpoint folder ``path`` (default: ``$EMS_CHECKPOINT`` or the best shipped
     model, :mod:`ems.shipped`), with one clear error if there is none."""
-    from .model.ems import EMS
+    from .model.motion_model import MotionModel
 
     path = checkpoint_folder(path)
     if not path.is_dir():
         raise EmsError(f"no checkpoint at {path}: pass --checkpoint FOLDER (a folder with config.json and "
                        "model.safetensors) or set EMS_CHECKPOINT")
-    return EMS.from_pretrained(path, device)
+    return MotionModel.from_pretrained(path, device)
 
 
 def has_training_state(run: Path) -> bool:

@@ -235,7 +235,7 @@ def cmd_generate(args) -> int:
     if actions:
         from .text.vocab import describe_far
 
-        for text, matches in model.far_texts([text for text, _ in actions] + [t.text for t in tracks]):
+        for text, matches in model.vocabulary.far_texts([text for text, _ in actions] + [t.text for t in tracks]):
             print(f"ems: warning: {describe_far(text, matches)}", file=sys.stderr)
     t = time.perf_counter()
     if previous is not None:
@@ -509,7 +509,7 @@ def cmd_vocab(args) -> int:
         return 0
     model = _load_model(args.checkpoint)
     for text in texts:
-        matches = model.nearest(text)
+        matches = model.vocabulary.nearest(text)
         reason = far_reason(text, matches)  # None for a text far by similarity alone
         verdict = ("known" if not is_far(matches) and not reason else f"FAR: it {reason}" if reason
                    else "FAR from every trained action")

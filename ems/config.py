@@ -87,7 +87,7 @@ class EMSConfig:
     cleanup_skips_moving_toes: bool = False
     # what is trained (ems.methods): "ems"; "temos": whole description -> one latent -> whole
     # sequence; "teach": each action from its and the previous text plus the previous action's
-    # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
+    # last P frames, no connection net; "text-context": MotionModel without N_cvae, atoms joined by averaging
     method: str = "ems"
     synthetic: bool = True  # synthetic twins (mirror / speed) and L_con (section 3.3); False: table 4's "w/o synthetic"
     # -- data

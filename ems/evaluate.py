@@ -145,7 +145,7 @@ def fidelity(model, dataset, prepared, seeds: int = 20, plant_feet: bool = True,
 def reconstructed_motion(model, features: np.ndarray, plant_feet: bool = False):
     """The motion autoencoder on one real clip: raw features (F, 136) -> M_enc -> M_dec at z = mu
     (no text) -> a :class:`ems.Motion`. Frame 0's root motion is frame 1's, as for training atoms
-    (:mod:`ems.data.atoms`); ``plant_feet`` as :meth:`EMS.generate`."""
+    (:mod:`ems.data.atoms`); ``plant_feet`` as :meth:`MotionModel.generate`."""
     import torch
 
     from .generate import output_motion

@@ -4,7 +4,7 @@
 the durations into frames (each boundary within half a frame of the sum of the durations before
 it) and hands the texts to the checkpoint's method (:mod:`ems.methods`): for EMS, N_avae decodes
 each action from its text and its neighbours' texts and N_cvae refines and connects them
-(:mod:`ems.methods.ems`). The features are integrated once, so the motion is continuous.
+(:mod:`ems.methods.factorized`). The features are integrated once, so the motion is continuous.
 
 The full-description mode ("Ours (full)", table 1) decodes the whole paragraph from one
 latent. :func:`regenerate` replaces one action: only that action and the P frames on each
@@ -20,8 +20,7 @@ from .errors import EmsError
 from .features import VELOCITIES, joint_rotation, ramp
 from .limits import MAX_DESCRIPTION_CHARS, MAX_FULL_SECONDS, MIN_ACTION_SECONDS, check_actions, check_seconds, check_text
 from .methods import method_of
-from .methods.base import sample_latent
-from .methods.ems import connect, keep_action_root
+from .model.paths import GenerationNoise, GenerationStream, draw_with
 from .motion import Motion, Segment
 from .text import atomic_text, context, contexts, prompt_heads
 from .tracks import check_tracks, frame_span, layer, overlapping, track_seed
@@ -56,9 +55,10 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     ends = np.round(np.cumsum([s for _, s in actions]) * fps).astype(int)
     durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
     found = None
-    if constraints and hasattr(method, "decode_latents"):
+    if constraints and hasattr(method, "connected_actions"):
         found = _search_factorized(model, method, texts, durations, seed, deterministic, constraints)
-        feats = method.generate(model, texts, durations, seed, deterministic, noise=found.noise)
+        feats = method.generate(model, texts, durations, seed, deterministic,
+                                draws=tuple(draw_with(eps) for eps in found.noise))
     else:
         feats = method.generate(model, texts, durations, seed, deterministic)
     raw = None
@@ -77,17 +77,17 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
 def _search_factorized(model, method, texts, durations, seed, deterministic, constraints):
     """The latent search (:mod:`ems.constraints.search`) over the actions' and connections' eps."""
     from .constraints.search import search
-    from .methods.base import latent_noise
-    from .methods.ems import assemble_windows
+    from .methods.factorized import assemble_windows
 
-    mu, logvar = model.encode_text(contexts(prompt_heads(texts)))
-    noise = tuple(latent_noise(mu.shape, seed, deterministic, salt, model.device) for salt in (0, 1))
+    text = model.encode_text(contexts(prompt_heads(texts)))
+    noise = GenerationNoise(seed, deterministic)
+    eps = tuple(noise.eps(text[0].shape, s, model.device) for s in (GenerationStream.TEXT, GenerationStream.CONNECTION))
 
     def decode(n):
-        return assemble_windows(*method.decode_latents(model, mu, logvar, durations, seed, deterministic, n)[:2],
+        return assemble_windows(*method.connected_actions(model, text, durations, tuple(map(draw_with, n))),
                                 durations)
 
-    return search(model, decode, noise, constraints)
+    return search(model, decode, eps, constraints)
 
 
 def output_motion(model, normalized: np.ndarray, texts, durations, seed, deterministic, plant_feet: bool = True,
@@ -219,21 +219,19 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
     seconds = check_seconds(seconds, "the description", MIN_ACTION_SECONDS, MAX_FULL_SECONDS)
     constraints = check_constraints(constraints, seconds)
     model.eval()
-    mu, logvar = model.encode_text([("", text, "")])
+    dist = model.encode_text([("", text, "")])
     D = _frames(model, seconds)
     lengths = torch.tensor([D], device=model.device)
-    found = None
+    noise, found = GenerationNoise(seed, deterministic), None
+    draw = noise.draw(GenerationStream.TEXT)
     if constraints:
         from .constraints.search import search
-        from .methods.base import latent_noise
 
-        found = search(model, lambda n: model.decode(mu + n[0] * (0.5 * logvar).exp(), lengths)[0],
-                       (latent_noise(mu.shape, seed, deterministic, 0, model.device),), constraints)
-        z = mu + found.noise[0] * (0.5 * logvar).exp()
-    else:
-        z = sample_latent(mu, logvar, seed, deterministic)
-    out = model.decode(z, lengths)
-    return output_motion(model, out[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet,
+        found = search(model, lambda n: model.path(dist, draw_with(n[0]), lengths).decoded[0],
+                       (noise.eps(dist[0].shape, GenerationStream.TEXT, model.device),), constraints)
+        draw = draw_with(found.noise[0])
+    T = model.path(dist, draw, lengths)
+    return output_motion(model, T.decoded[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet,
                          constraints=constraints, found=found)
 
 
@@ -247,8 +245,8 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     cross-faded over those P frames. Every feature frame outside the action and those P frames
     on each side is identical to ``motion``'s (``plant_feet`` pins feet in the changed frames only).
     """
-    if "connection_encoder" not in model.networks:
-        raise EmsError(f"local editing needs EMS's connection net; this checkpoint is the {model.cfg.method} baseline")
+    method = method_of(model.cfg)
+    method.require_editing()
     if not isinstance(motion, Motion):
         raise EmsError(f"regenerate needs the ems.Motion that generate returned, got {type(motion).__name__}")
     segs = list(motion.segments)
@@ -275,15 +273,10 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     P = model.cfg.window
     texts = [s.text for s in segs]
     texts[index] = new_text
-    mu, logvar = model.encode_text([context(prompt_heads([atomic_text(t) or t for t in texts]), index)])
     D = _frames(model, new_seconds)
-    T = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor([D], device=model.device))[0]
-    old_t = torch.as_tensor(old, dtype=T.dtype, device=T.device)
-    prev = old_t[max(0, a - P):a]
-    nxt = old_t[b:b + P]
-    (c,), ((pp, pn),) = connect(model, [(prev, T, nxt)], seed, deterministic)
-    if model.cfg.connection_keeps_root:
-        c = keep_action_root(c, T, pp, P, model.transform.mean, model.transform.std)
+    old_t = torch.as_tensor(old, dtype=torch.float32)
+    c, pp, pn = method.edit(model, context(prompt_heads([atomic_text(t) or t for t in texts]), index), D,
+                            old_t[max(0, a - P):a], old_t[b:b + P], seed, deterministic)
     c = c.cpu().numpy()
     middle = c[pp:pp + D]
     head = _blend(old[a - pp:a], c[:pp]) if pp else old[:0]

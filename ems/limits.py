@@ -1,6 +1,6 @@
 """What a caller may ask for: the input limits and the checks that enforce them.
 
-Every entry point (``EMS.generate`` and its siblings, the command line, the demo) runs these
+Every entry point (``MotionModel.generate`` and its siblings, the command line, the demo) runs these
 checks before any work, with one clear message for each kind of bad input. Kept free of torch
 so that the command line and the demo can check a request before a model is loaded.
 """

@@ -69,7 +69,7 @@ class Objective:
                 + self.match * terms["match"])
 
 
-#: the networks of Figure 2 (attributes of :class:`ems.model.ems.EMS`)
+#: the networks of Figure 2 (attributes of :class:`ems.model.motion_model.MotionModel`)
 NETWORKS = ("text_encoder", "motion_encoder", "connection_encoder", "decoder", "contrast", "past")
 
 

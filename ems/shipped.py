@@ -3,7 +3,7 @@
 In the repository they live in ``checkpoints_stub/``; a wheel or sdist built from it carries the
 same folders inside the package, as ``ems/checkpoints/`` (``setup.py`` maps one onto the other),
 so an installed ``ems`` finds its models without a source tree. ``EMS_CHECKPOINT`` overrides the
-default model for every entry point (the CLI, the demo, ``EMS.from_pretrained()``).
+default model for every entry point (the CLI, the demo, ``MotionModel.from_pretrained()``).
 """
 from __future__ import annotations
 
@@ -76,7 +76,7 @@ def checkpoint_meta(folder) -> dict:
     """A checkpoint folder's ``config.json``, checked without PyTorch: the folder holds
     ``config.json`` (a JSON object with a valid ``config`` and a ``transform``) and a complete
     ``model.safetensors`` (its header parses and its tensors fill the file). Whether the tensors fit
-    the config is for :meth:`ems.EMS.from_pretrained`; this is what the demo checks before serving."""
+    the config is for :meth:`ems.MotionModel.from_pretrained`; this is what the demo checks before serving."""
     import json
 
     from .config import EMSConfig

@@ -1,4 +1,4 @@
-"""Training EMS (section 3.4): one visible loop.
+"""Training a model (section 3.4): one visible loop.
 
     ems train --config small --data-dir DATA --out runs/small       # or: python -m ems.train ...
     ems train --resume runs/small                                   # continue a killed run
@@ -9,7 +9,7 @@ Each step draws a global batch (:class:`ems.data.batch.TrainingBatch`) for the c
 autoencoder first, then all of eq. 3, then T_enc alone) and minimises their weighted total.
 EMS's natural loss needs the frozen transition prior (:mod:`ems.prior_training`; trained first
 if no ``--prior`` is given). Checkpoints (every ``checkpoint_every`` steps and at the end) are
-written atomically: ``OUT/checkpoint/`` (the model, loadable with ``EMS.from_pretrained``) and
+written atomically: ``OUT/checkpoint/`` (the model, loadable with ``MotionModel.from_pretrained``) and
 the training state for ``--resume`` (:mod:`ems.checkpoint`). With ``torchrun``, PyTorch DDP
 averages gradients (gloo on CPU, NCCL on GPUs); rank r takes the r-th share of each global batch
 (:func:`ems.data.batch.shard`), so N processes train like one with the same global batch.
@@ -32,10 +32,8 @@ from .data.batch import TrainingBatch, shard
 from .errors import EmsError
 from .losses import masked_smooth_l1
 from .methods import method_of
-from .methods.ems import update_cache
-from .model.ems import EMS
+from .model.motion_model import MotionModel
 from .model.layers import lengths_to_valid
-from .motion_cache import MotionCache
 from .objective import learning_rate, phase_at
 from .prior_training import load_prior, train_prior
 
@@ -43,17 +41,17 @@ from .prior_training import load_prior, train_prior
 class TrainingStep(torch.nn.Module):
     """The model with the current phase's terms as ``forward``, so that PyTorch DDP can wrap it."""
 
-    def __init__(self, model: EMS, cfg: EMSConfig, prior):
+    def __init__(self, model: MotionModel, cfg: EMSConfig, prior):
         super().__init__()
         self.model, self.cfg, self.prior = model, cfg, prior
 
-    def forward(self, batch: TrainingBatch, phase, cache=None):
-        return self.model.method.phase_terms(phase, self.model, batch, self.cfg, self.prior, cache)
+    def forward(self, batch: TrainingBatch, phase, state=None):
+        return self.model.method.phase_terms(phase, self.model, batch, self.cfg, self.prior, state)
 
 
 def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False, prior_dir=None,
           cache_dir=None, progress: bool = True, device: str | None = None, stop_after: int | None = None,
-          labels=None, joint_map=None, init=None) -> EMS:
+          labels=None, joint_map=None, init=None) -> MotionModel:
     """Train (or resume) a model of ``cfg.method``; returns it. ``stop_after`` ends early (for tests).
 
     ``init`` (a checkpoint folder) fine-tunes: the run starts from that model's weights and keeps its
@@ -88,7 +86,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
     train_names = dataset.names(split="train")
     start, started_from = None, ({"init": str(init)} if init is not None else {})
     if init is not None and not resume:
-        start = EMS.from_pretrained(init)
+        start = MotionModel.from_pretrained(init)
         _check_init(start.cfg, cfg, init)
         transform = start.transform  # the start model's normalisation, so its weights keep their meaning
     else:
@@ -112,7 +110,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         prior = load_prior(prior_dir).to(device)
 
     torch.manual_seed(cfg.seed)  # the initial weights depend on the seed alone
-    model = EMS(cfg, transform).to(device)
+    model = MotionModel(cfg, transform).to(device)
     if start is not None:  # a critic (loss.critic) may be new to the run: it starts from its own weights
         missing, unexpected = model.load_state_dict(start.state_dict(), strict=False)
         if unexpected or any(not k.startswith("critic.") for k in missing):
@@ -125,13 +123,13 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         if model.critic is not None else None
     step, rng = 0, np.random.default_rng(cfg.seed)
     if resume:
-        model.load_state_dict(EMS.from_pretrained(out / "checkpoint", device).state_dict())
+        model.load_state_dict(MotionModel.from_pretrained(out / "checkpoint", device).state_dict())
         step, meta = load_training_state(out, optimizer, rng)
     net = TrainingStep(model, cfg, prior)
     if world > 1:  # gradients are averaged across processes during backward
         net = torch.nn.parallel.DistributedDataParallel(net, find_unused_parameters=True)
     schedule = method.phases(cfg)
-    cache = MotionCache(cfg.cache_threshold)
+    state = method.training_state(cfg)  # what the method keeps between steps (EMS: the motion cache)
     log_path = out / "train_log.jsonl"
     if rank == 0:
         out.mkdir(parents=True, exist_ok=True)
@@ -163,7 +161,7 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         batch = method.batch(samples, cfg.batch_size, rng, seed=cfg.seed * 1_000_003 + step)
         if world > 1:
             batch = shard(batch, rank, world)
-        terms, text_out = net(batch, phase, cache)
+        terms = net(batch, phase, state)
         total = phase.objective.total(terms)
         optimizer.zero_grad(set_to_none=True)
         total.backward()
@@ -174,13 +172,11 @@ def train(cfg: EMSConfig, data_dir=None, out="runs/ems", *, resume: bool = False
         torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
         optimizer.step()
         critic_value = critic_step(model.critic, critic_optimizer, world) if model.critic is not None else None
-        if text_out is not None:
-            update_cache(cache, batch, text_out, cfg.window)
+        method.after_step(state, batch, cfg)
         step += 1
         record = {"step": step, "phase": phase.name, "loss": float(total.detach()),
                   **{k: float(v.detach()) for k, v in terms.items()}, "lr": lr,
-                  "cache_generated": round(cache.generated_fraction(), 3),
-                  **{f"cache_{k}": v for k, v in cache.counts.items()},
+                  **method.training_log(state),
                   **({"critic": critic_value} if critic_value is not None else {})}
         if step % cfg.eval_every == 0 or step == cfg.steps:
             record["val_rec_text"] = validate(model, val_batch)
@@ -247,20 +243,19 @@ def _ddp() -> tuple[int, int]:
 
 
 @torch.no_grad()
-def validate(model: EMS, batch: TrainingBatch) -> float:
+def validate(model: MotionModel, batch: TrainingBatch) -> float:
     """Text-path reconstruction on a fixed validation batch, decoding z = mu."""
     model.eval()
     x, lengths = batch.atoms
-    mu, _ = model.encode_text(batch.contexts)
-    out = model.decode(mu, lengths.to(model.device))
+    T = model.text_to_motion(batch.contexts, lengths.to(model.device), lambda dist: dist[0])  # z = mu
     model.train()
-    return float(masked_smooth_l1(out.cpu(), x, lengths_to_valid(lengths)))
+    return float(masked_smooth_l1(T.decoded.cpu(), x, lengths_to_valid(lengths)))
 
 
 # ----------------------------------------------------------------------------- command line
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m ems.train", description="Train EMS.")
+    p = argparse.ArgumentParser(prog="python -m ems.train", description="Train EMS or a baseline.")
     add_arguments(p)
     args = p.parse_args(argv)
     try:
@@ -271,7 +266,7 @@ def main(argv=None) -> int:
     return 0
 
 
-def run(args) -> EMS:
+def run(args) -> MotionModel:
     data = {"labels": getattr(args, "labels", None), "joint_map": getattr(args, "joint_map", None)}
     if args.resume:
         return train(None, args.data_dir, args.resume, resume=True, prior_dir=args.prior, cache_dir=args.cache_dir,

@@ -92,9 +92,9 @@ def tiny_model_dir(tiny_run):
 
 @pytest.fixture(scope="session")
 def tiny(tiny_run):
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
-    return EMS.from_pretrained(tiny_run / "checkpoint")
+    return MotionModel.from_pretrained(tiny_run / "checkpoint")
 
 
 @pytest.fixture(autouse=True)
@@ -110,13 +110,13 @@ SHIPPED = REPO / "checkpoints_stub" / (best_shipped() or Path(MODELS[0])).name
 @pytest.fixture(scope="session")
 def shipped_model():
     """The default shipped checkpoint (what the README's commands and the demo use)."""
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
     if not (SHIPPED / "model.safetensors").is_file():
         # not a skip: the checkpoint is committed (checkpoints_stub/), so without it the checkout is broken
         pytest.fail(f"no shipped checkpoint at {SHIPPED}: it is committed in checkpoints_stub/, so this "
                     "checkout is incomplete")
-    return EMS.from_pretrained(SHIPPED)
+    return MotionModel.from_pretrained(SHIPPED)
 
 
 #: skips that say something about the machine, not about a missing dependency or data; matched

@@ -70,7 +70,7 @@ def test_a_fine_tuning_step_with_the_critic_updates_it_by_its_own_loss(tiny_run,
     """With ``loss.critic`` the model builds a critic, the decoder's l_1 carries the feature
     matching term, and the critic changes by its own update (its loss is logged) while a learning
     rate of 0 for the model leaves every other weight as it was."""
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
     from ems.train import train
 
     cfg = preset("tiny", lr=0.0, autoencoder_lr=0.0, text_lr=0.0, critic_lr=1e-2)
@@ -78,14 +78,14 @@ def test_a_fine_tuning_step_with_the_critic_updates_it_by_its_own_loss(tiny_run,
     torch.manual_seed(cfg.seed)
     model = train(cfg, bandai_dir, tmp_path / "ft", cache_dir=cache_dir, progress=False,
                   init=tiny_run / "checkpoint", stop_after=3)
-    start = EMS.from_pretrained(tiny_run / "checkpoint")
+    start = MotionModel.from_pretrained(tiny_run / "checkpoint")
     assert model.critic is not None and start.critic is None
     for name in ("decoder", "motion_encoder", "text_encoder"):
         assert all(torch.equal(a, b) for a, b in zip(getattr(model, name).parameters(),
                                                      getattr(start, name).parameters())), name
     torch.manual_seed(cfg.seed)
-    fresh = EMS(cfg, start.transform)
+    fresh = MotionModel(cfg, start.transform)
     assert not all(torch.equal(a, b) for a, b in zip(model.critic.parameters(), fresh.critic.parameters()))
     log = [json.loads(line) for line in (tmp_path / "ft" / "train_log.jsonl").read_text().splitlines()]
     assert all(r["critic"] > 0 for r in log)
-    assert EMS.from_pretrained(tmp_path / "ft" / "checkpoint").critic is not None  # saved with the model
+    assert MotionModel.from_pretrained(tmp_path / "ft" / "checkpoint").critic is not None  # saved with the model

@@ -10,7 +10,7 @@ import torch
 
 from ems.config import preset
 from ems.errors import EmsError
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 
 ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0), ("turns left", 2.0)]
 
@@ -72,7 +72,7 @@ def test_recogniser_round_trip_and_corrupt_file(recognizer, prepared, dataset, t
 
 @pytest.mark.parametrize("method", ["temos", "teach", "text-context"])
 def test_baselines_generate_the_timeline_and_refuse_local_editing(baseline_runs, method):
-    model = EMS.from_pretrained(baseline_runs[method] / "checkpoint")
+    model = MotionModel.from_pretrained(baseline_runs[method] / "checkpoint")
     assert model.cfg.method == method
     m = model.generate(ACTIONS, seed=0)
     assert [s.text for s in m.segments] == [t for t, _ in ACTIONS]
@@ -86,7 +86,7 @@ def test_baselines_generate_the_timeline_and_refuse_local_editing(baseline_runs,
 def test_text_context_joins_atoms_by_averaging_only_near_boundaries(baseline_runs):
     from ems.text import prompt_heads
 
-    model = EMS.from_pretrained(baseline_runs["text-context"] / "checkpoint")
+    model = MotionModel.from_pretrained(baseline_runs["text-context"] / "checkpoint")
     texts, durations = [t for t, _ in ACTIONS], [38, 25, 25]
     feats = model.method.generate(model, texts, durations, 0, True)
     prompts = prompt_heads(texts)
@@ -132,7 +132,7 @@ def test_without_synthetic_data_trains_no_twin_and_no_contrast(bandai_dir, cache
 def test_evaluate_sequences_reports_every_number(tiny_model_dir, dataset, prepared, recognizer):
     from ems.evaluate import evaluate_sequences
 
-    model = EMS.from_pretrained(tiny_model_dir)
+    model = MotionModel.from_pretrained(tiny_model_dir)
     out = evaluate_sequences(model, dataset, read_with(prepared, model.transform), recognizer, "test", 3, seed=1)
     for key in ("acc_top1", "acc_top5", "fid_train", "fid_test", "diversity", "multimodality", "peak_jerk",
                 "area_under_jerk", "peak_jerk_ground_truth", "foot_skating_m_s"):

@@ -66,5 +66,10 @@ def test_evaluate_reports_the_recorded_numbers(bandai_dir, cache_dir):
 def test_training_computes_the_recorded_losses(method, bandai_dir, cache_dir, prepared, tmp_path, arrays):
     log, feats = golden.training_run(method, cache_dir, tmp_path / method)
     recorded = GOLDEN["training"][method]
+    if not any(k.startswith("cache_") for k in log[0]):
+        # recorded when every method's log carried the motion cache's counts; only EMS keeps a cache,
+        # so a baseline's recorded counts must be those of a cache never offered anything
+        recorded = [{k: v for k, v in r.items() if not k.startswith("cache_")} for r in recorded]
+        assert all(v == 0 for r in GOLDEN["training"][method] for k, v in r.items() if k.startswith("cache_"))
     assert_close_tree(log, recorded, f"training {method}")
     assert_same(feats, arrays[f"train/{method}"], f"{method} after training", atol=1e-3)

@@ -14,7 +14,7 @@ import torch
 
 from ems.config import preset
 from ems.errors import EmsError
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 
 ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0),
            ("turns around", 2.0), ("walks back quickly", 4.0)]
@@ -52,7 +52,7 @@ def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, ca
     warm = train(preset("tiny"), bandai_dir, tmp_path, cache_dir=cache_dir, progress=False,
                  stop_after=cfg.autoencoder_steps)
     torch.manual_seed(cfg.seed)
-    fresh = EMS(cfg, warm.transform)
+    fresh = MotionModel(cfg, warm.transform)
     for name in ("text_encoder", "decoder", "motion_encoder"):
         same = all(torch.equal(a, b) for a, b in zip(getattr(warm, name).parameters(), getattr(fresh, name).parameters()))
         assert same == (name == "text_encoder"), name
@@ -64,14 +64,14 @@ def test_init_fine_tunes_from_a_checkpoint_keeping_its_transform(tiny_run, banda
     dataset too (a learning rate of 0 leaves the start's weights as they are)."""
     from ems.train import train
 
-    start = EMS.from_pretrained(tiny_run / "checkpoint")
+    start = MotionModel.from_pretrained(tiny_run / "checkpoint")
     frozen = preset("tiny", lr=0.0, autoencoder_lr=0.0, text_lr=0.0)
     model = train(frozen, [bandai_dir, hdm05_dir], tmp_path / "ft", cache_dir=cache_dir, progress=False,
                   init=tiny_run / "checkpoint", stop_after=3)  # a checkpoint every 3 steps in tiny
     assert model.transform.to_dict() == start.transform.to_dict()
     assert all(torch.equal(a, b) for a, b in zip(model.state_dict().values(), start.state_dict().values()))
     torch.manual_seed(frozen.seed)
-    fresh = EMS(frozen, start.transform)
+    fresh = MotionModel(frozen, start.transform)
     assert not all(torch.equal(a, b) for a, b in zip(model.decoder.parameters(), fresh.decoder.parameters()))
     meta = json.loads((tmp_path / "ft" / "checkpoint" / "config.json").read_text())
     assert meta["training"]["init"] == str(tiny_run / "checkpoint")
@@ -93,7 +93,7 @@ def test_the_text_phase_trains_the_text_encoder_alone(tiny_run, prepared, datase
     from ems.methods.base import text_match_terms
     from ems.objective import phase_at
 
-    model = EMS.from_pretrained(tiny_run / "checkpoint")  # its own copy: the shared fixture stays untouched
+    model = MotionModel.from_pretrained(tiny_run / "checkpoint")  # its own copy: the shared fixture stays untouched
     batch = AtomicSamples(dataset, prepared, model.cfg, model.transform, "train", count=6).batch(
         6, np.random.default_rng(0))
     text_phase = phase_at(model.method.phases(model.cfg), model.cfg.steps - 1)
@@ -106,7 +106,7 @@ def test_the_text_phase_trains_the_text_encoder_alone(tiny_run, prepared, datase
 
 
 def test_loading_twice_gives_identical_motion(tiny_run, tiny):
-    again = EMS.from_pretrained(tiny_run / "checkpoint")
+    again = MotionModel.from_pretrained(tiny_run / "checkpoint")
     for (name, p), q in zip(tiny.state_dict().items(), again.state_dict().values()):
         assert torch.equal(p, q), name
     a = tiny.generate(ACTIONS, seed=5).joints
@@ -183,9 +183,9 @@ def test_corrupt_checkpoint_is_reported(tiny_run, tmp_path):
     shutil.copytree(tiny_run / "checkpoint", bad)
     (bad / "model.safetensors").write_bytes(b"\x00" * 64)
     with pytest.raises(EmsError, match="cannot be read"):
-        EMS.from_pretrained(bad)
+        MotionModel.from_pretrained(bad)
     with pytest.raises(EmsError, match="not an ems checkpoint"):
-        EMS.from_pretrained(tmp_path)
+        MotionModel.from_pretrained(tmp_path)
 
 
 def test_shared_connection_encoder_switch(tiny_run, bandai_dir, cache_dir, tmp_path):
@@ -195,10 +195,10 @@ def test_shared_connection_encoder_switch(tiny_run, bandai_dir, cache_dir, tmp_p
     model = train(cfg, bandai_dir, tmp_path / "shared", cache_dir=cache_dir, progress=False,
                   prior_dir=tiny_run / "prior")
     assert model.connection_encoder is model.motion_encoder
-    again = EMS.from_pretrained(tmp_path / "shared" / "checkpoint")
+    again = MotionModel.from_pretrained(tmp_path / "shared" / "checkpoint")
     assert again.connection_encoder is again.motion_encoder
     n_shared = sum(p.numel() for p in again.parameters())
-    n_separate = sum(p.numel() for p in EMS(preset("tiny"), again.transform).parameters())
+    n_separate = sum(p.numel() for p in MotionModel(preset("tiny"), again.transform).parameters())
     assert n_shared < n_separate
 
 
@@ -224,7 +224,7 @@ def test_killed_run_resumes_and_finishes(bandai_dir, cache_dir, tiny_run, tmp_pa
                        text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads(state.read_text())["step"] == 40
-    EMS.from_pretrained(out / "checkpoint")  # the checkpoint is whole
+    MotionModel.from_pretrained(out / "checkpoint")  # the checkpoint is whole
     steps = [json.loads(line)["step"] for line in (out / "train_log.jsonl").read_text().splitlines()]
     assert steps[-1] == 40 and set(range(killed_at + 1, 41)) <= set(steps)
 
@@ -240,10 +240,10 @@ def test_ddp_on_two_cpu_processes_matches_one(bandai_dir, cache_dir, tiny_run, t
                           "--master_port", "29517", "-m", "ems.train", *map(str, common), "--out", tmp_path / "two"],
                          env=env, capture_output=True, text=True, timeout=600)
     assert two.returncode == 0, two.stderr[-3000:]
-    one_model = EMS.from_pretrained(tmp_path / "one" / "checkpoint")
-    a, b = one_model.state_dict(), EMS.from_pretrained(tmp_path / "two" / "checkpoint").state_dict()
+    one_model = MotionModel.from_pretrained(tmp_path / "one" / "checkpoint")
+    a, b = one_model.state_dict(), MotionModel.from_pretrained(tmp_path / "two" / "checkpoint").state_dict()
     torch.manual_seed(0)  # the initial weights depend on the seed alone
-    init = EMS(preset("tiny", full_fraction=0.25, num_threads=1), one_model.transform).state_dict()
+    init = MotionModel(preset("tiny", full_fraction=0.25, num_threads=1), one_model.transform).state_dict()
     # Adam turns tiny gradient differences on near-zero gradients into full steps, so compare
     # the whole update: the two runs must have moved the weights (nearly) the same way
     flat = lambda d: torch.cat([v.flatten().float() for v in d.values()])

@@ -162,15 +162,15 @@ def test_decoder_memory_tokens_keep_the_output_shape_and_padding():
 
 
 def test_a_checkpoint_saved_before_these_options_loads(tmp_path):
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
     cfg = preset("tiny")
     old = {k: v for k, v in cfg.to_dict().items() if k not in ("decoder_tokens", "decoder_oscillators",
                                                                  "autoencoder_random_crop")}
     old["loss"] = {k: v for k, v in old["loss"].items() if k not in ("velocity", "joints", "energy")}
-    model = EMS(EMSConfig.from_dict(old), _identity_transform(), text_dim=8)
+    model = MotionModel(EMSConfig.from_dict(old), _identity_transform(), text_dim=8)
     model.save_pretrained(tmp_path)
-    loaded = EMS.from_pretrained(tmp_path)
+    loaded = MotionModel.from_pretrained(tmp_path)
     assert loaded.cfg.decoder_oscillators == 0 and loaded.cfg.loss.energy == 0.0
     assert set(loaded.state_dict()) == set(model.state_dict())
 
@@ -241,7 +241,7 @@ def test_trajectory_term_charges_a_walk_in_the_wrong_direction_its_displacement(
 def test_connection_keeps_the_actions_ground_speed_inside_the_action():
     # C^i: 2 window frames + 6 action frames + 2, walking 1 m/s sideways-forward; T^i at 1.5 m/s:
     # scale 1.5 at full weight, ramp weights 1/3 2/3 1 1 2/3 1/3 (P = 2), direction kept
-    from ems.methods.ems import keep_action_root
+    from ems.methods.factorized import keep_action_root
 
     mean, std = np.zeros(FEATURE_SIZE), np.ones(FEATURE_SIZE)
     c, t = torch.zeros(10, FEATURE_SIZE), torch.zeros(6, FEATURE_SIZE)
@@ -261,9 +261,9 @@ def test_generation_with_connection_keeps_root_changes_only_the_root(tmp_path):
     t = _identity_transform()
     t.fps = 12.5
     torch.manual_seed(0)
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
-    model = EMS(preset("tiny"), t).eval()
+    model = MotionModel(preset("tiny"), t).eval()
     plain = model.generate([("walks forward", 2.0), ("runs", 2.0)], seed=0, plant_feet=False)
     model.cfg.connection_keeps_root = True
     kept = model.generate([("walks forward", 2.0), ("runs", 2.0)], seed=0, plant_feet=False)

@@ -68,10 +68,10 @@ def test_ems_vocab_lists_its_new_actions_and_marks_the_unperformed(tmp_path):
 def opt_in_model():
     import torch
 
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
     torch.set_num_threads(1)
-    return EMS.from_pretrained(NAME)
+    return MotionModel.from_pretrained(NAME)
 
 
 @pytest.mark.parametrize("label", ["squat", "jump", "throw-ball", "circle-arms-backward"])

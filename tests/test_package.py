@@ -1,7 +1,7 @@
 """The package outside this repository: an sdist built from the clone, a wheel built from that
 sdist, installed alone into a fresh virtual environment (dependencies from the registry or pip's
 cache), finds its shipped model and recogniser from any folder: ``ems generate``, the README's
-Python example, ``EMS.from_pretrained()``, ``ems evaluate`` and ``ems demo``."""
+Python example, ``MotionModel.from_pretrained()``, ``ems evaluate`` and ``ems demo``."""
 from __future__ import annotations
 
 import os

@@ -270,7 +270,7 @@ def test_api_generate_full_bad(shipped_model, text, seconds):
 
 
 def test_api_regenerate_and_loading_bad(shipped_model, tmp_path):
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
     motion = shipped_model.generate([("walks forward", 2), ("waves with the left hand", 2)])
     for args in ((None, 0), (motion, 5), (motion, -3), (motion, "first")):
@@ -281,7 +281,7 @@ def test_api_regenerate_and_loading_bad(shipped_model, tmp_path):
     (tmp_path / "file").write_text("x")
     for folder in (tmp_path / "missing", tmp_path / "file", tmp_path):
         with pytest.raises(EmsError):
-            EMS.from_pretrained(folder)
+            MotionModel.from_pretrained(folder)
 
 
 def test_a_write_that_fails_half_way_leaves_the_old_file(shipped_model, tmp_path, monkeypatch):

@@ -8,7 +8,6 @@ from ems.augment import change_speed, mirror
 from ems.data.bandai import split_of
 from ems.data.sequences import LONG_SECONDS, SequenceBuilder, parse_sequence_id
 from ems.errors import EmsError
-from ems.motion import Segment
 from ems.skeleton import joint
 from ems.text.describe import FAST_WORDS, SLOW_WORDS
 

@@ -7,9 +7,9 @@ dependency. The layers, bottom to top (docs/model.md has the map):
 1. representation and text: features, motion, text
 2. data and motion operations: data, augment, contact, metrics, action_measures, tracks, constraints
    (their structures and checks) and constraints.exact (the exact correction), timeline (the file)
-3. the model's parts: model.layers, model.prior, model.critic, losses, objective, motion_cache
+3. the model's parts: model.layers, model.paths, model.prior, model.critic, losses, objective, motion_cache
 4. the methods (EMS and the baselines): methods, and constraints.search (the latent search)
-5. the model and its files: model.ems, checkpoint, prior_training
+5. the model and its files: model.motion_model, checkpoint, prior_training
 6. what uses a model or writes files: generate, train, evaluate, recognition, export, rig, views,
    constraints.arguments (constraints read from the command line's forms and files)
 7. applications: cli, demo, and the package's front door ``ems``
@@ -28,16 +28,16 @@ LAYERS = [
     ("features", "motion", "text"),
     ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact",
      "timeline"),
-    ("model.layers", "model.prior", "model.critic", "losses", "objective", "motion_cache"),
+    ("model.layers", "model.paths", "model.prior", "model.critic", "losses", "objective", "motion_cache"),
     ("methods", "constraints.search"),
-    ("model.ems", "model", "checkpoint", "prior_training"),
+    ("model.motion_model", "model", "checkpoint", "prior_training"),
     ("generate", "train", "evaluate", "recognition", "export", "rig", "views", "constraints.arguments"),
     ("cli", "demo", ""),
 ]
 
 #: imports that go up a layer on purpose, each with its reason
 UPWARD = {
-    ("ems.model.ems", "ems.generate"): "EMS.generate / generate_full / regenerate are shortcuts for "
+    ("ems.model.motion_model", "ems.generate"): "MotionModel.generate / generate_full / regenerate are shortcuts for "
                                        "ems.generate's functions, imported when called",
 }
 
@@ -122,8 +122,8 @@ def circles(g: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_walker_sees_deferred_and_relative_imports():
     g = graph()
-    assert "ems.generate" in g["ems.model.ems"]  # deferred, inside a method
-    assert "ems.methods" in g["ems.model.ems"]  # relative, two dots
+    assert "ems.generate" in g["ems.model.motion_model"]  # deferred, inside a method
+    assert "ems.methods" in g["ems.model.motion_model"]  # relative, two dots
     assert "ems.data.batch" in g["ems.data.atoms"]  # relative, one dot
     assert circles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 

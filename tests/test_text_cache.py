@@ -125,5 +125,5 @@ def test_readme_and_demo_examples_never_load_the_language_model(shipped_model, t
         generate_both(model, [Row(*r) for r in rows], 0, root=tmp_path)
         if example_tracks(name):  # and as the page opens it: with its "while" rows
             generate_both(model, [Row(*r) for r in rows], 0, root=tmp_path, tracks=example_tracks(name))
-    assert model.nearest("waves the left hand")[0].label == "wave-left-hand"
+    assert model.vocabulary.nearest("waves the left hand")[0].label == "wave-left-hand"
     assert model.text_features.encoded == 0 and model.text_features._model is None

@@ -9,16 +9,16 @@ import torch
 from ems.config import preset
 from ems.errors import EmsError
 from ems.features import FEATURE_SIZE, FeatureTransform
-from ems.model.ems import EMS
+from ems.model.motion_model import MotionModel
 
 CONTEXT = [("a person stands", "a person walks forward quickly", "")]
 
 
-def _model(**fields) -> EMS:
+def _model(**fields) -> MotionModel:
     t = FeatureTransform()
     t.mean, t.std = np.zeros(FEATURE_SIZE), np.ones(FEATURE_SIZE)
     torch.manual_seed(0)
-    return EMS(preset("tiny", **fields), t).eval()
+    return MotionModel(preset("tiny", **fields), t).eval()
 
 
 def test_sentence_token_is_each_texts_mean_token_feature_at_its_start():

@@ -13,9 +13,10 @@ from ems.config import preset
 from ems.data.batch import Padded, TrainingBatch, pad, shard
 from ems.features import FEATURE_SIZE, FeatureTransform
 from ems.methods import METHODS, method_of
-from ems.methods.base import autoencoder_terms, noise_sampler, text_match_terms
-from ems.model.ems import EMS
+from ems.methods.base import autoencoder_terms, text_match_terms, training_noise
+from ems.model.motion_model import MotionModel
 from ems.model.prior import TransitionPrior
+from ems.model.paths import GenerationNoise, GenerationStream, TrainingNoise, TrainingStream
 from ems.motion_cache import MotionCache
 from ems.objective import TERMS, Objective, learning_rate, phase_at, phases
 
@@ -38,10 +39,10 @@ def stub_transform() -> FeatureTransform:
     return FeatureTransform().fit(rng.normal(size=(200, FEATURE_SIZE)))
 
 
-def stub_model(method: str = "ems", **overrides) -> EMS:
+def stub_model(method: str = "ems", **overrides) -> MotionModel:
     torch.manual_seed(0)
     cfg = preset("tiny", method=method, **overrides)
-    return EMS(cfg, stub_transform(), text_features=StubText())
+    return MotionModel(cfg, stub_transform(), text_features=StubText())
 
 
 def random_batch(n: int = 4, n_full: int = 2, P: int = 3, synthetic: bool = True, seed: int = 0) -> TrainingBatch:
@@ -167,7 +168,7 @@ def test_every_method_computes_every_term_and_trains_what_it_builds(name):
     batch = random_batch(synthetic=model.cfg.synthetic and name not in ("temos", "teach"))
     if model.method.whole_sequences:
         batch = TrainingBatch.whole_sequences(0, batch.full, batch.full_contexts)
-    terms, _ = model.method.losses(model, batch, model.cfg, prior, MotionCache(0.8))
+    terms = model.method.losses(model, batch, model.cfg, prior, model.method.training_state(model.cfg))
     value = {k: float(v.detach()) for k, v in terms.items()}
     assert set(value) == set(TERMS) and all(np.isfinite(v) for v in value.values())
     assert value["rec_motion"] > 0 and value["emb"] > 0
@@ -193,10 +194,90 @@ def test_the_warm_up_trains_the_motion_autoencoder_and_the_text_phase_t_enc_alon
 def test_a_ddp_share_draws_the_noise_of_its_rows_in_the_global_batch():
     batch = random_batch(n=4, n_full=2)
     dist = (torch.zeros(4, 8), torch.zeros(4, 8))
-    whole = noise_sampler(batch)(dist, 3, batch.rows)
+    whole = training_noise(batch).draw(TrainingStream.SYNTHETIC_MOTION, batch.rows)(dist)
     share = shard(batch, 1, 2)
-    part = noise_sampler(share)((torch.zeros(2, 8), torch.zeros(2, 8)), 3, share.rows)
+    part = training_noise(share).draw(TrainingStream.SYNTHETIC_MOTION, share.rows)((torch.zeros(2, 8), torch.zeros(2, 8)))
     torch.testing.assert_close(part, whole[[1, 3]])
+
+
+# ----------------------------------------------------------------------------- the paths of Figure 2
+
+def test_each_path_returns_its_distribution_latent_and_decoded_features():
+    model = stub_model().eval()
+    lengths, mean = torch.tensor([6, 9]), (lambda dist: dist[0])  # z = mu
+    texts = [("", "The person firstly walks", "then waves"), ("The person firstly walks", "then waves", "")]
+    x = torch.randn(2, 9, FEATURE_SIZE)
+    with torch.no_grad():
+        T = model.text_to_motion(texts, lengths, mean)
+        M = model.motion_to_motion(x, lengths, mean)
+        C = model.connection(x, lengths, mean, decoded_lengths=torch.tensor([9, 4]))
+        assert T.distribution[0].shape == (2, model.cfg.latent) and torch.equal(T.latent, T.distribution[0])
+        assert T.decoded.shape == (2, 9, FEATURE_SIZE) and T.frames(0).shape == (6, FEATURE_SIZE)
+        assert C.decoded.shape == (2, 9, FEATURE_SIZE) and C.frames(1).shape == (4, FEATURE_SIZE)
+        torch.testing.assert_close(M.distribution[0], model.encode_motion(x, M.valid)[0])
+        # decoded in one batch (as training does), each path gets its own rows back
+        M2 = model.motion_to_motion(x, lengths, mean, decode=False)
+        T2 = model.text_to_motion(texts, lengths, mean, decode=False)
+        assert M2.decoded is None
+        model.decode_together(M2, T2)
+    torch.testing.assert_close(M2.decoded, M.decoded)
+    torch.testing.assert_close(T2.decoded, T.decoded)
+
+
+def _streams_drawn(monkeypatch) -> list:
+    drawn, draw = [], TrainingNoise.draw
+    monkeypatch.setattr(TrainingNoise, "draw", lambda self, stream, rows: drawn.append(stream) or draw(self, stream, rows))
+    return drawn
+
+
+def test_no_two_paths_of_a_training_step_draw_the_same_noise(monkeypatch):
+    drawn = _streams_drawn(monkeypatch)
+    model, batch = stub_model().train(), random_batch()
+    model.method.losses(model, batch, model.cfg, None, model.method.training_state(model.cfg))
+    assert sorted(drawn) == sorted(TrainingStream)[:7]  # 4 of N_avae, N_cvae's, the full text and motion
+    for name in ("temos", "teach"):
+        drawn.clear()
+        model = stub_model(name).train()
+        b = TrainingBatch.whole_sequences(0, batch.full, batch.full_contexts) if name == "temos" else batch
+        model.method.losses(model, b, model.cfg)
+        assert len(drawn) == len(set(drawn)) == 2
+    drawn.clear()
+    autoencoder_terms(stub_model().train(), batch, stub_model().cfg)
+    assert len(drawn) == len(set(drawn)) >= 1
+
+
+def test_generation_draws_each_path_from_its_own_seeded_stream():
+    dist = (torch.zeros(3, 8), torch.zeros(3, 8))
+    text = GenerationNoise(5).draw(GenerationStream.TEXT)(dist)
+    torch.testing.assert_close(text, GenerationNoise(5).draw(GenerationStream.TEXT)(dist), rtol=0, atol=0)
+    assert not torch.allclose(text, GenerationNoise(5).draw(GenerationStream.CONNECTION)(dist))
+    assert not torch.allclose(text, GenerationNoise(6).draw(GenerationStream.TEXT)(dist))
+    mu = torch.randn(3, 8)
+    assert GenerationNoise(5, deterministic=True).draw(GenerationStream.TEXT)((mu, torch.zeros(3, 8))) is mu
+
+
+def test_a_training_step_reads_its_neighbours_from_the_cache_and_offers_its_own_after_the_step():
+    from ems.methods.factorized import connection_inputs
+
+    model, batch = stub_model().train(), random_batch(P=3)
+    method, P = model.method, model.cfg.window
+    state = method.training_state(model.cfg)
+    state.cache.threshold = -1.0  # every offer is taken
+    method.losses(model, batch, model.cfg, None, state)
+    assert state.cache.entries and all(e.is_ground_truth for e in state.cache.entries.values())  # read: ground truth
+    offered = state.offered
+    assert offered is not None and not offered.requires_grad
+    method.after_step(state, batch, model.cfg)
+    heads_and_tails = 2 * batch.n_atoms
+    assert state.offered is None and state.cache.counts["replaced_ground_truth"] == heads_and_tails
+    assert method.training_log(state)["cache_replaced_ground_truth"] == heads_and_tails
+    # atom 1 follows atom 0 (keys (0, 0), (0, 1)): its window now starts with atom 0's generated tail
+    D0 = int(batch.atoms.lengths[0])
+    rows, _ = connection_inputs(batch, offered, state.cache, batch.connection_lengths)
+    torch.testing.assert_close(rows[1, :P], offered[0, D0 - P:D0])
+    rows_gt, _ = connection_inputs(batch, offered, None, batch.connection_lengths)
+    torch.testing.assert_close(rows_gt[1, :P], batch.windows.values[1, :P])  # without a cache: the ground truth
+    assert method.training_log(None) == {} and METHODS["temos"].training_state(model.cfg) is None
 
 
 # ----------------------------------------------------------------------------- batches
@@ -246,7 +327,7 @@ def test_the_cache_offers_ground_truth_until_a_close_window_replaces_it():
 # ----------------------------------------------------------------------------- inference
 def test_the_cross_fade_by_hand_and_in_torch_as_in_numpy():
     from ems.features import ramp
-    from ems.methods.ems import assemble_windows, window_weights
+    from ems.methods.factorized import assemble_windows, window_weights
 
     # two actions of 4 frames, P = 1: window 0 = [a0 a1 a2 a3 | n], window 1 = [p | b0 b1 b2 b3]
     c0, c1 = np.zeros((5, 2)), np.ones((5, 2))

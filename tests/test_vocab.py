@@ -1,4 +1,4 @@
-"""Honesty about vocabulary (ems.text.vocab, EMS.nearest): trained actions and their paraphrases
+"""Honesty about vocabulary (ems.text.vocab, a model's vocabulary.nearest): trained actions and their paraphrases
 are near, actions absent from the data are far, and the CLI says so. The vocabulary covers both
 datasets (Bandai-Namco's 25 labels, HDM05's 11) and can be restricted to the labels a model was
 trained on (the shipped model: Bandai-Namco's)."""
@@ -112,10 +112,10 @@ def test_absent_actions_are_absent_from_every_dataset_and_the_lists_disjoint():
 
 
 def nearest_among(model, text: str, labels) -> Match:
-    """The best match of ``text`` among the phrasings of ``labels`` (EMS.nearest restricted)."""
+    """The best match of ``text`` among the phrasings of ``labels`` (vocabulary.nearest restricted)."""
     phrasings = known_phrasings(labels)
-    known = model.sentence_embeddings([t for _, t in phrasings])
-    return rank(model.sentence_embeddings([text])[0], known, phrasings)[0]
+    known = model.vocabulary.sentence_embeddings([t for _, t in phrasings])
+    return rank(model.vocabulary.sentence_embeddings([text])[0], known, phrasings)[0]
 
 
 def test_trained_and_paraphrased_actions_are_near_absent_ones_far(shipped_model):
@@ -123,7 +123,7 @@ def test_trained_and_paraphrased_actions_are_near_absent_ones_far(shipped_model)
                         ("bows", "bow"), ("he jogs ahead", "run")):
         best = nearest_among(shipped_model, text, BANDAI)  # the shipped model knows Bandai-Namco's labels
         assert best.label == label and best.similarity >= FAR, (text, best)
-    far = [t for t, _ in shipped_model.far_texts(["sits down on a chair", "rides a bicycle", "walks forward"])]
+    far = [t for t, _ in shipped_model.vocabulary.far_texts(["sits down on a chair", "rides a bicycle", "walks forward"])]
     assert far == ["sits down on a chair", "rides a bicycle"]
 
 
@@ -142,15 +142,16 @@ def test_a_model_claims_only_the_actions_it_was_trained_on(shipped_model):
     assert trained_actions({}) == BANDAI  # a checkpoint from before the actions were recorded
     known = set(shipped_model.actions)
     for text in ("jogs in a circle to the left", "squats", "waves", "lies down on the floor"):
-        assert {m.label for m in shipped_model.nearest(text)} <= known
+        assert {m.label for m in shipped_model.vocabulary.nearest(text)} <= known
     old = {"training": {"actions": list(BANDAI)}}  # as a Bandai-Namco-only model sees the same texts
-    saved = shipped_model.meta, shipped_model._known
+    saved = shipped_model.meta
     try:
-        shipped_model.meta, shipped_model._known = old, None
-        assert {m.label for t in ("jogs in a circle to the left", "squats") for m in shipped_model.nearest(t)} <= set(BANDAI)
-        assert shipped_model.nearest("he jogs ahead")[0].label == "run"
+        shipped_model.meta = old  # the vocabulary follows the checkpoint's record
+        assert {m.label for t in ("jogs in a circle to the left", "squats") for m in shipped_model.vocabulary.nearest(t)} <= set(BANDAI)
+        assert shipped_model.vocabulary.nearest("he jogs ahead")[0].label == "run"
     finally:
-        shipped_model.meta, shipped_model._known = saved
+        shipped_model.meta = saved
+    assert shipped_model.vocabulary.meta is saved
 
 
 def test_texts_close_in_words_but_not_in_deed_are_performed_or_warned_about(shipped_model):
@@ -158,7 +159,7 @@ def test_texts_close_in_words_but_not_in_deed_are_performed_or_warned_about(ship
     performs = {"a person throws a ball": "throw-ball"}  # only a model trained on HDM05 throws
     for text in ("a person throws a ball", "a person lowers the arms", "a person steps to the side",
                  "a person lifts something"):
-        matches = shipped_model.nearest(text)
+        matches = shipped_model.vocabulary.nearest(text)
         assert is_far(matches, text=text) or matches[0].label == performs.get(text), (text, matches[0])
 
 

@@ -123,7 +123,7 @@ class AtomicSamples:
 
     def batch(self, size: int, rng: np.random.Generator, seed: int = 0) -> TrainingBatch:
         """``size`` atoms (plus ``full_fraction`` whole sequences) as padded tensors; ``seed``
-        seeds the batch's reparameterisation noise (:func:`ems.methods.base.noise_sampler`)."""
+        seeds the batch's reparameterisation noise (:class:`ems.model.paths.TrainingNoise`)."""
         P = self.cfg.window
         n_full = int(round(size * self.cfg.full_fraction))
         picks = [self.atoms[k] for k in rng.integers(len(self.atoms), size=size - n_full)]

@@ -192,7 +192,7 @@ def on_refresh(model, n, *vals):
     row_values, track_values = split_values(vals)
     rows, tracks = rows_from_values(n, row_values), track_rows_from_values(track_values)
     model = model.current() if isinstance(model, DemoModel) else model
-    said = composed_preview(rows, model.nearest if model is not None else None)
+    said = composed_preview(rows, model.vocabulary.nearest if model is not None else None)
     note = _while_note(rows, tracks)
     try:
         constraints = page_constraints(*constraint_values(vals), sum(s for _, s in check_rows(rows)))
@@ -538,7 +538,7 @@ def build(gr, model: DemoModel):
 
 
 def build_app(model=None, checkpoint=None, smpl=None):
-    """The Gradio Blocks app around ``model`` (an :class:`ems.EMS` or a :class:`DemoModel`), or
+    """The Gradio Blocks app around ``model`` (an :class:`ems.MotionModel` or a :class:`DemoModel`), or
     the checkpoint folder (default: ``$EMS_CHECKPOINT`` or the best shipped model), which is
     checked now and loaded by :func:`launch` once the page is served."""
     try:

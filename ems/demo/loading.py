@@ -21,7 +21,7 @@ from ..errors import EmsError
 
 
 class DemoModel:
-    """An :class:`ems.EMS` that may still be loading: ``get()`` waits for it (and its warm-up).
+    """An :class:`ems.MotionModel` that may still be loading: ``get()`` waits for it (and its warm-up).
 
     ``DemoModel(model)`` wraps a loaded model (ready at once); ``DemoModel(checkpoint=FOLDER)``
     (default: ``$EMS_CHECKPOINT`` or the best shipped model) checks the folder now and loads it in
@@ -70,9 +70,9 @@ class DemoModel:
     def _load(self, warm: bool) -> None:
         try:
             if self.model is None:
-                from ..model.ems import EMS
+                from ..model.motion_model import MotionModel
 
-                self.model = EMS.from_pretrained(self.checkpoint)
+                self.model = MotionModel.from_pretrained(self.checkpoint)
         except EmsError as e:
             self.error = str(e)
         except Exception as e:  # a bug, or a checkpoint damaged in a way nothing checks for

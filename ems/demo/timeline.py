@@ -193,7 +193,7 @@ def check_rows(rows: list[Row]) -> list[tuple[str, float]]:
 
 def composed_preview(rows: list[Row], nearest=None) -> list[str]:
     """Per row: the composed text, or what is wrong with the row; with ``nearest`` (a model's
-    ``EMS.nearest``), a note after a text far from every trained action, naming the closest."""
+    ``MotionModel.vocabulary.nearest``), a note after a text far from every trained action, naming the closest."""
     from ..text.vocab import far_reason, is_far
 
     out = []

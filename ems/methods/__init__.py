@@ -4,18 +4,18 @@ All of them use EMS's encoders and decoder (same sizes, same text features, same
 implement one interface (:class:`ems.methods.base.Method`): the networks they build, their
 training batch, their terms of the objective (:mod:`ems.objective`) and their generation.
 
-* ``ems``          :mod:`ems.methods.ems`: the paper's method (N_avae + N_cvae)
+* ``ems``          :mod:`ems.methods.factorized`: the paper's method (N_avae + N_cvae)
 * ``temos``        :mod:`ems.methods.temos`: whole description -> one latent -> whole sequence
 * ``teach``        :mod:`ems.methods.teach`: each action from its and the previous text and the
                    previous action's last frames, one after the other, no connection net
-* ``text-context`` :mod:`ems.methods.text_context`: EMS without N_cvae, atoms joined by averaging
+* ``text-context`` :mod:`ems.methods.text_context`: MotionModel without N_cvae, atoms joined by averaging
 """
 from __future__ import annotations
 
 from ..config import EMSConfig
 from ..errors import EmsError
 from .base import Method
-from .ems import EMSMethod
+from .factorized import EMSMethod
 from .teach import TeachMethod
 from .temos import TemosMethod
 from .text_context import TextContextMethod

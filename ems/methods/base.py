@@ -2,9 +2,12 @@
 
 A :class:`Method` says which networks of Figure 2 it builds (:meth:`Method.networks`), what a
 training batch is (:meth:`Method.batch`), which terms of the objective it computes
-(:meth:`Method.losses`, named as in :data:`ems.objective.TERMS`) and how it turns a timeline into
-features (:meth:`Method.generate`). The motion-autoencoder warm-up (:func:`autoencoder_terms`)
-and the closing text phase (:func:`text_match_terms`) are the same for all of them.
+(:meth:`Method.losses`, named as in :data:`ems.objective.TERMS`, on the model's paths), what it
+keeps between training steps (:meth:`Method.training_state`, :meth:`Method.after_step`: EMS's
+motion cache), how it turns a timeline into features (:meth:`Method.generate`) and whether it
+can replace one action of a motion (:meth:`Method.edit`). The motion-autoencoder warm-up
+(:func:`autoencoder_terms`) and the closing text phase (:func:`text_match_terms`) are the same
+for all of them.
 """
 from __future__ import annotations
 
@@ -15,7 +18,9 @@ from ..config import EMSConfig
 from ..data.batch import Padded, TrainingBatch
 from ..features import VELOCITIES
 from ..losses import kl_to_standard_normal, latent_match, path_l1
+from ..errors import EmsError
 from ..model.layers import lengths_to_valid
+from ..model.paths import TrainingNoise, TrainingStream as Stream
 from ..objective import TERMS, Phase, phases
 
 
@@ -25,35 +30,9 @@ def zero_terms(like: torch.Tensor) -> dict:
     return {k: zero for k in TERMS}
 
 
-def noise_sampler(batch: TrainingBatch):
-    """Reparameterisation noise fixed per row of the *global* batch (seeded by the step), so that
-    N DDP processes draw exactly the noise one process would. ``sample(dist, salt, rows)``: one
-    stream per path (``salt``), picked by each row's place in the global batch."""
-    seed = int(batch.seed)
-
-    def sample(dist, salt: int, rows):
-        mu, logvar = dist
-        g = torch.Generator().manual_seed(seed * 16 + salt)
-        eps = torch.randn(batch.global_rows, mu.shape[-1], generator=g)[rows]
-        return mu + eps.to(mu.device, mu.dtype) * (0.5 * logvar).exp()
-
-    return sample
-
-
-def latent_noise(shape, seed, deterministic: bool, salt: int = 0, device=None) -> torch.Tensor:
-    """The eps of :func:`sample_latent` (0 if ``deterministic``): drawn from ``seed`` and ``salt``."""
-    if deterministic:
-        return torch.zeros(shape, device=device)
-    g = torch.Generator(device="cpu").manual_seed(int(seed or 0) * 1_000_003 + salt)
-    return torch.randn(shape, generator=g).to(device)
-
-
-def sample_latent(mu, logvar, seed, deterministic: bool, salt: int = 0):
-    """Generation's reparameterisation z = mu + sigma * eps, with eps drawn from ``seed`` and
-    ``salt`` (0: text latents, 1: connection latents); z = mu if ``deterministic``."""
-    if deterministic:
-        return mu
-    return mu + latent_noise(mu.shape, seed, False, salt, mu.device) * (0.5 * logvar).exp()
+def training_noise(batch: TrainingBatch) -> TrainingNoise:
+    """The batch's reparameterisation noise (:class:`ems.model.paths.TrainingNoise`)."""
+    return TrainingNoise(batch.seed, batch.global_rows)
 
 
 class Method:
@@ -80,20 +59,48 @@ class Method:
         """One global training batch from :class:`ems.data.atoms.AtomicSamples`."""
         return samples.batch(size, rng, seed)
 
-    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
-        """The method's terms of eq. 3: (terms, the text path's output for the motion cache or None)."""
+    def training_state(self, cfg: EMSConfig):
+        """What the method keeps from one training step to the next (None: nothing)."""
+        return None
+
+    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, state=None) -> dict:
+        """The method's terms of eq. 3 for one batch (``state``: its :meth:`training_state`)."""
         raise NotImplementedError
 
-    def phase_terms(self, phase: Phase, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
-        """The terms ``phase`` computes: (terms, text-path output or None)."""
-        compute = {"autoencoder": lambda: (autoencoder_terms(model, batch, cfg), None),
-                   "text": lambda: (text_match_terms(model, batch), None),
-                   "method": lambda: self.losses(model, batch, cfg, prior, cache)}[phase.losses]
+    def phase_terms(self, phase: Phase, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, state=None) -> dict:
+        """The terms ``phase`` computes."""
+        compute = {"autoencoder": lambda: autoencoder_terms(model, batch, cfg),
+                   "text": lambda: text_match_terms(model, batch),
+                   "method": lambda: self.losses(model, batch, cfg, prior, state)}[phase.losses]
         return compute()
+
+    def after_step(self, state, batch: TrainingBatch, cfg: EMSConfig) -> None:
+        """After the optimiser's step: update ``state`` from what the step's :meth:`losses` left in it."""
+
+    def training_log(self, state) -> dict:
+        """What the training log records of ``state`` each step."""
+        return {}
 
     def generate(self, model, texts: list[str], durations: list[int], seed, deterministic: bool) -> np.ndarray:
         """Normalised features (sum(durations), 136) of atomic ``texts`` lasting ``durations`` frames."""
         raise NotImplementedError
+
+    #: can replace one action of a generated motion, leaving the rest (:meth:`edit`)
+    edits = False
+
+    def edit(self, model, context: tuple[str, str, str], frames: int, before: torch.Tensor, after: torch.Tensor,
+             seed, deterministic: bool):
+        """Local editing (:func:`ems.generate.regenerate`): the new action of ``frames`` frames
+        from its ``context`` (W_{i-1}, W_i, W_{i+1}), connected to the normalised frames ``before``
+        and ``after`` it. Returns (its window of normalised features P_prev + frames + P_next,
+        P_prev, P_next)."""
+        self.require_editing()
+        raise NotImplementedError
+
+    def require_editing(self) -> None:
+        """Raise the user's message if this method cannot edit (:attr:`edits`)."""
+        if not self.edits:
+            raise EmsError(f"local editing needs EMS's connection net; this checkpoint is the {self.name} baseline")
 
 
 # ----------------------------------------------------------------------------- the shared phases
@@ -108,7 +115,7 @@ def crop_sequences(x: torch.Tensor, lengths: torch.Tensor, crop: int, seed: int 
     if seed is None:
         return x[:, :crop], lengths.clamp(max=crop)
     rows = list(range(len(x))) if rows is None else rows
-    g = torch.Generator().manual_seed(int(seed) * 16 + 9)
+    g = TrainingNoise(seed, global_rows or len(x)).generator(Stream.AUTOENCODER_CROP)
     u = torch.rand(global_rows or len(x), generator=g)[rows]
     starts = (u * (lengths - crop).clamp(min=0).add(1).float()).long()
     out = torch.zeros(len(x), min(crop, x.shape[1]), x.shape[2], dtype=x.dtype)
@@ -135,22 +142,19 @@ def autoencoder_terms(model, batch: TrainingBatch, cfg: EMSConfig) -> dict:
     seed = batch.seed if cfg.autoencoder_random_crop else None
     x, lengths = crop_sequences(*source, crop, seed, batch.global_rows, rows)
     x, lengths = x.to(dev), lengths.to(dev)
-    valid = lengths_to_valid(lengths)
-    sample = noise_sampler(batch)
-    motion = model.encode_motion(x, valid)
+    noise = training_noise(batch)
+    M = model.motion_to_motion(x, lengths, noise.draw(Stream.MOTION, rows), decode=False)
     terms = zero_terms(x)
-    terms["emb"] = kl_to_standard_normal(*motion)
+    terms["emb"] = kl_to_standard_normal(*M.distribution)
     if on_atoms and model.has_own_connection_encoder:  # M_con learns to step too
         wx, wlen = batch.windows.values[:, :crop].to(dev), batch.windows.lengths.clamp(max=crop).to(dev)
-        wvalid = lengths_to_valid(wlen)
-        conn = model.encode_connection(wx, wvalid)
-        out = model.decode(torch.cat([sample(motion, 1, rows), sample(conn, 4, rows)]), torch.cat([lengths, wlen]))
-        terms["rec_connection"] = l1(out[len(x):], wx, wvalid)
-        terms["emb"] = terms["emb"] + kl_to_standard_normal(*conn)
-        out = out[:len(x)]
+        C = model.connection(wx, wlen, noise.draw(Stream.CONNECTION, rows), decode=False)
+        model.decode_together(M, C)
+        terms["rec_connection"] = l1(C.decoded, wx, C.valid)
+        terms["emb"] = terms["emb"] + kl_to_standard_normal(*C.distribution)
     else:
-        out = model.decode(sample(motion, 1, rows), lengths)
-    terms["rec_motion"] = l1(out, x, valid)
+        model.decode_together(M)
+    terms["rec_motion"] = l1(M.decoded, x, M.valid)
     return terms
 
 
@@ -173,5 +177,5 @@ def text_match_terms(model, batch: TrainingBatch) -> dict:
     return terms
 
 
-__all__ = ["Method", "Padded", "autoencoder_terms", "crop_sequences", "noise_sampler", "sample_latent",
-           "text_match_terms", "zero_terms"]
+__all__ = ["Method", "Padded", "autoencoder_terms", "crop_sequences", "text_match_terms", "training_noise",
+           "zero_terms"]

@@ -13,9 +13,9 @@ import torch
 from ..config import EMSConfig
 from ..data.batch import TrainingBatch
 from ..losses import kl_between, kl_to_standard_normal, latent_match, path_l1
-from ..model.layers import lengths_to_valid
+from ..model.paths import GenerationNoise, GenerationStream, TrainingStream as Stream
 from ..text import contexts, prompt_heads
-from .base import Method, noise_sampler, sample_latent, zero_terms
+from .base import Method, training_noise, zero_terms
 
 
 def past_frames(batch: TrainingBatch, P: int):
@@ -39,40 +39,38 @@ class TeachMethod(Method):
     def networks(self, cfg: EMSConfig) -> tuple[str, ...]:
         return ("text_encoder", "motion_encoder", "decoder", "past")
 
-    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
-        """Text path conditioned on (W_{i-1}, W_i) and the previous action's last P frames."""
-        dev = model.device
-        l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
-        sample = noise_sampler(batch)
-        rows = batch.rows
-        x, lengths = batch.atoms.to(dev)
-        valid = lengths_to_valid(lengths)
+    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, state=None):
+        """Text path conditioned on (W_{i-1}, W_i) and the previous action's last P frames, and
+        the motion path (decoded in one batch)."""
+        l1, noise, rows = path_l1(cfg.loss, model.transform, model.device, model.critic), training_noise(batch), \
+            batch.rows
+        x, lengths = batch.atoms.to(model.device)
         ctx = [(prev, cur, "") for prev, cur, _ in batch.contexts]
         past, past_valid = past_frames(batch, cfg.window)
-        text = model.encode_text(ctx, past, past_valid)
-        motion = model.encode_motion(x, valid)
-        out = model.decode(torch.cat([sample(text, 0, rows), sample(motion, 1, rows)]), torch.cat([lengths, lengths]))
-        B = len(x)
+        T = model.text_to_motion(ctx, lengths, noise.draw(Stream.TEXT, rows), past=past, past_valid=past_valid,
+                                 decode=False)
+        M = model.motion_to_motion(x, lengths, noise.draw(Stream.MOTION, rows), decode=False)
+        model.decode_together(T, M)
+        text, motion = T.distribution, M.distribution
         terms = zero_terms(x)
-        terms |= {"rec_text": l1(out[:B], x, valid), "rec_motion": l1(out[B:], x, valid),
+        terms |= {"rec_text": l1(T.decoded, x, T.valid), "rec_motion": l1(M.decoded, x, M.valid),
                   "emb": kl_to_standard_normal(*text) + kl_to_standard_normal(*motion) + kl_between(*text, *motion),
                   "match": latent_match(motion, text)}
-        return terms, None
+        return terms
 
     @torch.no_grad()
     def generate(self, model, texts, durations, seed, deterministic) -> np.ndarray:
         """One action after the other, each reading the previous one's last P generated frames."""
         P = model.cfg.window
         ctx = [(prev, cur, "") for prev, cur, _ in contexts(prompt_heads(texts))]
-        pieces = []
+        noise, pieces = GenerationNoise(seed, deterministic), []
         for i, (c, D) in enumerate(zip(ctx, durations)):
             past = torch.zeros(1, P, model.decoder.out.out_features, device=model.device)
             past_valid = torch.zeros(1, P, dtype=torch.bool)
             if pieces:
                 tail = pieces[-1][-P:]
                 past[0, P - len(tail):], past_valid[0, P - len(tail):] = tail, True
-            mu, logvar = model.encode_text([c], past, past_valid)
-            out = model.decode(sample_latent(mu, logvar, seed, deterministic, salt=i),
-                               torch.tensor([D], device=model.device))
-            pieces.append(out[0])
+            T = model.text_to_motion([c], torch.tensor([D], device=model.device),
+                                     noise.draw(GenerationStream.TEXT + i), past=past, past_valid=past_valid)
+            pieces.append(T.decoded[0])
         return torch.cat(pieces).cpu().numpy()

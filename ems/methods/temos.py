@@ -14,9 +14,9 @@ import torch
 from ..config import EMSConfig
 from ..data.batch import TrainingBatch
 from ..losses import embedding_loss, latent_match, path_l1
-from ..model.layers import lengths_to_valid
+from ..model.paths import GenerationNoise, GenerationStream, TrainingStream as Stream
 from ..text import full_description
-from .base import Method, noise_sampler, sample_latent, zero_terms
+from .base import Method, training_noise, zero_terms
 
 
 class TemosMethod(Method):
@@ -29,26 +29,23 @@ class TemosMethod(Method):
     def batch(self, samples, size: int, rng: np.random.Generator, seed: int) -> TrainingBatch:
         return samples.full_batch(size, rng, seed)
 
-    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, cache=None):
-        """Text and motion paths on whole sequences with their full description."""
-        dev = model.device
-        l1 = path_l1(cfg.loss, model.transform, dev, model.critic)
-        sample = noise_sampler(batch)
-        fx, flen = batch.full.to(dev)
-        fvalid = lengths_to_valid(flen)
-        rows = batch.full_rows
-        text, motion = model.encode_text(batch.full_contexts), model.encode_motion(fx, fvalid)
-        out = model.decode(torch.cat([sample(text, 5, rows), sample(motion, 6, rows)]), torch.cat([flen, flen]))
-        B = len(fx)
+    def losses(self, model, batch: TrainingBatch, cfg: EMSConfig, prior=None, state=None):
+        """Text and motion paths on whole sequences with their full description (decoded in one batch)."""
+        l1, noise, rows = path_l1(cfg.loss, model.transform, model.device, model.critic), training_noise(batch), \
+            batch.full_rows
+        fx, flen = batch.full.to(model.device)
+        T = model.text_to_motion(batch.full_contexts, flen, noise.draw(Stream.FULL_TEXT, rows), decode=False)
+        M = model.motion_to_motion(fx, flen, noise.draw(Stream.FULL_MOTION, rows), decode=False)
+        model.decode_together(T, M)
         terms = zero_terms(fx)
-        terms |= {"rec_text": l1(out[:B], fx, fvalid), "rec_motion": l1(out[B:], fx, fvalid),
-                  "emb": embedding_loss(text, motion), "match": latent_match(motion, text)}
-        return terms, None
+        terms |= {"rec_text": l1(T.decoded, fx, T.valid), "rec_motion": l1(M.decoded, fx, M.valid),
+                  "emb": embedding_loss(T.distribution, M.distribution),
+                  "match": latent_match(M.distribution, T.distribution)}
+        return terms
 
     @torch.no_grad()
     def generate(self, model, texts, durations, seed, deterministic) -> np.ndarray:
         """One latent for the joined description, decoded over the whole duration."""
-        mu, logvar = model.encode_text([("", full_description(texts), "")])
-        total = int(sum(durations))
-        out = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor([total], device=model.device))
-        return out[0].cpu().numpy()
+        total = torch.tensor([int(sum(durations))], device=model.device)
+        draw = GenerationNoise(seed, deterministic).draw(GenerationStream.TEXT)
+        return model.text_to_motion([("", full_description(texts), "")], total, draw).decoded[0].cpu().numpy()

@@ -10,9 +10,9 @@ import torch
 from scipy.ndimage import uniform_filter1d
 
 from ..config import EMSConfig
+from ..model.paths import GenerationNoise, GenerationStream
 from ..text import contexts, prompt_heads
-from .base import sample_latent
-from .ems import EMSMethod
+from .factorized import EMSMethod
 
 
 class TextContextMethod(EMSMethod):
@@ -28,9 +28,9 @@ class TextContextMethod(EMSMethod):
     @torch.no_grad()
     def generate(self, model, texts, durations, seed, deterministic) -> np.ndarray:
         """N_avae's atoms, concatenated, then averaged over the P frames on each side of each boundary."""
-        mu, logvar = model.encode_text(contexts(prompt_heads(texts)))
-        out = model.decode(sample_latent(mu, logvar, seed, deterministic), torch.tensor(durations, device=model.device))
-        feats = np.concatenate([out[k, :d].cpu().numpy() for k, d in enumerate(durations)])
+        draw = GenerationNoise(seed, deterministic).draw(GenerationStream.TEXT)
+        T = model.text_to_motion(contexts(prompt_heads(texts)), torch.tensor(durations, device=model.device), draw)
+        feats = np.concatenate([T.frames(k).cpu().numpy() for k in range(len(durations))])
         P = max(1, model.cfg.window)
         smooth = uniform_filter1d(feats, size=2 * P + 1, axis=0, mode="nearest")
         for b in np.cumsum(durations)[:-1]:

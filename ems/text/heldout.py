@@ -31,7 +31,7 @@ Records are :class:`HeldOutText` ``(text, control, expected)``:
   :func:`action_label` turns an expected value into (content label, mirrored). The left-hand
   texts are the mirror images of the right-hand ones. 3-5 texts per value (the other controls
   have 8-15). They ask which action a text names, not how a motion measures: the text side
-  (``EMS.nearest`` of a model trained on HDM05 names the expected label, whose phrasing names
+  (``MotionModel.vocabulary.nearest`` of a model trained on HDM05 names the expected label, whose phrasing names
   the expected side) or a motion recogniser can judge them; the motion measures of
   ``benchmarks/paraphrase_controls.py`` judge the other controls.
 

@@ -15,7 +15,7 @@ A sided label with no twin in CONTENTS (``reach-up-right-hand``, ``put-down-righ
 with the left hand" for ``reach-up-right-hand``): training's mirrored samples (``swap_sides``)
 teach them under that label.
 
-Closeness is measured in a text space of the model (``ems.model.ems.EMS.nearest``): the
+Closeness is measured in a text space of the model (:class:`Vocabulary`, a model's ``vocabulary``): the
 cosine similarity of the frozen encoder's sentence embeddings (mean token feature) of the two
 texts read as the single action "The person X", against every phrasing of every label; a label's
 similarity is that of its closest phrasing. ``benchmarks/vocabulary_threshold.py`` chose the
@@ -44,6 +44,7 @@ import numpy as np
 
 from ..errors import EmsError
 from .describe import CONTENTS, DATASET_CONTENTS, STYLES, bare_label, names_side, swap_sides
+from .prompts import atomic_text
 
 #: actions none of the 36 actions of either dataset performs (for measuring the threshold; never
 #: trained on), many from BABEL's most frequent action categories (sit, stand up, stairs, crawl,
@@ -240,6 +241,45 @@ def describe_far(text: str, matches: list[Match]) -> str:
                 "the model knows.")
     return (f"'{text}' is far from every action the model was trained on (closest: {near}); it will likely "
             "not be performed. `ems vocab` lists what the model knows.")
+
+
+class Vocabulary:
+    """What a model knows (its checkpoint's ``meta``: the actions it was trained on, those measured
+    not performed) and the search for the trained actions nearest a typed text, in the space of
+    its frozen text encoder (``text_features``: anything with ``encode(texts)``)."""
+
+    def __init__(self, text_features, meta: dict):
+        self.text_features, self.meta = text_features, meta
+        self._known = None
+
+    @property
+    def actions(self) -> tuple[str, ...]:
+        return trained_actions(self.meta)
+
+    def sentence_embeddings(self, texts) -> np.ndarray:
+        """Unit sentence embeddings (the frozen encoder's mean token feature) of atomic texts, each
+        read as the single action "The person X": the space :meth:`nearest` measures closeness in."""
+        feats = self.text_features.encode([f"The person {atomic_text(t)}" for t in texts])
+        x = np.stack([f.mean(0).numpy() for f in feats]).astype(np.float64)
+        return x / np.linalg.norm(x, axis=1, keepdims=True)
+
+    def nearest(self, text: str, k: int = 3) -> list[Match]:
+        """The ``k`` trained actions closest to an atomic ``text`` (label, a training phrasing, cosine
+        similarity), best first. Below :data:`FAR` the text is far from everything the model knows."""
+        if self._known is None:
+            phrasings = mark_unperformed(model_phrasings(self.actions), not_performed(self.meta))
+            self._known = (phrasings, self.sentence_embeddings([t for _, t, _ in phrasings]))
+        phrasings, known = self._known
+        return rank(self.sentence_embeddings([text])[0], known, phrasings, k)
+
+    def far_texts(self, texts) -> list[tuple[str, list[Match]]]:
+        """``(text, nearest matches)`` for each atomic text far from every trained action."""
+        out = []
+        for t in dict.fromkeys(texts):
+            matches = self.nearest(t)
+            if is_far(matches, text=t):
+                out.append((t, matches))
+        return out
 
 
 def model_phrasings(actions: Iterable[str]) -> list[tuple[str, str]]:

@@ -103,10 +103,10 @@ def training_run(method: str, cache_dir: Path, out: Path):
 def record() -> None:
     from safetensors.numpy import save_file
 
-    from ems.model.ems import EMS
+    from ems.model.motion_model import MotionModel
 
     arrays, meta = {}, {"fingerprint": fingerprint(), "checkpoint": SHIPPED.name}
-    model = EMS.from_pretrained(SHIPPED)
+    model = MotionModel.from_pretrained(SHIPPED)
     arrays |= {f"generate/{k}": v for k, v in generation_cases(model).items()}
     with tempfile.TemporaryDirectory() as tmp:
         cache = Path(tmp) / "cache"

@@ -1,4 +1,7 @@
-"""EMS (Figure 2): N_avae (T_enc, M_enc, M_dec) and N_cvae (M_con sharing M_dec).
+"""The networks of Figure 2 in one module, and the paths through them.
+
+:class:`MotionModel` holds N_avae (T_enc, M_enc, M_dec) and N_cvae (M_con sharing M_dec), as
+many of them as its method builds (:mod:`ems.methods`: EMS itself or a baseline, ``cfg.method``):
 
 * ``text_encoder`` (T_enc): frozen language-model token features of W_{i-1}, W_i, W_{i+1}
   (each tagged with a learned segment embedding, or joined into one string as the published
@@ -12,18 +15,19 @@
 * ``contrast`` (N_mlp): the MLP of the contrastive loss (eq. 10).
 * ``past``: the TEACH-like baseline's reading of the previous action's last frames.
 
-Each method (:mod:`ems.methods`) builds only the networks it uses (``Method.networks``); EMS
-builds the first five (N_mlp only with synthetic data, which its loss needs).
-
-Checkpoints are a folder: ``model.safetensors`` + ``config.json`` (config, feature transform
-with its normalisation statistics, text encoder name); loading never unpickles anything.
+The arrows of the figure are its paths, each returning its distribution, latent and decoded
+features (:class:`ems.model.paths.PathOutput`): :meth:`MotionModel.text_to_motion`,
+:meth:`MotionModel.motion_to_motion` and :meth:`MotionModel.connection`; training, generation
+and editing all go through them. Checkpoints are a folder: ``model.safetensors`` +
+``config.json`` (config, feature transform with its normalisation statistics, text encoder
+name); loading never unpickles anything. What a model knows and the search for the trained
+action nearest a text are its :attr:`MotionModel.vocabulary` (:class:`ems.text.vocab.Vocabulary`).
 """
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
@@ -33,15 +37,19 @@ from ..data.batch import pad
 from ..features import FEATURE_SIZE, FeatureTransform
 from ..methods import method_of
 from ..text.encoder import TextFeatures
+from ..text.vocab import Vocabulary, trained_actions
 from .critic import WindowCritic
-from .layers import DistributionEncoder, MotionDecoder, lengths_to_valid
+from .layers import DistributionEncoder, MotionDecoder, frozen, lengths_to_valid
+from .paths import Distribution, Draw, PathOutput
 
 FORMAT_VERSION = 1
 #: the networks a method may leave out (the others every method builds)
 OPTIONAL_NETWORKS = ("connection_encoder", "contrast", "past", "critic")
 
 
-class EMS(nn.Module):
+class MotionModel(nn.Module):
+    """The networks of Figure 2 that ``cfg.method`` builds, their paths, generation and checkpoints."""
+
     def __init__(self, cfg: EMSConfig, transform: FeatureTransform, text_dim: int | None = None,
                  text_features=None):
         """``text_features``: the frozen language model's token features (default: ``cfg.text_encoder``
@@ -53,6 +61,7 @@ class EMS(nn.Module):
         self.networks = self.method.networks(cfg)
         #: the checkpoint's config.json as loaded (:meth:`from_pretrained`); empty for a new model
         self.meta: dict = {}
+        self._vocabulary: Vocabulary | None = None
         self.text_features = text_features if text_features is not None else \
             TextFeatures(cfg.text_encoder, cfg.max_text_tokens)
         text_dim = text_dim or self.text_features.dim  # the frozen encoder's width (384 for MiniLM)
@@ -84,7 +93,7 @@ class EMS(nn.Module):
     def device(self) -> torch.device:
         return next(self.parameters()).device
 
-    # -- the four paths of Figure 2 -------------------------------------------------------------
+    # -- the encoders and the decoder ----------------------------------------------------------
     def text_inputs(self, contexts: list[tuple[str, str, str]]):
         """Token features, padding mask and segment ids for (W_{i-1}, W_i, W_{i+1}) triples."""
         mode = self.cfg.text_context
@@ -131,6 +140,52 @@ class EMS(nn.Module):
         """M_dec(z, D): normalised features (B, max D, 136)."""
         return self.decoder(z, lengths)
 
+    # -- the paths of Figure 2 (ems.model.paths) -------------------------------------------------
+    def path(self, dist: Distribution, draw: Draw, lengths: torch.Tensor, decode: bool = True) -> PathOutput:
+        """A latent drawn from an encoder's ``dist`` and (``decode``) decoded at ``lengths`` frames
+        (else drawn where :meth:`decode_together` decodes it)."""
+        out = PathOutput(dist, lengths, draw)
+        if decode:
+            self.decode_together(out)
+        return out
+
+    def text_to_motion(self, contexts: list[tuple[str, str, str]], lengths: torch.Tensor, draw: Draw, *,
+                       past: torch.Tensor | None = None, past_valid: torch.Tensor | None = None,
+                       decode: bool = True) -> PathOutput:
+        """N_avae's text path: ``T = M_dec(z^t, D)``, z^t drawn from T_enc(W_{i-1}, W_i, W_{i+1})
+        (and, for the TEACH-like baseline, the previous action's last frames ``past``)."""
+        return self.path(self.encode_text(contexts, past, past_valid), draw, lengths, decode)
+
+    def motion_to_motion(self, x: torch.Tensor, lengths: torch.Tensor, draw: Draw, *,
+                         decode: bool = True) -> PathOutput:
+        """N_avae's motion path: ``M = M_dec(z^m, D)``, z^m drawn from M_enc(H) of normalised
+        features ``x`` (B, T, 136)."""
+        return self.path(self.encode_motion(x, lengths_to_valid(lengths)), draw, lengths, decode)
+
+    def connection(self, windows: torch.Tensor, lengths: torch.Tensor, draw: Draw, *,
+                   decoded_lengths: torch.Tensor | None = None, decode: bool = True) -> PathOutput:
+        """N_cvae: ``C = M_dec(z^c, P + D + P)``, z^c drawn from M_con of the windows
+        ``[tail of i-1 | T^i | head of i+1]`` (B, P + D + P, 136), decoded at their own lengths
+        or at ``decoded_lengths`` (training's ground-truth windows)."""
+        dist = self.encode_connection(windows, lengths_to_valid(lengths))
+        return self.path(dist, draw, lengths if decoded_lengths is None else decoded_lengths, decode)
+
+    def decode_together(self, *paths: PathOutput, decoder_learns: bool = True) -> None:
+        """M_dec once over the latents of several paths (one batch, as training decodes them),
+        filling each path's ``decoded``; ``decoder_learns`` False: the decoder gets no gradient
+        from them (``text_trains_decoder`` off)."""
+        z = torch.cat([p.latent for p in paths]) if len(paths) > 1 else paths[0].latent  # drawn here, in order
+        lengths = torch.cat([p.lengths for p in paths]) if len(paths) > 1 else paths[0].lengths
+        if decoder_learns:
+            out = self.decode(z, lengths)
+        else:
+            with frozen(self.decoder):
+                out = self.decode(z, lengths)
+        start = 0
+        for p in paths:
+            p.decoded = out[start:start + len(p.latent)]
+            start += len(p.latent)
+
     # -- generation (ems.generate) --------------------------------------------------------------
     def generate(self, actions, seed: int | None = 0, deterministic: bool = False, plant_feet: bool = True,
                  tracks=(), constraints=()):
@@ -160,22 +215,18 @@ class EMS(nn.Module):
         return regenerate(self, motion, index, text=text, seconds=seconds, seed=seed,
                           deterministic=deterministic, plant_feet=plant_feet)
 
-    # -- vocabulary (ems.text.vocab) -----------------------------------------------------------
-    def sentence_embeddings(self, texts) -> np.ndarray:
-        """Unit sentence embeddings (the frozen encoder's mean token feature) of atomic texts, each
-        read as the single action "The person X": the space ``nearest`` measures closeness in."""
-        from ..text import atomic_text
-
-        feats = self.text_features.encode([f"The person {atomic_text(t)}" for t in texts])
-        x = np.stack([f.mean(0).numpy() for f in feats]).astype(np.float64)
-        return x / np.linalg.norm(x, axis=1, keepdims=True)
+    # -- what it knows (ems.text.vocab) ---------------------------------------------------------
+    @property
+    def vocabulary(self) -> Vocabulary:
+        """The actions this model was trained on and the search for the nearest to a text."""
+        if self._vocabulary is None or self._vocabulary.meta is not self.meta:
+            self._vocabulary = Vocabulary(self.text_features, self.meta)
+        return self._vocabulary
 
     @property
     def actions(self) -> tuple[str, ...]:
         """The content labels this model was trained on: as its checkpoint records them, else (a
         checkpoint from before they were recorded, or a new model) the Bandai-Namco labels."""
-        from ..text.vocab import trained_actions
-
         return trained_actions(self.meta)
 
     @property
@@ -184,29 +235,6 @@ class EMS(nn.Module):
         from ..shipped import trained_sources
 
         return trained_sources(self.meta)
-
-    def nearest(self, text: str, k: int = 3):
-        """The ``k`` trained actions closest to an atomic ``text``: :class:`ems.text.vocab.Match`
-        (label, a training phrasing, cosine similarity), best first. Below ``ems.text.vocab.FAR``
-        the text is far from everything the model was trained on."""
-        from ..text.vocab import mark_unperformed, model_phrasings, not_performed, rank
-
-        if getattr(self, "_known", None) is None:
-            phrasings = mark_unperformed(model_phrasings(self.actions), not_performed(self.meta))
-            self._known = (phrasings, self.sentence_embeddings([t for _, t, _ in phrasings]))
-        phrasings, known = self._known
-        return rank(self.sentence_embeddings([text])[0], known, phrasings, k)
-
-    def far_texts(self, texts) -> list[tuple[str, list]]:
-        """``(text, nearest matches)`` for each atomic text far from every trained action."""
-        from ..text.vocab import is_far
-
-        out = []
-        for t in dict.fromkeys(texts):
-            matches = self.nearest(t)
-            if is_far(matches, text=t):
-                out.append((t, matches))
-        return out
 
     # -- checkpoints ----------------------------------------------------------------------------
     def config_dict(self) -> dict:
@@ -230,7 +258,7 @@ class EMS(nn.Module):
         return folder
 
     @classmethod
-    def from_pretrained(cls, folder=None, device: str | torch.device = "cpu") -> "EMS":
+    def from_pretrained(cls, folder=None, device: str | torch.device = "cpu") -> "MotionModel":
         """Load a checkpoint folder (safetensors + JSON only: nothing is unpickled); with no folder,
         the default model (``$EMS_CHECKPOINT`` or the best shipped one, ``ems.shipped``)."""
         from safetensors import SafetensorError
@@ -269,4 +297,5 @@ class EMS(nn.Module):
             raise EmsError(f"{weights} does not match its config (missing {missing[:3]}, unexpected {unexpected[:3]})")
         model.meta = meta
         return model.to(device).eval()
+
 
