@@ -37,7 +37,8 @@ from ems.data.hdm05 import CLASSES
 from ems.errors import EmsError
 from ems.io import atomic_write_bytes
 from ems.shipped import checkpoint_folder, default_checkpoint
-from ems.text.describe import CONTENTS, swap_sides
+from ems.data.labels import CONTENTS
+from ems.text.edits import swap_sides
 
 REPO = Path(__file__).resolve().parents[1]
 DATA = REPO.parent / "shared" / "data" / "hdm05-subset"

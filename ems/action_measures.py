@@ -41,7 +41,7 @@ import numpy as np
 
 from .metrics import heading_change, planar_speed
 from .skeleton import FEET, MIRROR, joint
-from .text.describe import swap_sides
+from .text.edits import swap_sides
 
 STAND_SECONDS = 0.3  # the standing pose at the start, the lying pose at the end
 OFF_FLOOR = 0.05     # m: a foot joint this far above its planted height is off the floor

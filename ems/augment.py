@@ -5,7 +5,7 @@
   right-hand wave (``benchmarks/mirror_check.py`` measures it on the real clips).
 * :func:`change_speed`: the motion played ``ratio`` times faster (``ratio > 1``: fewer frames
   for the same content) and resampled to its frame rate; a fast or a slow word
-  (``ems.text.describe.FAST_WORDS`` / ``SLOW_WORDS``) is added to its texts by the direction
+  (``ems.text.edits.FAST_WORDS`` / ``SLOW_WORDS``) is added to its texts by the direction
   of the change. The paper draws the ratio from [0.3, 3].
 """
 from __future__ import annotations

@@ -174,12 +174,27 @@ def load_motion(path, joint_map=None) -> Motion:
     if name.endswith(".npz"):
         return load_npz(path)
     if name.endswith(".bvh") or name.endswith(".bvh.gz"):
-        if joint_map is not None and not isinstance(joint_map, dict):
-            from .data.humanoid import read_joint_map
-
-            joint_map = read_joint_map(joint_map)
-        return bvh_to_motion(read_bvh(path), name=path.name.split(".")[0], joint_map=joint_map)
+        return bvh_to_motion(read_bvh(path), name=path.name.split(".")[0], joint_map=_joint_map(joint_map))
     raise EmsError(f"{path}: unknown motion file type; expected .npz, .bvh or .bvh.gz")
+
+
+def check_rig_output(path) -> None:
+    """A rig applies to ``.bvh``, ``.bvh.gz`` and ``.glb`` files only."""
+    if not Path(path).name.lower().endswith((*BVH_SUFFIXES, ".glb")):
+        raise EmsError(f"{path}: a rig applies to .bvh, .bvh.gz or .glb output")
+
+
+def read_rig_for(path, rig, rig_map=None) -> Bvh:
+    """The rig (a path, BVH bytes or a :class:`Bvh`) that :func:`save` would write ``path`` on,
+    read and its joints matched to SMPL's now (with ``rig_map`` where ems cannot match them
+    alone), so that a bad rig fails before any work."""
+    from .data.humanoid import map_skeleton
+    from .rig import read_rig
+
+    check_rig_output(path)
+    bvh, source = read_rig(rig)
+    map_skeleton(bvh, _joint_map(rig_map), source)
+    return bvh
 
 
 def save(motion: Motion, path, fps: float = 30.0, caption: str = "", rig=None, rig_map=None,
@@ -192,10 +207,12 @@ def save(motion: Motion, path, fps: float = 30.0, caption: str = "", rig=None, r
     is written on that rig (:mod:`ems.rig`; ``rig_units`` sets the GLB's scale when the rig's
     height would mislead: the ``.bvh`` is in the rig's own units whatever they are)."""
     name = Path(path).name.lower()
-    if rig is not None and not name.endswith((*BVH_SUFFIXES, ".glb")):
-        raise EmsError(f"{path}: a rig applies to .bvh, .bvh.gz or .glb output")
-    if view != "stick" and not name.endswith((".mp4", ".gif")):
-        raise EmsError(f"{path}: a view ({view}) applies to .mp4 or .gif output")
+    if rig is not None:
+        check_rig_output(path)
+    if view != "stick":
+        from .views import check_view
+
+        check_view(view, path)
     if name.endswith(NPZ_SUFFIXES):
         return save_npz(path, motion)
     if name.endswith(BVH_SUFFIXES):

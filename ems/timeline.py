@@ -1,6 +1,9 @@
 """The timeline file: one format, one reader, one writer, one set of messages, for
 ``ems generate --json``, the demo's Open / Save and its API.
 
+The command line's short forms of one action and one track (``--action TEXT:SECONDS``,
+``--while TEXT:START:END[:PARTS]``) are :func:`parse_action` and :func:`parse_track`.
+
 A JSON object::
 
     {"texts": ["a person walks forward", "waves with the left hand"],   # the atomic actions
@@ -20,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import EmsError
+from .limits import is_number
 
 
 @dataclass
@@ -87,3 +91,31 @@ def timeline_json(actions, tracks=(), constraints=(), rows: list | None = None) 
 
         doc["constraints"] = to_json(constraints)
     return json.dumps(doc, indent=2)
+
+
+def parse_action(item: str) -> tuple[str, float]:
+    """``TEXT:SECONDS`` (``ems generate --action``) -> (text, seconds), checked later by
+    :func:`ems.limits.check_actions`."""
+    text, sep, seconds = str(item).rpartition(":")
+    if not sep or not text.strip():
+        raise EmsError(f"--action needs TEXT:SECONDS, e.g. 'walks forward:3', got '{item}'")
+    try:
+        return text.strip(), float(seconds)
+    except ValueError:
+        raise EmsError(f"--action '{item}': '{seconds}' is not a number of seconds") from None
+
+
+def parse_track(item: str):
+    """``TEXT:START:END[:PARTS]`` -> a track tuple (checked later by :func:`ems.tracks.check_tracks`)."""
+    from .tracks import PARTS
+
+    fields = str(item).rsplit(":", 3)
+    parts = None
+    if len(fields) == 4 and not is_number(fields[3]):
+        parts = fields.pop()
+    elif len(fields) == 4:  # a ':' inside the text: put it back
+        fields = [fields[0] + ":" + fields[1], fields[2], fields[3]]
+    if len(fields) != 3 or not fields[0].strip() or not all(is_number(f) for f in fields[1:]):
+        raise EmsError(f"--while needs TEXT:START:END[:PARTS], e.g. 'waves with the left hand:1:4:left_arm' "
+                       f"(PARTS: {', '.join(PARTS)}), got '{item}'")
+    return fields[0].strip(), float(fields[1]), float(fields[2]), parts

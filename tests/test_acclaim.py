@@ -229,7 +229,7 @@ def test_hdm05_splits_by_actor_and_labels_by_class(hdm05):
     assert {hdm05.clips[n].actor for n in hdm05.names(split="val")} == {"dg"}
     assert {hdm05.clips[n].actor for n in hdm05.names(split="train")} == {"bd", "bk"}
     assert len(hdm05) == 232 and len(hdm05.contents) == 11
-    from ems.text.describe import CONTENTS
+    from ems.data.labels import CONTENTS
 
     assert set(hdm05.contents) <= set(CONTENTS)
     name = hdm05.names(content="squat")[0]

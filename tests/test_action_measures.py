@@ -8,7 +8,7 @@ import pytest
 from ems import action_measures as am
 from ems.action_measures import MEASURES, MIRRORED, measure, mirror_joints, passes, real_label
 from ems.skeleton import DEFAULT_SKELETON, FEET, joint
-from ems.text.describe import DATASET_CONTENTS
+from ems.data.labels import DATASET_CONTENTS
 
 from .conftest import SHARED_DATA
 

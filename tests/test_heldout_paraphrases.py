@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 
 from ems.text import CONTENTS, STYLES, add_speed, all_descriptions, atomic_text, names_side, prompt_heads
-from ems.text.describe import FAST_WORDS, SLOW_WORDS, SUBJECTS, swap_sides
-from ems.text.describe import DATASET_CONTENTS
+from ems.text.edits import FAST_WORDS, SLOW_WORDS, swap_sides
+from ems.text.describe import SUBJECTS
+from ems.data.labels import DATASET_CONTENTS
 from ems.text.heldout import (ACTION_LABELS, CONTROLS, HELDOUT, HELDOUT_ONLY_WORDS, MIRRORED_ACTION_LABELS,
                               PAIRED_CONTROLS, HeldOutText, action_label, heldout_texts, pairs)
 from ems.errors import EmsError

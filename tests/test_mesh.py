@@ -111,7 +111,7 @@ def test_a_mesh_video_has_every_frame(mesh, tmp_path, bandai_dir):
     assert imageio_ffmpeg.count_frames_and_secs(str(out))[0] == wave.num_frames
     gif = save(wave.crop(0, 8), tmp_path / "wave.gif", fps=wave.fps, view="mesh")
     assert gif.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
-    with pytest.raises(EmsError, match="applies to .mp4 or .gif"):
+    with pytest.raises(EmsError, match="makes a video"):
         save(wave, tmp_path / "wave.bvh", view="mesh")
     with pytest.raises(EmsError, match="unknown view"):
         save(wave, tmp_path / "w.mp4", view="cartoon")
@@ -128,7 +128,7 @@ def test_the_command_line_renders_a_mesh_video_and_refuses_it_for_other_files(me
     assert 28 <= imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "w.mp4"))[0] <= 31  # 1 s at 30 fps
     capsys.readouterr()
     assert main([*args, "--out", str(tmp_path / "w.npz")]) == 2
-    assert "--view mesh makes a video" in capsys.readouterr().err
+    assert "the mesh view makes a video" in capsys.readouterr().err
     assert not (tmp_path / "w.npz").exists()
 
 

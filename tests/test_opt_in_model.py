@@ -80,7 +80,7 @@ def test_it_performs_hdm05_actions_as_the_real_test_actor_does(opt_in_model, hdm
     test-actor (``mm``) clips by the benchmark's rule (0.6-1.6 x real): at least two pass."""
     from ems.action_measures import MEASURES, measure, passes
     from ems.data.hdm05 import HDM05
-    from ems.text.describe import CONTENTS
+    from ems.data.labels import CONTENTS
 
     ds = HDM05(hdm05_dir)
     real, seconds = [], []

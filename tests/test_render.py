@@ -1,4 +1,4 @@
-"""ems.views.render: videos and stills of real Bandai-Namco clips, timelines, and bad input."""
+"""ems.views.render (and the stick scene, ems.views.stick): videos and stills of real Bandai-Namco clips, timelines, and bad input."""
 from __future__ import annotations
 
 import os
@@ -12,7 +12,7 @@ import pytest
 
 from ems.errors import EmsError
 from ems.views import Panel, current_segment, plot_timeline, render_frames, render_video, save_frame_png
-from ems.views import render as R
+from ems.views import stick
 
 from .conftest import clip_path
 
@@ -202,13 +202,13 @@ def test_bad_inputs(wave, tmp_path):
 def test_failure_leaves_no_temp_file_and_keeps_old_file(tmp_path, wave, monkeypatch, ext):
     target = tmp_path / f"clip{ext}"
     target.write_bytes(b"old")
-    real = R._Scene.frame
+    real = stick.StickScene.frame
 
     def broken(self, i):
         if i == 3:
             raise RuntimeError("boom")
         return real(self, i)
-    monkeypatch.setattr(R._Scene, "frame", broken)
+    monkeypatch.setattr(stick.StickScene, "frame", broken)
     with pytest.raises(RuntimeError, match="boom"):
         render_video(_cut(wave, 10), target, FPS, size=SIZE)
     assert [p.name for p in tmp_path.iterdir()] == [target.name] and target.read_bytes() == b"old"

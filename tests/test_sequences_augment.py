@@ -9,7 +9,7 @@ from ems.data.bandai import split_of
 from ems.data.sequences import LONG_SECONDS, SequenceBuilder, parse_sequence_id
 from ems.errors import EmsError
 from ems.skeleton import joint
-from ems.text.describe import FAST_WORDS, SLOW_WORDS
+from ems.text.edits import FAST_WORDS, SLOW_WORDS
 
 
 def test_every_clip_is_in_exactly_one_split(dataset):

@@ -4,7 +4,7 @@ Every import counts, at the top of a module or inside a function: a deferred imp
 dependency. The layers, bottom to top (docs/model.md has the map):
 
 0. foundations: errors, io, rotations, skeleton, limits, config, shipped
-1. representation and text: features, motion, text
+1. representation and text: features, motion, text, and data.labels (the datasets' label tables)
 2. data and motion operations: data, augment, contact, metrics, action_measures, tracks, constraints
    (their structures and checks) and constraints.exact (the exact correction), timeline (the file)
 3. the model's parts: model.layers, model.paths, model.prior, model.critic, losses, objective, motion_cache
@@ -25,7 +25,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "ems"
 
 LAYERS = [
     ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
-    ("features", "motion", "text"),
+    ("features", "motion", "text", "data.labels"),
     ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact",
      "timeline"),
     ("model.layers", "model.paths", "model.prior", "model.critic", "losses", "objective", "motion_cache"),

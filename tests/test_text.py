@@ -14,7 +14,8 @@ from ems.errors import EmsError
 from ems.text import (CONTENTS, STYLES, Label, add_speed, all_descriptions, atomic_text, compose,
                       describe, full_description, names_side, prompt_heads, segment_labels,
                       simultaneous, swap_sides, vocabulary)
-from ems.text.describe import SPEED_PATTERN, DATASET_CONTENTS, FAST_WORDS, SLOW_WORDS
+from ems.text.edits import SPEED_PATTERN, FAST_WORDS, SLOW_WORDS
+from ems.data.labels import DATASET_CONTENTS
 
 BANDAI, HDM05 = DATASET_CONTENTS["bandai-namco"], DATASET_CONTENTS["hdm05"]
 #: the HDM05 classes (shared/data/hdm05-subset/README.md) and their content labels, as fixed
@@ -490,7 +491,7 @@ def test_compose_rejects_unknown_controls(controls):
 
 # ----------------------------------------------------------------------------- docstrings
 
-@pytest.mark.parametrize("module", ["ems.text.describe", "ems.text.prompts"])
+@pytest.mark.parametrize("module", ["ems.text.describe", "ems.text.controls", "ems.text.prompts"])
 def test_docstring_examples_hold(module):
     # importlib: the package attribute ems.text.describe is the function, not the module
     result = doctest.testmod(importlib.import_module(module))

@@ -12,7 +12,7 @@ import pytest
 
 from ems.errors import EmsError
 from ems.text import CONTENTS, STYLES, all_descriptions, swap_sides
-from ems.text.describe import DATASET_CONTENTS
+from ems.data.labels import DATASET_CONTENTS
 from ems.text.vocab import (ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, Match, describe_far, is_far, known_phrasings,
                             rank, vocabulary_lines)
 

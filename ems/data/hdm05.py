@@ -7,7 +7,7 @@ from HDM05". Conversions of the clips stay CC BY-SA 3.0. ``ems`` never ships or 
 
 A folder of HDM05 "cut" clips holds one skeleton per actor (``HDM_<actor>.asf``) and the clips
 ``HDM_<actor>_<class>_<take>_<rate>.amc``; the class names the action. The classes ``ems`` knows
-get the content labels of :data:`CLASSES`, whose texts are in :mod:`ems.text.describe`; others
+get the content labels of :data:`CLASSES`, whose texts are in :mod:`ems.data.labels`; others
 are skipped (``summary()`` lists them). Each clip is read with its own actor's ASF and moved
 onto the floor it stands on (:func:`ems.data.files.floor_height`: some takes stand up to 16 cm
 off height 0).
@@ -32,7 +32,7 @@ from .files import capture_length, clip_motion
 LICENSE_NOTE = ("HDM05 motion capture database: CC BY-SA 3.0 (attribution, share-alike; Müller et al., "
                 "Documentation Mocap Database HDM05, Tech. Report CG-2007-2, Universität Bonn, 2007; "
                 "\"The data used in this project was obtained from HDM05\").")
-#: HDM05 class -> content label (:data:`ems.text.describe.CONTENTS`)
+#: HDM05 class -> content label (:data:`ems.data.labels.CONTENTS`)
 CLASSES = {
     "squat1Reps": "squat",
     "hopBothLegs1hops": "jump",

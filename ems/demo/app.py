@@ -14,7 +14,7 @@ from functools import partial
 from pathlib import Path
 
 from ..errors import EmsError
-from ..text.describe import STYLES
+from ..data.labels import STYLES
 from .loading import DemoModel
 from .placing import (WAYPOINT_COLUMNS, click_on_floor, describe_keys, floor_view, key_pose_from_upload,
                       page_constraints, table_rows, with_click)

@@ -240,7 +240,7 @@ def render_video(result: Result, which: str, size: int = 300) -> str:
 def timeline_plot(rows: list[Row], tracks: list[TrackRow] = ()):
     """The rows as a timeline (a matplotlib figure), the "while" rows as a second lane; invalid
     rows are drawn as typed, "while" rows only once they are valid."""
-    from ..views.render import plot_timeline
+    from ..views.timeline_chart import plot_timeline
 
     segs, t = [], 0.0
     for k, r in enumerate(rows, 1):

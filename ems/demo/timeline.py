@@ -10,14 +10,14 @@ from dataclasses import asdict, dataclass
 from ..errors import EmsError
 from ..limits import MAX_FULL_SECONDS, check_seconds, check_text
 from ..motion import Track
-from ..text.describe import compose
+from ..text.controls import compose
 from ..tracks import PARTS, as_track, check_tracks
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
 MAX_TOTAL_SECONDS = MAX_FULL_SECONDS  # the full-description side decodes the whole timeline at once
 FIELDS = ("text", "seconds", "side", "speed", "style")  # the page's values per row, in order
 SPEED_CHOICES = ("slowly", "quickly")
-EXAMPLES = {  # in the training vocabulary (ems.text.describe.CONTENTS)
+EXAMPLES = {  # in the training vocabulary (ems.data.labels.CONTENTS)
     "Walk, wave, turn, walk back (like the paper's figure 1)": [
         ("a person walks forward", 3, "", "", ""), ("waves", 3, "left", "", ""),
         ("walks and turns left", 2, "", "", ""), ("walks forward", 4, "", "quickly", "")],

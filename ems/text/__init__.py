@@ -1,6 +1,9 @@
-"""Text side of EMS: clip descriptions, synthetic-text edits (paper 3.3) and prompts (paper 3.1)."""
-from .describe import (CONTENTS, SIDES, SPEEDS, STYLES, add_speed, all_descriptions, bare_label,
-                       compose, describe, names_side, swap_sides, vocabulary)
+"""Text side of EMS: clip descriptions (paper 3.1), synthetic-text edits (paper 3.3), the demo's
+controls and prompts (paper 3.1). The datasets' label tables are :mod:`ems.data.labels`."""
+from ..data.labels import CONTENTS, STYLES, bare_label
+from .controls import SIDES, compose, vocabulary
+from .describe import all_descriptions, describe
+from .edits import SPEEDS, add_speed, names_side, swap_sides
 from .prompts import (Label, atomic_text, context, contexts, full_description, prompt_heads, segment_labels,
                       simultaneous)
 

@@ -1,6 +1,6 @@
 """The held-out paraphrase set: the words people type, which training never sees.
 
-Training texts are the templates of :mod:`ems.text.describe` (a content label's paraphrases,
+Training texts are the templates of :mod:`ems.data.labels` (a content label's paraphrases,
 a style phrase, a speed word from ``add_speed``, mirrored by ``swap_sides``) behind the
 prompt heads of :mod:`ems.text.prompts`. A model can learn those strings by heart and still
 fail on "she strolls briskly". This module is a fixed set of other phrasings, each probing one
@@ -24,7 +24,7 @@ Records are :class:`HeldOutText` ``(text, control, expected)``:
 - ``action``: one of the HDM05 actions (squat, jump, put-down, reach-up, kick with the left leg,
   elbow-to-knee, lie-down, jog in a circle, arm circles, sneak, basketball throw) said in other
   words ("she crouches down low and rises", "someone hurls a basketball"); ``expected`` is the
-  content label (:data:`ems.text.describe.CONTENTS`) whose motion it asks for. A sided label's
+  content label (:data:`ems.data.labels.CONTENTS`) whose motion it asks for. A sided label's
   mirror is named by the label with its side swapped (``swap_sides``): ``reach-up-left-hand``
   is the mirror of ``reach-up-right-hand``, ``put-down-left-hand`` of ``put-down-right-hand``;
   no such label is in CONTENTS, training learns it from the mirrored samples, and
@@ -71,7 +71,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import EmsError
-from .describe import CONTENTS, DATASET_CONTENTS, swap_sides
+from ..data.labels import CONTENTS, DATASET_CONTENTS
+from .edits import swap_sides
 
 __all__ = ["HeldOutText", "CONTROLS", "PAIRED_CONTROLS", "HELDOUT_ONLY_WORDS", "HELDOUT",
            "ACTION_LABELS", "MIRRORED_ACTION_LABELS", "action_label", "heldout_texts", "pairs"]

@@ -1,8 +1,8 @@
 """What a model knows, and how close a typed text is to it.
 
-The training texts are the phrasings of the content labels (:data:`ems.text.describe.CONTENTS`:
+The training texts are the phrasings of the content labels (:data:`ems.data.labels.CONTENTS`:
 36 labels from two datasets, Bandai-Namco's 25 and HDM05's 11,
-:data:`ems.text.describe.DATASET_CONTENTS`) with optional style words, and their mirror images.
+:data:`ems.data.labels.DATASET_CONTENTS`) with optional style words, and their mirror images.
 A model knows the labels it was trained on: the shipped ``ems-small`` only Bandai-Namco's 25,
 so :func:`known_phrasings` and :func:`vocabulary_lines` take the labels to list (``labels``;
 None is every label in CONTENTS). A text far from all of them ("sits down on a chair",
@@ -43,7 +43,8 @@ from typing import Iterable
 import numpy as np
 
 from ..errors import EmsError
-from .describe import CONTENTS, DATASET_CONTENTS, STYLES, bare_label, names_side, swap_sides
+from ..data.labels import CONTENTS, DATASET_CONTENTS, STYLES, bare_label
+from .edits import names_side, swap_sides
 from .prompts import atomic_text
 
 #: actions none of the 36 actions of either dataset performs (for measuring the threshold; never

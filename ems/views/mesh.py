@@ -11,7 +11,8 @@ checkered plane drawn per pixel in numpy: the body is always above it, so it nev
 body), where each foot's contacts (:func:`ems.contact.contacts`) leave a dark footprint from
 the frame the foot plants and a soft shadow lies under the pelvis. The camera looks down from
 the stick figure's angle (yaw 35°, elevation 20°) and follows the body as
-:mod:`ems.views.render` does; the timeline, captions and video writers are that module's.
+:mod:`ems.views.camera` says; the timeline and captions are the stick scene's (:mod:`ems.views.stick`), the
+video writers :mod:`ems.views.video`'s.
 
 Offscreen OpenGL on a CPU-only machine: Mesa's EGL (llvmpipe) by default, or OSMesa with
 ``PYOPENGL_PLATFORM=osmesa``; the platform must be chosen before PyOpenGL is imported, which
@@ -29,7 +30,7 @@ from ..errors import EmsError
 from ..skeleton import Skeleton, forward_kinematics, joint
 from .body import Body, default_body, pelvis_height
 from .floor import Footprint, Rays, floor_image, over, rays
-from .render import ELEVATION, YAW, camera_track
+from .camera import ELEVATION, YAW, camera_track
 
 YFOV = np.radians(32.0)
 TARGET_HEIGHT = 0.85  # metres: the camera looks at this height above the followed point

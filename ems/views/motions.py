@@ -6,10 +6,27 @@ from typing import Sequence
 
 from ..errors import EmsError
 from ..skeleton import LEFT, RIGHT
-from .render import Panel, render_video, save_frame_png
+from .render import render_video, save_frame_png
+from .stick import Panel
 
 
 VIEWS = ("stick", "mesh")
+
+
+def check_view(view: str, out) -> None:
+    """A shaded ``view`` only for a video file ``out``, and only where it can render: said before
+    any work (the command line's ``--view``)."""
+    if view not in VIEWS:
+        raise EmsError(f"unknown view {view!r}: choose one of {', '.join(VIEWS)}")
+    if view == "stick":
+        return
+    if not str(out).lower().endswith((".mp4", ".gif")):
+        raise EmsError(f"the {view} view makes a video; {out} is not one (use .mp4 or .gif)")
+    from .mesh import unavailable
+
+    reason = unavailable()
+    if reason:
+        raise EmsError(f"the {view} view cannot render here: {reason}")
 
 
 def motion_panel(motion, caption: str = "", view: str = "stick", body=None) -> Panel:

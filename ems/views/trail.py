@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import EmsError
 from .body import Body, default_body
-from .render import BLOCKS, clip_text, current_segment
+from .actions import BLOCKS, clip_text, current_segment
 
 #: how much paler (towards white) the first pose is than the last
 FADE = 0.65
@@ -30,7 +30,7 @@ def _linear(hex_colour: str) -> np.ndarray:
 
 
 def _segment_of(segments, t: float) -> int:
-    """The action playing at ``t`` (:func:`ems.views.render.current_segment`); past the last, the
+    """The action playing at ``t`` (:func:`ems.views.actions.current_segment`); past the last, the
     last; in a gap or before the first, the first."""
     k = current_segment(segments, t)
     if k >= 0:

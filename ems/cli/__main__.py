@@ -1,0 +1,6 @@
+"""``python -m ems.cli``: the ``ems`` command."""
+import sys
+
+from . import main
+
+sys.exit(main())
