@@ -39,7 +39,8 @@ sys.path.insert(0, str(HERE.parent))
 from benchmarks.skeletons import (BIOVISION, CONVENTIONS, cmu_style_rig, renamed, reposed,  # noqa: E402
                                   scaled, with_joint, without_leaf, z_up)
 from ems.data.bandai import BandaiNamco  # noqa: E402
-from ems.data.humanoid import bvh_to_motion, map_skeleton, smpl_joints  # noqa: E402
+from ems.data.humanoid import bvh_to_motion, smpl_joints  # noqa: E402
+from ems.data.joint_matching import map_skeleton  # noqa: E402
 from ems.export import load_motion, save_bvh  # noqa: E402
 from ems.motion import Motion  # noqa: E402
 from ems.rig import motion_on_rig, rig_frame  # noqa: E402

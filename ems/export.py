@@ -32,8 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .data.bvh import Bvh, read_bvh, write_bvh
-from .data.humanoid import bvh_to_motion  # noqa: F401  (part of this module's interface)
+from .data.bvh import Bvh, write_bvh
 from .errors import EmsError
 from .io import atomic_write_bytes, check_output_path
 from .motion import Motion, Segment, Track
@@ -144,7 +143,7 @@ def save_bvh(path, motion: Motion, fps: float | None = None, rig=None, joint_map
 def _joint_map(joint_map):
     if joint_map is None or isinstance(joint_map, dict):
         return joint_map
-    from .data.humanoid import read_joint_map
+    from .data.joint_matching import read_joint_map
 
     return read_joint_map(joint_map)
 
@@ -153,7 +152,7 @@ def save_glb_on_rig(path, motion: Motion, rig, joint_map=None, rig_units: str | 
     """Write ``motion`` on the user's rig as a GLB (:func:`ems.views.glb.bvh_to_glb`): the rig's
     joints, names and rest offsets in glTF's metres and y up, a capsule per bone (``rig_units``:
     the rig's unit, ``"m"``, ``"cm"``, ``"mm"`` or ``"inch"``, when its height would mislead)."""
-    from .data.humanoid import map_skeleton
+    from .data.joint_matching import map_skeleton
     from .rig import motion_on_rig, read_rig, rig_frame
     from .views.glb import bvh_to_glb
 
@@ -167,15 +166,17 @@ def save_glb_on_rig(path, motion: Motion, rig, joint_map=None, rig_units: str | 
 
 
 def load_motion(path, joint_map=None) -> Motion:
-    """Read an ems ``.npz`` or a ``.bvh``/``.bvh.gz`` of any humanoid skeleton (see
-    :func:`bvh_to_motion`; ``joint_map``: a dict or a JSON file of SMPL joint -> file joint)."""
+    """Read an ems ``.npz``, or a capture file of any humanoid skeleton (``.bvh`` / ``.bvh.gz``, or an
+    ``.amc`` beside its actor's ``.asf``) the way the datasets read theirs
+    (:func:`ems.data.files.clip_motion`; ``joint_map``: a dict or a JSON file of SMPL joint -> file joint)."""
+    from .data.files import clip_motion, is_capture_file, stem
+
     path = Path(path)
-    name = path.name.lower()
-    if name.endswith(".npz"):
+    if path.name.lower().endswith(".npz"):
         return load_npz(path)
-    if name.endswith(".bvh") or name.endswith(".bvh.gz"):
-        return bvh_to_motion(read_bvh(path), name=path.name.split(".")[0], joint_map=_joint_map(joint_map))
-    raise EmsError(f"{path}: unknown motion file type; expected .npz, .bvh or .bvh.gz")
+    if is_capture_file(path):
+        return clip_motion(str(path), joint_map=_joint_map(joint_map), name=stem(path))
+    raise EmsError(f"{path}: unknown motion file type; expected .npz, .bvh, .bvh.gz or .amc")
 
 
 def check_rig_output(path) -> None:
@@ -188,7 +189,7 @@ def read_rig_for(path, rig, rig_map=None) -> Bvh:
     """The rig (a path, BVH bytes or a :class:`Bvh`) that :func:`save` would write ``path`` on,
     read and its joints matched to SMPL's now (with ``rig_map`` where ems cannot match them
     alone), so that a bad rig fails before any work."""
-    from .data.humanoid import map_skeleton
+    from .data.joint_matching import map_skeleton
     from .rig import read_rig
 
     check_rig_output(path)

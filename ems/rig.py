@@ -3,7 +3,7 @@
     save_bvh("walk.bvh", motion, rig="my_character.bvh")       # ems.export
     ems generate --action "walks forward:3" --rig my_character.bvh --out walk.bvh
 
-The rig's joints are matched to SMPL's 22 as any humanoid BVH's are (:mod:`ems.data.humanoid`).
+The rig's joints are matched to SMPL's 22 as any humanoid BVH's are (:mod:`ems.data.joint_matching`).
 Each matched joint is turned so that its bones point where the motion's do (body-relative
 directions: the rig keeps its own proportions), by the rotation that best aligns its rest bones
 to the motion's (Kabsch over its matched children; the shortest arc from its parent's turn for a
@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from .data.bvh import Bvh, read_bvh
-from .data.humanoid import body_up, map_skeleton, units
+from .data.body_frame import body_up, units
+from .data.joint_matching import map_skeleton
 from .errors import EmsError
 from .motion import Motion
 from .skeleton import JOINT_NAMES
@@ -98,7 +99,7 @@ def _arc(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def rig_frame(rig: Bvh, mapping, unit: str | None = None) -> tuple[np.ndarray, float]:
     """(R, metres per unit): R turns the rig's axes to y up (as reading the rig's own frames finds
-    its up axis: its rest may lie down), the unit ``unit`` or as :func:`ems.data.humanoid.units`
+    its up axis: its rest may lie down), the unit ``unit`` or as :func:`ems.data.body_frame.units`
     reads it from the rig's height."""
     rot, pos = rig.global_transforms()
     animated = mapping.positions(pos, rot)

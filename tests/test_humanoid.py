@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from ems.data.bvh import read_bvh, write_bvh
-from ems.data.humanoid import map_skeleton, smpl_joints, words
+from ems.data.joint_matching import map_skeleton, words
+from ems.data.humanoid import smpl_joints
 from ems.data.retarget import bandai_joints
 from ems.errors import EmsError
 from ems.export import load_motion

@@ -10,7 +10,7 @@ from scipy.spatial.transform import Rotation
 
 from ems.cli import main
 from ems.data.bvh import read_bvh, write_bvh
-from ems.data.humanoid import map_skeleton
+from ems.data.joint_matching import map_skeleton
 from ems.export import load_motion, save
 from ems.rig import motion_on_rig, rig_frame
 from ems.views.glb import read_glb

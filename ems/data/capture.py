@@ -146,7 +146,7 @@ class CaptureFolder(ClipIndex):
     source = "humanoid"
 
     def __init__(self, data_dir=None, cache_dir=None, labels=None, joint_map=None):
-        from .humanoid import read_joint_map
+        from .joint_matching import read_joint_map
 
         self.root = resolve_data_dir(data_dir)
         self.cache_dir = cache_dir

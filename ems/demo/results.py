@@ -38,7 +38,7 @@ class Result:
 
 def check_rig(data: bytes):
     """An uploaded rig (BVH bytes) read and mapped to SMPL's joints, or one clear EmsError."""
-    from ..data.humanoid import map_skeleton
+    from ..data.joint_matching import map_skeleton
     from ..rig import read_rig
 
     if not data:

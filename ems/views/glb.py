@@ -290,7 +290,7 @@ def bvh_to_glb(bvh, metres_per_unit: float = 1.0, to_y_up: np.ndarray | None = N
     left blue and right orange, so the file shows something in any viewer."""
     from scipy.spatial.transform import Rotation
 
-    from ..data.humanoid import words
+    from ..data.joint_matching import words
 
     R = np.eye(3) if to_y_up is None else np.asarray(to_y_up, float)
     s = float(metres_per_unit)
