@@ -7,7 +7,7 @@ raised hands), ``--seeds`` motions of its canonical text (5 s each) are generate
 (``plant_feet=False``) and then cleaned by :func:`ems.contact.plant_feet` two ways: the earlier
 rule, which pinned the lower toe whenever it was near the ground (``max_vertical_speed=None``), and
 the current one, which leaves a lower toe alone while it rises or falls faster than
-``ems.contact.MAX_VERTICAL_SPEED`` (a running foot touching down or pushing off; what generation
+``ems.metrics.MAX_VERTICAL_SPEED`` (a running foot touching down or pushing off; what generation
 does for a checkpoint whose ``cleanup_skips_moving_toes`` is on, as ``small`` and ``base`` set it). Both carry the
 correction across each swing with a continuous velocity and bring it to rest over 0.25 s (the
 linear 2-frame fade before that is in the git history of this file's results).
@@ -18,7 +18,7 @@ as the capture test reads them:
   acceleration magnitude, averaged over the joints; and its mean (the "energy");
 - the peak: the largest acceleration of any joint;
 - foot skating (:func:`ems.metrics.foot_skating`), against the label's real test clips;
-- the share of frames in which the cleanup pins a foot, per foot (:func:`ems.contact.contacts`);
+- the share of frames in which the cleanup pins a foot, per foot (:func:`ems.metrics.planted_feet`);
 - the real test clips' acceleration spread (their first 5 s), to read the raw and cleaned spread against.
 
 Reported per label as ratios cleaned / raw (medians over the seeds), and overall. Goal (issue:
@@ -65,7 +65,8 @@ def main(argv=None) -> int:
     import torch
 
     from capture_test import LABELS
-    from ems.contact import contacts, plant_feet
+    from ems.contact import plant_feet
+    from ems.metrics import planted_feet
     from ems.data.bandai import BandaiNamco
     from ems.io import atomic_write_bytes
     from ems.metrics import foot_skating
@@ -89,7 +90,7 @@ def main(argv=None) -> int:
         for seed in range(args.seeds):
             raw = model.generate([(describe(label), SECONDS)], seed=seed, plant_feet=False)
             per["raw"].append(measures(raw))
-            pinned.append(float(contacts(raw.joints, raw.fps).mean()))  # per foot, both feet
+            pinned.append(float(planted_feet(raw.joints, raw.fps).mean()))  # per foot, both feet
             for w, kw in WAYS.items():
                 per[w].append(measures(plant_feet(raw, **kw)))
         row = {"real_foot_skating": real_skate, "real_acc_spread": real_spread, "pinned_share": float(np.median(pinned))}

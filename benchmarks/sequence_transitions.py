@@ -2,8 +2,8 @@
 
 Over the first N test sequences (upsampled to 30 fps for measurement), compares the frames
 within 0.3 s of each join with the frames inside clips: the root's peak deceleration, and foot
-skating (mean horizontal speed of a foot joint while it is on the ground: below 5 cm and the
-lower of the two feet). Run once with the speed-aware cross-fade (the default) and once with
+skating (mean horizontal speed of a toe while it is planted, :func:`ems.metrics.planted_feet`, the
+rule of the foot cleanup, over the floor the clip stands on). Run once with the speed-aware cross-fade (the default) and once with
 the fixed 0.3 s cross-fade alone, to show what the speed-aware one buys.
 
     python benchmarks/sequence_transitions.py --data-dir ../shared/data/bandai-namco
@@ -20,9 +20,10 @@ import numpy as np
 
 import ems.data.sequences as sequences
 from ems.data.bandai import BandaiNamco
-from ems.skeleton import joint
+from ems.metrics import planted_feet
+from ems.skeleton import FEET, joint
 
-FEET = [joint("left_ankle"), joint("right_ankle"), joint("left_foot"), joint("right_foot")]
+TOES = [joint("left_foot"), joint("right_foot")]
 
 
 def measure(builder, count: int) -> dict:
@@ -30,11 +31,10 @@ def measure(builder, count: int) -> dict:
     for i in range(count):
         m = builder.build(i).motion.resample(30.0)
         j, fps = m.joints, m.fps
-        floor = j[:, FEET, 1].min()
-        feet = j[:, FEET]
-        speed = np.linalg.norm(np.diff(feet[:, :, [0, 2]], axis=0), axis=-1) * fps  # (F-1, 4)
-        height = feet[1:, :, 1] - floor
-        grounded = (height < 0.05) & (height <= height.min(1, keepdims=True) + 0.02)
+        on_floor = j - [0.0, j[:, FEET, 1].min(), 0.0]  # heights above the lowest foot joint of the clip
+        toes = on_floor[:, TOES]
+        speed = np.linalg.norm(np.diff(toes[:, :, [0, 2]], axis=0), axis=-1) * fps  # (F-1, 2)
+        grounded = planted_feet(on_floor, fps)[1:]
         root_v = np.linalg.norm(np.diff(m.root[:, [0, 2]], axis=0), axis=1) * fps
         acc = np.abs(np.diff(root_v)) * fps  # (F-2,)
         near = np.zeros(len(speed), bool)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import EmsError
-from .motion import Motion, Segment
+from .motion import Motion, Segment, Track
 from .skeleton import MIRROR
 
 SPEED_RANGE = (0.3, 3.0)
@@ -26,16 +26,22 @@ def mirror_text(text: str) -> str:
     return swap_sides(text)
 
 
+def mirror_part(part: str) -> str:
+    """A body part's mirror image (``left_arm`` <-> ``right_arm``; the others are their own)."""
+    return part.replace("left", "\0").replace("right", "left").replace("\0", "right")
+
+
 def mirror(motion: Motion) -> Motion:
-    """Reflect a motion left <-> right (rotations ``M R M`` of the mirror joint, root x negated)."""
+    """Reflect a motion left <-> right (rotations ``M R M`` of the mirror joint, root x negated),
+    its segments' and tracks' texts mirrored and its tracks on the mirrored parts."""
     segments = [Segment(mirror_text(s.text), s.start, s.end) for s in motion.segments]
+    tracks = [Track(mirror_text(t.text), t.start, t.end, tuple(map(mirror_part, t.parts))) for t in motion.tracks]
     skeleton = motion.skeleton.mirrored()
     if not motion.has_rotations:
-        joints = motion.joints[:, MIRROR] @ _REFLECT
-        return Motion(joints=joints, fps=motion.fps, skeleton=skeleton, segments=segments, name=motion.name)
-    rotations = _REFLECT @ motion.rotations[:, MIRROR] @ _REFLECT
-    root = motion.root @ _REFLECT
-    return Motion(rotations, root, fps=motion.fps, skeleton=skeleton, segments=segments, name=motion.name)
+        return motion.derive(joints=motion.joints[:, MIRROR] @ _REFLECT, skeleton=skeleton, segments=segments,
+                             tracks=tracks)
+    return motion.derive(rotations=_REFLECT @ motion.rotations[:, MIRROR] @ _REFLECT, root=motion.root @ _REFLECT,
+                         skeleton=skeleton, segments=segments, tracks=tracks)
 
 
 def speed_text(text: str, ratio: float, rng=None) -> str:
@@ -45,7 +51,8 @@ def speed_text(text: str, ratio: float, rng=None) -> str:
 
 
 def change_speed(motion: Motion, ratio: float, rng=None, relabel: bool = True) -> Motion:
-    """The motion ``ratio`` times faster (``ratio < 1``: slower), at the same frame rate."""
+    """The motion ``ratio`` times faster (``ratio < 1``: slower), at the same frame rate; its
+    segments' texts say so (``relabel``), its segments and tracks keep their place in the motion."""
     if not np.isfinite(ratio) or ratio <= 0:
         raise EmsError(f"speed ratio must be a positive number, got {ratio}")
     # the same frames shown ratio times faster, then resampled back to the original rate
@@ -53,8 +60,8 @@ def change_speed(motion: Motion, ratio: float, rng=None, relabel: bool = True) -
     out = faster.resample(motion.fps)
     segments = [Segment(speed_text(s.text, ratio, rng) if relabel else s.text, s.start / ratio, s.end / ratio)
                 for s in motion.segments]
-    return Motion(out.rotations, out.root, fps=motion.fps, skeleton=motion.skeleton, segments=segments,
-                  name=motion.name)
+    tracks = [Track(t.text, t.start / ratio, t.end / ratio, t.parts) for t in motion.tracks]
+    return motion.derive(rotations=out.rotations, root=out.root, segments=segments, tracks=tracks)
 
 
 def random_speed_ratio(rng: np.random.Generator, low: float = SPEED_RANGE[0], high: float = SPEED_RANGE[1]) -> float:

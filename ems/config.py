@@ -82,7 +82,7 @@ class EMSConfig:
     text_trains_decoder: bool = True  # False: the text path's reconstruction does not update M_dec
     connection_trains_text: bool = True  # False: N_cvae's input T^i is detached (its loss does not reach T_enc)
     connection_keeps_root: bool = False  # generation: inside each action, C^i's ground speed scaled to T^i's
-    # generation: the foot cleanup leaves alone a lower toe that is rising or falling (ems.contact.contacts,
+    # generation: the foot cleanup leaves alone a lower toe that is rising or falling (ems.metrics.planted_feet,
     # MAX_VERTICAL_SPEED); False: it pins it however it moves, the rule of checkpoints trained before it
     cleanup_skips_moving_toes: bool = False
     # what is trained (ems.methods): "ems"; "temos": whole description -> one latent -> whole

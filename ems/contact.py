@@ -11,10 +11,10 @@ two-bone inverse kinematics (hip and knee) to reach it. The root trajectory, the
 every joint's rotation outside the legs stay exactly as generated, so APE root, speed, heading
 and the hands are untouched; the legs now sweep back under the body as real legs do.
 
-A foot is planted while its toe is at most ``max_height`` above the ground and it is either
-the lower toe, not rising or falling faster than ``max_vertical_speed`` (a run's foot on its way
-down or up is not pinned: pinning it added the acceleration spikes the cleanup is meant not to),
-or barely moving (standing on both feet). Each contact's toe position is that of its
+A foot is planted as :func:`ems.metrics.planted_feet` says (the one rule of ``ems``: its toe at
+most ``max_height`` above the ground and either the lower toe, not rising or falling faster than
+``max_vertical_speed`` (a run's foot on its way down or up is not pinned: pinning it added the
+acceleration spikes the cleanup is meant not to), or barely moving: standing on both feet). Each contact's toe position is that of its
 middle frame; between two contacts the correction is carried across the swing by a curve that
 keeps the toe's velocity continuous (cubic Hermite), and where there is no next contact it comes
 to rest the same way, so the cleanup adds no acceleration spike. Where a pinned toe is out of the
@@ -25,40 +25,17 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .metrics import MAX_VERTICAL_SPEED, planted_feet
 from .skeleton import PARENTS, forward_kinematics, joint
 
 LEGS = {"left": ("left_hip", "left_knee", "left_ankle", "left_foot"),
         "right": ("right_hip", "right_knee", "right_ankle", "right_foot")}
-#: m/s: the lower toe counts as planted only while it rises or falls slower than this; a running
-#: foot touching down or pushing off is still moving and is left alone (docs/model.md, "Generation";
-#: chosen by ``benchmarks/foot_cleanup.py``)
-MAX_VERTICAL_SPEED = 0.3
 #: the share of a leg's length over which soft_reach eases the hip-ankle distance to full reach
 SOFT_REACH = 0.04
 LEG_JOINTS = tuple(joint(n) for leg in LEGS.values() for n in leg[:3])  # the joints whose rotations change
 #: the two-bone chains :func:`two_bone_ik` bends (root, middle, end joint): the legs by side, the arms
 LIMBS = {side: names[:3] for side, names in LEGS.items()} | {
     f"{side}_arm": (f"{side}_shoulder", f"{side}_elbow", f"{side}_wrist") for side in ("left", "right")}
-
-
-def contacts(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25,
-             max_vertical_speed: float | None = MAX_VERTICAL_SPEED) -> np.ndarray:
-    """(F, 2) booleans: is the left / right foot planted in each frame (see the module text);
-    ``max_vertical_speed=None``: the lower toe near the ground is planted however it moves (the
-    rule of checkpoints trained before it, ``EMSConfig.cleanup_skips_moving_toes`` off)."""
-    toes = joints[:, [joint("left_foot"), joint("right_foot")]]
-    low = toes[:, :, 1] <= max_height
-    lower = toes[:, :, 1] == toes[:, :, 1].min(1, keepdims=True)
-    speed = np.zeros(toes.shape[:2])
-    speed[1:] = np.linalg.norm(np.diff(toes[:, :, [0, 2]], axis=0), axis=-1) * fps
-    speed[0] = speed[min(1, len(speed) - 1)]
-    vertical = np.zeros(toes.shape[:2])  # central differences; the end frames take their neighbour's
-    if max_vertical_speed is None:
-        max_vertical_speed = np.inf
-    elif len(toes) > 2:
-        vertical[1:-1] = np.abs(toes[2:, :, 1] - toes[:-2, :, 1]) * fps / 2
-        vertical[0], vertical[-1] = vertical[1], vertical[-2]
-    return low & ((lower & (vertical <= max_vertical_speed)) | (speed <= still_speed))
 
 
 def _intervals(flags: np.ndarray) -> list[tuple[int, int]]:
@@ -69,8 +46,8 @@ def _intervals(flags: np.ndarray) -> list[tuple[int, int]]:
 
 def contact_intervals(joints: np.ndarray, fps: float) -> list[tuple[str, int, int]]:
     """(side, start, end) of each contact: the half-open frame runs in which a foot is planted
-    (:func:`contacts`, default rule), left foot first (the footprints of the views)."""
-    planted = contacts(joints, fps)
+    (:func:`ems.metrics.planted_feet`, default rule), left foot first (the footprints of the views)."""
+    planted = planted_feet(joints, fps)
     return [(side, int(a), int(b)) for col, side in enumerate(("left", "right")) for a, b in _intervals(planted[:, col])]
 
 
@@ -208,7 +185,7 @@ def plant_feet(motion, *, max_height: float = 0.10, still_speed: float = 0.25, f
 
     kinematics = forward_kinematics(motion.rotations, motion.root, motion.skeleton, return_global=True)
     j = kinematics[0]
-    planted = contacts(j, motion.fps, max_height, still_speed, max_vertical_speed)
+    planted = planted_feet(j, motion.fps, max_height, still_speed, max_vertical_speed)
     rotations = motion.rotations
     changed = False
     for side, col in (("left", 0), ("right", 1)):

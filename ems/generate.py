@@ -161,7 +161,8 @@ def _warning(k: int, c, e: dict) -> str | None:
 
 def _plant(model, motion: Motion, frames: slice | None = None) -> Motion:
     """:func:`ems.contact.plant_feet` with the rule the checkpoint was made for."""
-    from .contact import MAX_VERTICAL_SPEED, plant_feet
+    from .contact import plant_feet
+    from .metrics import MAX_VERTICAL_SPEED
 
     return plant_feet(motion, frames=frames,
                       max_vertical_speed=MAX_VERTICAL_SPEED if model.cfg.cleanup_skips_moving_toes else None)

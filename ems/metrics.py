@@ -112,12 +112,49 @@ def ape_ave(pairs) -> dict:
 
 # ----------------------------------------------------------------------------- motion quality
 
+#: m/s: the lower toe counts as planted only while it rises or falls slower than this; a running
+#: foot touching down or pushing off is still moving (docs/model.md, "Generation"; chosen by
+#: ``benchmarks/foot_cleanup.py``)
+MAX_VERTICAL_SPEED = 0.3
+
+
+def lower_toes(joints: np.ndarray) -> np.ndarray:
+    """(F, 2) booleans: is the left / right toe the lower of the two (both where they are level):
+    the foot a body stands on."""
+    heights = joints[:, [joint("left_foot"), joint("right_foot")], 1]
+    return heights == heights.min(1, keepdims=True)
+
+
+def planted_feet(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25,
+             max_vertical_speed: float | None = MAX_VERTICAL_SPEED) -> np.ndarray:
+    """(F, 2) booleans: is the left / right foot planted in each frame: the one planted-foot rule of
+    ``ems`` (the foot cleanup of :mod:`ems.contact`, the footprints of the views, the benchmarks).
+    Planted: the toe at most ``max_height`` above the ground and either the lower toe
+    (:func:`lower_toes`), not rising or falling faster than ``max_vertical_speed``, or barely
+    moving (``still_speed``: standing on both feet);
+    ``max_vertical_speed=None``: the lower toe near the ground is planted however it moves (the
+    rule of checkpoints trained before it, ``EMSConfig.cleanup_skips_moving_toes`` off)."""
+    toes = joints[:, [joint("left_foot"), joint("right_foot")]]
+    low = toes[:, :, 1] <= max_height
+    lower = lower_toes(joints)
+    speed = np.zeros(toes.shape[:2])
+    speed[1:] = np.linalg.norm(np.diff(toes[:, :, [0, 2]], axis=0), axis=-1) * fps
+    speed[0] = speed[min(1, len(speed) - 1)]
+    vertical = np.zeros(toes.shape[:2])  # central differences; the end frames take their neighbour's
+    if max_vertical_speed is None:
+        max_vertical_speed = np.inf
+    elif len(toes) > 2:
+        vertical[1:-1] = np.abs(toes[2:, :, 1] - toes[:-2, :, 1]) * fps / 2
+        vertical[0], vertical[-1] = vertical[1], vertical[-2]
+    return low & ((lower & (vertical <= max_vertical_speed)) | (speed <= still_speed))
+
+
 def foot_skating(joints: np.ndarray, fps: float) -> float:
-    """Foot skating (m/s): the mean horizontal speed of the lower of the two toe joints,
-    frame by frame. In real walking the lower toe is the planted foot and barely moves; a
+    """Foot skating (m/s): the mean horizontal speed of the lower of the two toe joints
+    (:func:`lower_toes`), frame by frame. In real walking the lower toe is the planted foot and barely moves; a
     gliding generated walk slides it at body speed."""
     toes = joints[:, [joint("left_foot"), joint("right_foot")]]
-    lower = toes[:, :, 1].argmin(1)
+    lower = lower_toes(joints).argmax(1)  # the left where they are level
     ground = toes[np.arange(len(toes)), lower][:, [0, 2]]
     same = lower[1:] == lower[:-1]  # the speed of one foot, not a jump between feet
     v = np.linalg.norm(np.diff(ground, axis=0), axis=-1) * fps

@@ -142,22 +142,28 @@ class Motion:
     def from_quaternions(cls, quats: np.ndarray, root: np.ndarray, **kw) -> "Motion":
         return cls(quat_to_matrix(np.asarray(quats, dtype=np.float64)), root, **kw)
 
-    def _replace(self, *, rotations=None, root=None, joints=None, **kw) -> "Motion":
-        """A new motion with some parts replaced (the others shared with this one)."""
+    def derive(self, *, rotations=None, root=None, joints=None, **fields) -> "Motion":
+        """This motion with some parts replaced and every other field kept (shared, not copied):
+        ``fps``, ``skeleton``, ``segments``, ``tracks``, ``name``, ``generation``, and the decoded
+        features while the poses are this motion's own. New poses are ``rotations`` with ``root``,
+        or ``joints``; a new ``skeleton`` or ``fps`` also gives other poses, so no features are kept."""
         args = dict(fps=self.fps, skeleton=self._skeleton, segments=self.segments, name=self.name,
-                    tracks=self.tracks) | kw
+                    tracks=self.tracks, generation=self.generation) | fields
+        same_poses = rotations is None and joints is None and "skeleton" not in fields and "fps" not in fields
         if rotations is None and joints is None:
             if self.has_rotations:
                 rotations, root = self.rotations, self.root
             else:
                 joints = self.joints
+        if same_poses and "known_features" not in fields:
+            args["known_features"] = self._known_features
         return Motion(rotations, root, joints=joints, **args)
 
     def with_segments(self, segments: Sequence) -> "Motion":
-        return self._replace(segments=as_segments(segments))
+        return self.derive(segments=as_segments(segments))
 
     def with_tracks(self, tracks: Sequence[Track]) -> "Motion":
-        return self._replace(tracks=as_tracks(tracks))
+        return self.derive(tracks=as_tracks(tracks))
 
     # -- views -----------------------------------------------------------------------------
     @property
@@ -247,9 +253,9 @@ class Motion:
         tracks = [Track(t.text, t.start, min(t.end, end), t.parts) for t in self.tracks if t.start < end]
         if self.has_rotations:
             q = interpolate_quats(self.quaternions, pos)
-            return self._replace(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps,
+            return self.derive(rotations=quat_to_matrix(q), root=interpolate_linear(self.root, pos), fps=fps,
                                  segments=segs, tracks=tracks)
-        return self._replace(joints=interpolate_linear(self.joints, pos), fps=fps, segments=segs, tracks=tracks)
+        return self.derive(joints=interpolate_linear(self.joints, pos), fps=fps, segments=segs, tracks=tracks)
 
     def crop(self, start: int, end: int | None = None) -> "Motion":
         """Frames ``start:end``, with segments clipped and shifted to the new start."""
@@ -262,9 +268,9 @@ class Motion:
         tracks = [Track(t.text, max(t.start, t0) - t0, min(t.end, t1) - t0, t.parts)
                   for t in self.tracks if t.end > t0 and t.start < t1]
         if self.has_rotations:
-            return self._replace(rotations=self.rotations[start:end], root=self.root[start:end], segments=segs,
+            return self.derive(rotations=self.rotations[start:end], root=self.root[start:end], segments=segs,
                                  tracks=tracks)
-        return self._replace(joints=self.joints[start:end], segments=segs, tracks=tracks)
+        return self.derive(joints=self.joints[start:end], segments=segs, tracks=tracks)
 
     def placed(self, position=(0.0, 0.0), heading: float = 0.0) -> "Motion":
         """Rigidly moved on the ground so that frame 0's root is at ``position`` (x, z) and its
@@ -275,16 +281,16 @@ class Motion:
         if self.has_rotations:
             rot = self.rotations.copy()
             rot[:, 0] = turn @ rot[:, 0]
-            return self._replace(rotations=rot, root=root)
+            return self.derive(rotations=rot, root=root)
         j = (self.joints - self.root[:1] * np.array([1, 0, 1])) @ turn.T
         j[..., [0, 2]] += np.asarray(position, dtype=np.float64)
-        return self._replace(joints=j)
+        return self.derive(joints=j)
 
     def raised(self, height: float) -> "Motion":
         """Moved up by ``height`` metres (down when negative): e.g. onto a floor found below it."""
         if self.has_rotations:
-            return self._replace(rotations=self.rotations, root=self.root + np.array([0.0, height, 0.0]))
-        return self._replace(joints=self.joints + np.array([0.0, height, 0.0]))
+            return self.derive(rotations=self.rotations, root=self.root + np.array([0.0, height, 0.0]))
+        return self.derive(joints=self.joints + np.array([0.0, height, 0.0]))
 
     def __repr__(self) -> str:
         what = "rotations" if self.has_rotations else "joints"

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from benchmarks.foot_cleanup import measures
-from ems.contact import MAX_VERTICAL_SPEED, SOFT_REACH, contacts, plant_feet, soft_reach, toe_offsets, two_bone_ik
+from ems.contact import SOFT_REACH, plant_feet, soft_reach, toe_offsets, two_bone_ik
+from ems.metrics import MAX_VERTICAL_SPEED, planted_feet
 from ems.metrics import foot_skating, foot_swing
 from ems.motion import Motion
 from ems.skeleton import forward_kinematics, joint
@@ -68,9 +69,9 @@ def test_a_lower_toe_on_its_way_down_is_not_planted():
     j[:, joint("right_foot"), 1] = j[:, joint("left_foot"), 1] + 0.05
     j[:, [joint("left_foot"), joint("right_foot")], 0] = 0.04 * np.arange(F)[:, None]
     assert MAX_VERTICAL_SPEED == pytest.approx(0.3)
-    assert contacts(j, fps)[:, 0].tolist() == [False, False] + [True] * 6
-    assert contacts(j, fps, max_vertical_speed=None)[:, 0].all()
-    assert not contacts(j, fps)[:, 1].any()
+    assert planted_feet(j, fps)[:, 0].tolist() == [False, False] + [True] * 6
+    assert planted_feet(j, fps, max_vertical_speed=None)[:, 0].all()
+    assert not planted_feet(j, fps)[:, 1].any()
 
 
 def test_soft_reach_leaves_short_targets_alone_and_eases_long_ones():
@@ -125,7 +126,7 @@ def test_real_walking_is_left_almost_alone(walk):
     planted = plant_feet(walk)
     np.testing.assert_array_equal(planted.root, walk.root)
     assert np.abs(planted.joints - walk.joints).max() < 0.1  # real feet are planted already
-    assert contacts(walk.joints, walk.fps).any(1).mean() > 0.8  # a walk has a foot down nearly always
+    assert planted_feet(walk.joints, walk.fps).any(1).mean() > 0.8  # a walk has a foot down nearly always
 
 
 def test_a_gliding_walk_gets_its_feet_planted_and_its_legs_swinging(walk):

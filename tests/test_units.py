@@ -362,3 +362,39 @@ def test_an_edit_changes_only_its_action_and_the_windows_around_it():
     np.testing.assert_array_equal(a[:start - P], b[:start - P])  # bit for bit outside
     np.testing.assert_array_equal(a[end + P:], b[end + P:])
     assert [s.text for s in edited.segments] == ["walks forward", "bows", "turns left"]
+
+
+# ----------------------------------------------------------------------------- deriving a motion
+
+def _motion_with_everything():
+    from ems.motion import Motion, Segment, Track
+
+    rng = np.random.default_rng(0)
+    t = stub_transform()
+    raw = t.denormalize(rng.normal(size=(20, FEATURE_SIZE)) * 0.1)
+    m = Motion.from_features(raw, t, segments=[Segment("waves with the left hand", 0.0, 1.6)],
+                             tracks=[Track("waves with the left hand", 0.2, 1.0, ("left_arm",))],
+                             name="m", generation={"seed": 3})
+    return m, t
+
+
+def test_a_derived_motion_keeps_every_field_and_its_decoded_features_while_its_poses_are_the_same():
+    m, t = _motion_with_everything()
+    relabelled = m.with_segments([("bows", 0.0, 1.6)])
+    assert (relabelled.tracks, relabelled.name, relabelled.generation, relabelled.fps) == \
+        (m.tracks, m.name, m.generation, m.fps)
+    assert relabelled.known_features is m.known_features  # the same poses: the features decoded, bit for bit
+    cut = m.crop(2, 12)
+    assert cut.generation == m.generation and cut.name == "m" and cut.known_features is None  # new poses
+    assert [(tr.start, tr.end) for tr in cut.tracks] == [pytest.approx((0.2 - 2 / m.fps, 12 / m.fps - 2 / m.fps))]
+
+
+def test_mirroring_and_retiming_keep_the_tracks():
+    from ems.augment import change_speed, mirror
+
+    m, _ = _motion_with_everything()
+    mirrored = mirror(m)
+    assert [(tr.text, tr.parts) for tr in mirrored.tracks] == [("waves with the right hand", ("right_arm",))]
+    assert mirrored.segments[0].text == "waves with the right hand" and mirrored.name == "m"
+    faster = change_speed(m, 2.0, relabel=False)
+    assert [(tr.start, tr.end) for tr in faster.tracks] == [(0.1, 0.5)] and faster.segments[0].end == 0.8

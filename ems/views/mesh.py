@@ -8,7 +8,7 @@ other skinned body by linear blend skinning, an SMPL-family body by ``smplx``
 (:mod:`ems.views.smpl`), with its pose-corrective shapes. pyrender draws the body alone, over a
 transparent background, and the picture is laid over the floor of :mod:`ems.views.floor` (a
 checkered plane drawn per pixel in numpy: the body is always above it, so it never hides the
-body), where each foot's contacts (:func:`ems.contact.contacts`) leave a dark footprint from
+body), where each foot's contacts (:func:`ems.metrics.planted_feet`) leave a dark footprint from
 the frame the foot plants and a soft shadow lies under the pelvis. The camera looks down from
 the stick figure's angle (yaw 35°, elevation 20°) and follows the body as
 :mod:`ems.views.camera` says; the timeline and captions are the stick scene's (:mod:`ems.views.stick`), the
@@ -116,7 +116,7 @@ def look_at(eye: np.ndarray, target: np.ndarray) -> np.ndarray:
 
 
 def footprints(positions: np.ndarray, fps: float) -> list[tuple[int, Footprint]]:
-    """One print per contact interval of each foot (:func:`ems.contact.contacts`), from the ankle
+    """One print per contact interval of each foot (:func:`ems.metrics.planted_feet`), from the ankle
     to the toe where it stood, with the frame it plants; sorted by that frame."""
     from ..contact import contact_intervals
 

@@ -1,7 +1,7 @@
 """The floor seen from above: where a motion goes, and its constraints.
 
 Each panel draws the pelvis's path over the floor, the footprints (the toes where the feet are
-planted, :func:`ems.contact.contacts`, left blue and right orange as everywhere in ``ems``), the
+planted, :func:`ems.metrics.planted_feet`, left blue and right orange as everywhere in ``ems``), the
 body's facing every second, and the constraints of its timeline: waypoints as rings (with an
 arrow for a facing), a dense path as a dashed line, reach targets as crosses, key poses as
 diamonds on the path. The view is a true top view: forward (+z) is up the page and the body's
