@@ -33,7 +33,10 @@ from .errors import EmsError
 from .limits import MAX_ACTION_SECONDS
 
 
+#: the methods a config may name (their implementations: :data:`ems.methods.METHODS`, built from this list)
 METHODS = ("ems", "temos", "teach", "text-context")
+#: the model's frame rate; see benchmarks/frame_rate.py for the measurement behind it
+MODEL_FPS = 12.5
 
 
 @dataclass
@@ -87,11 +90,11 @@ class EMSConfig:
     cleanup_skips_moving_toes: bool = False
     # what is trained (ems.methods): "ems"; "temos": whole description -> one latent -> whole
     # sequence; "teach": each action from its and the previous text plus the previous action's
-    # last P frames, no connection net; "text-context": MotionModel without N_cvae, atoms joined by averaging
+    # last P frames, no connection net; "text-context": EMS without N_cvae, atoms joined by averaging
     method: str = "ems"
     synthetic: bool = True  # synthetic twins (mirror / speed) and L_con (section 3.3); False: table 4's "w/o synthetic"
     # -- data
-    fps: float = 12.5
+    fps: float = MODEL_FPS
     max_action_seconds: float = MAX_ACTION_SECONDS  # training atoms are cut to the longest action a user may ask for
     min_action_seconds: float = 0.4  # the shortest atom left after a heel-strike start (else the whole atom)
     full_fraction: float = 0.1  # share of a batch that is a whole sequence with its full description

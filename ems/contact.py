@@ -25,13 +25,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .metrics import MAX_VERTICAL_SPEED, planted_feet
+from .metrics import planted_feet
+from .tuning import MAX_VERTICAL_SPEED, PLANTED_MAX_HEIGHT, SOFT_REACH, STILL_SPEED
 from .skeleton import PARENTS, forward_kinematics, joint
 
 LEGS = {"left": ("left_hip", "left_knee", "left_ankle", "left_foot"),
         "right": ("right_hip", "right_knee", "right_ankle", "right_foot")}
-#: the share of a leg's length over which soft_reach eases the hip-ankle distance to full reach
-SOFT_REACH = 0.04
 LEG_JOINTS = tuple(joint(n) for leg in LEGS.values() for n in leg[:3])  # the joints whose rotations change
 #: the two-bone chains :func:`two_bone_ik` bends (root, middle, end joint): the legs by side, the arms
 LIMBS = {side: names[:3] for side, names in LEGS.items()} | {
@@ -172,7 +171,7 @@ def two_bone_ik(rotations: np.ndarray, root: np.ndarray, skeleton, leg: str, ank
     return out
 
 
-def plant_feet(motion, *, max_height: float = 0.10, still_speed: float = 0.25, fade: float = 0.25,
+def plant_feet(motion, *, max_height: float = PLANTED_MAX_HEIGHT, still_speed: float = STILL_SPEED, fade: float = 0.25,
                bridge: float = 0.8, blend: str = "hermite", soft: float = SOFT_REACH, frames: slice | None = None,
                max_vertical_speed: float | None = MAX_VERTICAL_SPEED):
     """``motion`` with its planted feet pinned (see the module text); the same object if no

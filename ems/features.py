@@ -26,11 +26,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+from .config import MODEL_FPS
 from .rotations import heading_of, matrix_to_6d, rot_y, sixd_to_matrix
 from .skeleton import NUM_JOINTS
 
-#: the model's frame rate; see benchmarks/frame_rate.py for the measurement behind it
-MODEL_FPS = 12.5
 FEATURE_SIZE = 4 + 6 * NUM_JOINTS
 ROOT_HEIGHT, PLANAR_VELOCITY, HEADING_VELOCITY, ROTATIONS = slice(0, 1), slice(1, 3), slice(3, 4), slice(4, None)
 ROOT = slice(0, 4)  # height, planar and heading velocity: what moves the body through the world

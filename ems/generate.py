@@ -118,7 +118,8 @@ def constrained_motion(model, raw: np.ndarray, constraints, plant_feet: bool, fo
     after the search and after the correction (:func:`ems.constraints.exact.errors`), the search's
     steps and seconds, and warnings where a constraint could not be met as asked."""
     from .constraints import has_loop, to_json
-    from .constraints.exact import MAX_CORRECTION_SPEED, close_loop, correct, errors, hold_key_poses, reach_targets
+    from .constraints.exact import close_loop, correct, errors, hold_key_poses, reach_targets
+    from .tuning import MAX_CORRECTION_SPEED
 
     fps = model.transform.fps
     loop = has_loop(constraints)

@@ -20,8 +20,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config import MODEL_FPS
 from .errors import EmsError
 from .skeleton import FEET, joint
+from .tuning import MAX_VERTICAL_SPEED, PLANTED_MAX_HEIGHT, STILL_SPEED
 
 COLUMNS = ("APE root", "APE traj", "APE local", "APE global", "AVE root", "AVE traj", "AVE local", "AVE global")
 L_HIP, R_HIP, L_SHOULDER, R_SHOULDER = (joint(n) for n in ("left_hip", "right_hip", "left_shoulder", "right_shoulder"))
@@ -112,10 +114,6 @@ def ape_ave(pairs) -> dict:
 
 # ----------------------------------------------------------------------------- motion quality
 
-#: m/s: the lower toe counts as planted only while it rises or falls slower than this; a running
-#: foot touching down or pushing off is still moving (docs/model.md, "Generation"; chosen by
-#: ``benchmarks/foot_cleanup.py``)
-MAX_VERTICAL_SPEED = 0.3
 
 
 def lower_toes(joints: np.ndarray) -> np.ndarray:
@@ -125,7 +123,7 @@ def lower_toes(joints: np.ndarray) -> np.ndarray:
     return heights == heights.min(1, keepdims=True)
 
 
-def planted_feet(joints: np.ndarray, fps: float, max_height: float = 0.10, still_speed: float = 0.25,
+def planted_feet(joints: np.ndarray, fps: float, max_height: float = PLANTED_MAX_HEIGHT, still_speed: float = STILL_SPEED,
              max_vertical_speed: float | None = MAX_VERTICAL_SPEED) -> np.ndarray:
     """(F, 2) booleans: is the left / right foot planted in each frame: the one planted-foot rule of
     ``ems`` (the foot cleanup of :mod:`ems.contact`, the footprints of the views, the benchmarks).
@@ -161,7 +159,7 @@ def foot_skating(joints: np.ndarray, fps: float) -> float:
     return float(v[same].mean()) if same.any() else 0.0
 
 
-def foot_swing(joints: np.ndarray, fps: float = 12.5) -> float:
+def foot_swing(joints: np.ndarray, fps: float = MODEL_FPS) -> float:
     """How far the feet swing: the mean over both ankles of the standard deviation of their
     forward-backward position relative to the pelvis, in the body frame (m)."""
     from .motion import Motion

@@ -33,6 +33,7 @@ from .errors import EmsError
 from .limits import MAX_ACTION_SECONDS, MIN_ACTION_SECONDS, bounded_list, check_text, number
 from .motion import Track
 from .skeleton import JOINT_NAMES
+from .tuning import TRACK_BLEND_SECONDS
 
 _ARM = ("collar", "shoulder", "elbow", "wrist")
 #: the body parts a track may own: name -> the joints whose local rotations it takes
@@ -45,8 +46,7 @@ PARTS: dict[str, tuple[str, ...]] = {
 }
 #: the part that also owns the root (the pelvis's path through the world and its height)
 ROOT_PART = "legs"
-#: seconds over which a track eases in at its start and out at its end (at most half of it)
-BLEND_SECONDS = 0.6
+BLEND_SECONDS = TRACK_BLEND_SECONDS  # :mod:`ems.tuning`
 MAX_TRACKS = 16
 
 

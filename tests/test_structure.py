@@ -3,7 +3,7 @@
 Every import counts, at the top of a module or inside a function: a deferred import is still a
 dependency. The layers, bottom to top (docs/model.md has the map):
 
-0. foundations: errors, io, rotations, skeleton, limits, config, shipped
+0. foundations: errors, io, rotations, skeleton, limits, config, tuning, shipped
 1. representation and text: features, motion, text, and data.labels (the datasets' label tables)
 2. data and motion operations: data, augment, contact, metrics, action_measures, tracks, constraints
    (their structures and checks) and constraints.exact (the exact correction), timeline (the file)
@@ -24,7 +24,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "ems"
 
 LAYERS = [
-    ("errors", "io", "rotations", "skeleton", "limits", "config", "shipped"),
+    ("errors", "io", "rotations", "skeleton", "limits", "config", "tuning", "shipped"),
     ("features", "motion", "text", "data.labels"),
     ("data", "augment", "contact", "metrics", "action_measures", "tracks", "constraints", "constraints.exact",
      "timeline"),
@@ -153,7 +153,9 @@ def test_every_method_of_the_config_is_implemented():
     from ems.config import METHODS
     from ems.methods import METHODS as IMPLEMENTED
 
-    assert tuple(IMPLEMENTED) == METHODS
+    from ems.methods import IMPLEMENTATIONS
+
+    assert tuple(IMPLEMENTED) == METHODS and set(IMPLEMENTATIONS) == set(METHODS)  # none left out
     for name, method in IMPLEMENTED.items():
         assert method.name == name
 

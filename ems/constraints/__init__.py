@@ -33,14 +33,8 @@ import numpy as np
 from ..errors import EmsError
 from ..limits import bounded_list, number
 from ..skeleton import DEFAULT_SKELETON, JOINT_NAMES, NUM_JOINTS, forward_kinematics, joint
+from ..tuning import MAX_GROUND_SPEED, MAX_JOINT_SPEED
 
-#: the fastest a person's pelvis crosses the floor (m/s): about a sprinter's top speed. A request
-#: that needs more between two of its constraints (or from the start) is refused.
-MAX_GROUND_SPEED = 10.0
-#: the fastest a joint moves relative to the pelvis (m/s): 1.2 x the fastest in the Bandai-Namco
-#: punches, kicks and slashes at the model's frame rate (a kick's toe, 10.0 m/s: benchmarks/constraints.py,
-#: "fastest_joint_in_capture"); two key poses further apart than this allows in their time are refused
-MAX_JOINT_SPEED = 12.0
 #: the joints a :class:`Reach` may place, and other names for them
 REACH_JOINTS = ("left_wrist", "right_wrist", "left_ankle", "right_ankle")
 JOINT_ALIASES = {"left_hand": "left_wrist", "right_hand": "right_wrist"}

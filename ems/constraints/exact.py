@@ -35,21 +35,10 @@ from ..features import HEADING_SMOOTHING, VELOCITIES
 from ..motion import Motion
 from ..rotations import matrix_to_quat, quat_to_matrix, rot_y, slerp
 from ..skeleton import NUM_JOINTS, joint
+from ..tuning import (FACING_BLEND_SECONDS, KEY_BLEND_SECONDS, LOOP_BLEND_SECONDS, PATH_KNOT_SECONDS,
+                      TURN_WITH_PATH_SPEED)
 from . import KeyPose, Loop, Reach, RootPath, Waypoint, facing_targets, root_targets
 
-#: seconds over which the loop's seam is spread at the end of the motion
-LOOP_BLEND_SECONDS = 1.0
-#: seconds on each side of a key pose / reach target over which it is eased in and out
-KEY_BLEND_SECONDS = 0.5
-#: seconds on each side of a facing target over which the body turns to it from its path's direction
-FACING_BLEND_SECONDS = 1.0
-#: a dense path is met exactly at a point every this many seconds (and at its ends); between them
-#: the pelvis keeps its own sway
-PATH_KNOT_SECONDS = 0.5
-#: m/s: the body turns with its corrected path only while it moves at least this fast
-TURN_WITH_PATH_SPEED = 0.3
-#: m/s: a root correction faster than this makes the feet slide; the result says so
-MAX_CORRECTION_SPEED = 0.6
 
 
 def bump(frames: int, centre: int, half: float) -> np.ndarray:

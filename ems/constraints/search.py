@@ -28,20 +28,13 @@ import torch
 from ..features import VELOCITIES
 from ..skeleton import DEFAULT_SKELETON, NUM_JOINTS, forward_kinematics, joint
 from . import KeyPose, Loop, Reach, RootPath, facing_targets, root_targets
+from ..tuning import (SEARCH_FACING_WEIGHT, SEARCH_LEARNING_RATE, SEARCH_LOOP_WEIGHT, SEARCH_PRIOR_WEIGHT,
+                      SEARCH_SKATE_WEIGHT, SEARCH_STEPS)
 from .exact import at_time, frame_of
 
-#: Adam steps, their learning rate on eps, and the weight of the prior term (chosen by
-#: benchmarks/constraints.py: docs/constraints.md, "What is search and what is correction")
-STEPS = 30
-LEARNING_RATE = 0.1
-PRIOR_WEIGHT = 0.05
-#: a facing's squared error is 2 (1 - cos) radians^2, weighted so that 1 rad counts as 0.5 m
-FACING_WEIGHT = 0.25
-LOOP_WEIGHT = 0.05
-#: the weight of the feet's sliding (:func:`skating`) in a search with root targets: free to move the
-#: root alone, it finds latents whose pelvis glides over still legs (without root targets the term
-#: is left out: it would reward standing still)
-SKATE_WEIGHT = 5.0
+#: the search's numbers (:mod:`ems.tuning`, chosen by benchmarks/constraints.py)
+STEPS, LEARNING_RATE, PRIOR_WEIGHT = SEARCH_STEPS, SEARCH_LEARNING_RATE, SEARCH_PRIOR_WEIGHT
+FACING_WEIGHT, LOOP_WEIGHT, SKATE_WEIGHT = SEARCH_FACING_WEIGHT, SEARCH_LOOP_WEIGHT, SEARCH_SKATE_WEIGHT
 
 
 @dataclass

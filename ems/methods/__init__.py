@@ -8,10 +8,11 @@ training batch, their terms of the objective (:mod:`ems.objective`) and their ge
 * ``temos``        :mod:`ems.methods.temos`: whole description -> one latent -> whole sequence
 * ``teach``        :mod:`ems.methods.teach`: each action from its and the previous text and the
                    previous action's last frames, one after the other, no connection net
-* ``text-context`` :mod:`ems.methods.text_context`: MotionModel without N_cvae, atoms joined by averaging
+* ``text-context`` :mod:`ems.methods.text_context`: EMS without N_cvae, atoms joined by averaging
 """
 from __future__ import annotations
 
+from .. import config
 from ..config import EMSConfig
 from ..errors import EmsError
 from .base import Method
@@ -20,7 +21,9 @@ from .teach import TeachMethod
 from .temos import TemosMethod
 from .text_context import TextContextMethod
 
-METHODS: dict[str, Method] = {m.name: m for m in (EMSMethod(), TemosMethod(), TeachMethod(), TextContextMethod())}
+IMPLEMENTATIONS = {cls.name: cls for cls in (EMSMethod, TemosMethod, TeachMethod, TextContextMethod)}
+#: each method a config may name (:data:`ems.config.METHODS`, in its order)
+METHODS: dict[str, Method] = {name: IMPLEMENTATIONS[name]() for name in config.METHODS}
 
 
 def method_of(cfg: EMSConfig) -> Method:

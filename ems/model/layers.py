@@ -16,6 +16,8 @@ from contextlib import contextmanager
 import torch
 from torch import nn
 
+from ..config import MODEL_FPS
+
 
 def sinusoidal(positions: torch.Tensor, width: int) -> torch.Tensor:
     """Sinusoidal encodings (..., width) of (fractional) positions (...)."""
@@ -98,7 +100,7 @@ class MotionDecoder(nn.Module):
     average instead."""
 
     def __init__(self, out_dim: int, width: int, layers: int, heads: int, ffn: int, dropout: float,
-                 latent: int, memory_tokens: int = 1, oscillators: int = 0, fps: float = 12.5,
+                 latent: int, memory_tokens: int = 1, oscillators: int = 0, fps: float = MODEL_FPS,
                  tuning: float = 0.1):
         super().__init__()
         self.tuning = tuning

@@ -36,6 +36,7 @@ from ..errors import EmsError
 from ..data.batch import pad
 from ..features import FEATURE_SIZE, FeatureTransform
 from ..methods import method_of
+from ..objective import NETWORKS
 from ..text.encoder import TextFeatures
 from ..text.vocab import Vocabulary, trained_actions
 from .critic import WindowCritic
@@ -43,8 +44,6 @@ from .layers import DistributionEncoder, MotionDecoder, frozen, lengths_to_valid
 from .paths import Distribution, Draw, PathOutput
 
 FORMAT_VERSION = 1
-#: the networks a method may leave out (the others every method builds)
-OPTIONAL_NETWORKS = ("connection_encoder", "contrast", "past", "critic")
 
 
 class MotionModel(nn.Module):
@@ -285,7 +284,7 @@ class MotionModel(nn.Module):
             state |= {"connection_encoder." + k[len("motion_encoder."):]: v for k, v in state.items()
                       if k.startswith("motion_encoder.")}
         # checkpoints of baselines made before each method built only its own networks carry them all
-        state = {k: v for k, v in state.items() if k.split(".")[0] not in OPTIONAL_NETWORKS
+        state = {k: v for k, v in state.items() if k.split(".")[0] not in (*NETWORKS, "critic")
                  or k.split(".")[0] in model.networks}
         try:
             missing, unexpected = model.load_state_dict(state, strict=False)

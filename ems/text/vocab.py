@@ -45,6 +45,7 @@ import numpy as np
 from ..errors import EmsError
 from ..data.labels import CONTENTS, DATASET_CONTENTS, STYLES, bare_label
 from .edits import names_side, swap_sides
+from ..tuning import FAR
 from .prompts import atomic_text
 
 #: actions none of the 36 actions of either dataset performs (for measuring the threshold; never
@@ -73,10 +74,6 @@ ABSENT_HELDOUT = ("takes a seat on a bench", "gets up out of an armchair", "goes
 NEAR_MISSES = ("picks up a box", "lifts a heavy box", "lifts something", "takes something off a shelf",
                "lowers the arms", "stands up from the floor", "bends over", "hops on one foot", "skips rope")
 
-#: below this similarity to every trained phrasing a text is "far": chosen by
-#: ``benchmarks/vocabulary_threshold.py`` on held-out paraphrases against absent actions, a step below
-#: the best balanced accuracy to leave room for phrasings unlike the held-out set (docs/model.md)
-FAR = 0.70
 
 
 @dataclass(frozen=True)
