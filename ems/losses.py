@@ -134,16 +134,22 @@ def body_joints(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tenso
     return forward_kinematics(rots, root, DEFAULT_SKELETON)
 
 
-def root_path(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tensor], fps: float) -> torch.Tensor:
-    """The root's ground path (B, T, 2) in metres (x, z) of normalised features, from the origin
-    facing +z: the heading velocity integrated, the body-frame planar velocity turned by it and
-    integrated (the torch twin of :meth:`ems.features.FeatureTransform.motion_parts`)."""
-    mean, std = stats
-    f = normalized * std + mean
-    heading = torch.cumsum(f[..., HEADING_VELOCITY.start], -1) / fps
+def ground_path(raw: torch.Tensor, fps: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """The heading (..., T) and the root's ground path (..., T, 2) in metres (x, z) of raw features
+    (..., T, 136), from the origin facing +z: the heading velocity integrated, the body-frame planar
+    velocity turned by it and integrated (the torch twin of
+    :meth:`ems.features.FeatureTransform.motion_parts`; the loss terms and the constraints' latent
+    search both read it)."""
+    heading = torch.cumsum(raw[..., HEADING_VELOCITY.start], -1) / fps
     c, s = torch.cos(heading), torch.sin(heading)
-    vx, vz = f[..., PLANAR_VELOCITY.start], f[..., PLANAR_VELOCITY.start + 1]
-    return torch.cumsum(torch.stack([c * vx + s * vz, -s * vx + c * vz], -1), -2) / fps
+    vx, vz = raw[..., PLANAR_VELOCITY.start], raw[..., PLANAR_VELOCITY.start + 1]
+    return heading, torch.cumsum(torch.stack([c * vx + s * vz, -s * vx + c * vz], -1), -2) / fps
+
+
+def root_path(normalized: torch.Tensor, stats: tuple[torch.Tensor, torch.Tensor], fps: float) -> torch.Tensor:
+    """The root's ground path (B, T, 2) of normalised features (:func:`ground_path`)."""
+    mean, std = stats
+    return ground_path(normalized * std + mean, fps)[1]
 
 
 def trajectory_l1(pp: torch.Tensor, pt: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

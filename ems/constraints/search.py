@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import torch
 
 from ..features import VELOCITIES
+from ..losses import ground_path
 from ..skeleton import DEFAULT_SKELETON, NUM_JOINTS, forward_kinematics, joint
 from . import KeyPose, Loop, Reach, RootPath, facing_targets, root_targets
 from ..tuning import (SEARCH_FACING_WEIGHT, SEARCH_LEARNING_RATE, SEARCH_LOOP_WEIGHT, SEARCH_PRIOR_WEIGHT,
@@ -56,10 +57,7 @@ def world_parts(raw: torch.Tensor, fps: float):
     from ..rotations import sixd_to_matrix
 
     raw = torch.cat([raw[:1].index_fill(1, torch.arange(VELOCITIES.start, VELOCITIES.stop), 0.0), raw[1:]])
-    heading = torch.cumsum(raw[:, 3], 0) / fps
-    c, s = torch.cos(heading), torch.sin(heading)
-    vx, vz = raw[:, 1], raw[:, 2]
-    xz = torch.cumsum(torch.stack([c * vx + s * vz, -s * vx + c * vz], -1), 0) / fps
+    heading, xz = ground_path(raw, fps)
     rots = sixd_to_matrix(raw[:, 4:].reshape(-1, NUM_JOINTS, 6))
     h = raw[:, 0:1]
     body = forward_kinematics(rots, torch.cat([torch.zeros_like(h), h, torch.zeros_like(h)], -1), DEFAULT_SKELETON)
