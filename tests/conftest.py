@@ -5,6 +5,7 @@ test takes its data paths from this module (``BANDAI``, ``D1``, ``D2``, ``clip_p
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,9 @@ import pytest
 from ems.shipped import MODELS, best_shipped
 
 REPO = Path(__file__).resolve().parents[1]
+# the benchmarks import their shared harness as a sibling module (benchmarks/harness.py), as they do
+# when run as scripts; the tests import some of their functions
+sys.path.append(str(REPO / "benchmarks"))
 SHARED_DATA = Path(os.environ.get("EMS_TEST_SHARED_DATA", REPO.parent / "shared" / "data"))
 BANDAI = SHARED_DATA / "bandai-namco"
 HUMANML3D_FIXTURE = SHARED_DATA / "fixtures" / "humanml3d"
@@ -160,6 +164,16 @@ def pytest_make_collect_report(collector):
     ``pytest.importorskip("gradio")``), which never reaches ``pytest_runtest_makereport``."""
     outcome = yield
     _fail_if_skipped_in_ci(outcome.get_result())
+
+
+@pytest.fixture(scope="session")
+def demo_page():
+    """The demo page's components by name (:class:`ems.demo.page.Page`), built around the shipped
+    checkpoint but not served: its callbacks take it first."""
+    pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
+    from ems.demo import build_app
+
+    return build_app().ems_page
 
 
 #: fixtures that bring real data, a trained model or a served demo

@@ -292,30 +292,32 @@ def test_constraints_on_the_command_line_and_in_the_json_timeline(shipped_model,
     assert not (tmp_path / "bad.npz").exists()
 
 
-def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_model):
+def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_model, demo_page):
     import gzip
     from types import SimpleNamespace
 
     from ems.demo import app
     from ems.demo.placing import click_on_floor, waypoints_from_table
-    from ems.demo.timeline import Row, constraints_from_json, timeline_json, values_from_rows, values_from_track_rows
+    from ems.demo.timeline import Row, constraints_from_json, timeline_json
 
     from .conftest import clip_path
 
     rows = [Row("a person walks forward", 4), Row("walks forward", 4)]
-    values = values_from_rows(rows) + values_from_track_rows([])
+    page = demo_page
     data = gzip.decompress(clip_path("dataset-2_raise-up-both-hands_active_086").read_bytes())
-    keys, listed, message = app.on_key_pose(data, 40, 6.0, [])
-    assert "uploaded .bvh#40 at 6 s" in listed and "held at 6 s" in message
+    added = app.on_key_pose(page, data, 40, 6.0, [])
+    keys, listed = added[page.keys], added[page.extra["key_list"]]
+    assert "uploaded .bvh#40 at 6 s" in listed and "held at 6 s" in added[page.message]
     table = [[4, 0, 4.5, ""], [8, -3, 6, -90]]
-    out = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, table, True, keys)
-    assert len(out) == app.RESULT_OUTPUTS
-    res, image, maps = out[4], out[5], out[6]
+    settings = dict(seed=0, mode=app.MODES[0], plant=True)
+    values = page.values(rows, (), table, True, keys, **settings)
+    out = app.on_generate(page, shipped_model, values)
+    res, image, maps, message = out[page.last], out[page.floor], out[page.floor_maps], out[page.message]
     for motion in (res.factorized, res.full):  # both sides meet the same constraints
         after = motion.generation["constraints"]["after"]
         assert [e["kind"] for e in after] == ["waypoint", "waypoint", "key_pose", "loop"]
         assert after[0]["error"] < 0.01 and after[1]["error"] < 0.01 and after[2]["error"] < 0.02
-    assert "Constraints, factorized: 1 waypoint" in out[-1] and "Constraints, full description" in out[-1]
+    assert "Constraints, factorized: 1 waypoint" in message and "Constraints, full description" in message
     assert image.shape[2] == 3 and len(maps) == 2
     # a click on the floor view adds a waypoint there; outside the plots it says so
     m = maps[0]
@@ -330,12 +332,13 @@ def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_m
     text = timeline_json(rows, (), waypoints_from_table(table) + keys)
     back = constraints_from_json(text)
     assert back[:2] == waypoints_from_table(table) and np.allclose(back[2].rotations, keys[0].rotations, atol=1e-5)
-    redo = app.on_regenerate(shipped_model, 1, res, len(rows), 0, True, *values)
-    assert "would not keep" in redo[-1]
-    bad = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, [[4, 0, ""]], False, [])
-    assert "Waypoint row 1: give its time (s), x and z" in bad[-1]
-    bad = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values, [[2, 0, 40]], False, [])
-    assert "Waypoint row 1 (waypoint at 2 s) is 40.0 m from the start" in bad[-1] and "faster than a person" in bad[-1]
+    redo = app.on_regenerate(page, shipped_model, 1, values | {page.last: res})
+    assert "would not keep" in redo[page.message]
+    bad = app.on_generate(page, shipped_model, page.values(rows, (), [[4, 0, ""]], False, [], **settings))
+    assert "Waypoint row 1: give its time (s), x and z" in bad[page.message]
+    bad = app.on_generate(page, shipped_model, page.values(rows, (), [[2, 0, 40]], False, [], **settings))
+    assert "Waypoint row 1 (waypoint at 2 s) is 40.0 m from the start" in bad[page.message]
+    assert "faster than a person" in bad[page.message]
 
 
 def test_the_one_number_parser():

@@ -11,9 +11,8 @@ pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[d
 from ems.timeline import read_timeline  # noqa: E402
 from ems.demo import app  # noqa: E402
 from ems.demo.results import generate_both, regenerate_row  # noqa: E402
-from ems.demo.timeline import (EXAMPLES, FIELDS, MAX_ROWS, Row, add_row, check_rows,  # noqa: E402
-                               composed_preview, move_row, remove_row, rows_from_json, rows_from_values,
-                               timeline_json, values_from_rows)
+from ems.demo.timeline import (EXAMPLES, MAX_ROWS, Row, add_row, check_rows, composed_preview,  # noqa: E402
+                               move_row, remove_row, rows_from_json, timeline_json)
 from ems.errors import EmsError  # noqa: E402
 from ems.export import load_npz  # noqa: E402
 from ems.views.glb import read_glb  # noqa: E402
@@ -21,22 +20,21 @@ from ems.views.glb import read_glb  # noqa: E402
 FIG1 = [Row(*r) for r in EXAMPLES[next(iter(EXAMPLES))]]
 
 
-def _values(rows):
-    return values_from_rows(rows)
-
-
-def _message(out):
-    return out[-1]
+def _values(page, rows, tracks=(), **others):
+    """The page's values showing ``rows`` (and Generate's settings: seed 0, sampled, feet planted)."""
+    return page.values(rows, tracks, **({"seed": 0, "mode": app.MODES[0], "plant": True} | others))
 
 
 # ----------------------------------------------------------------------------- the editor
 
 
-def test_rows_round_trip_through_the_page_values():
-    vals = _values(FIG1)
-    assert len(vals) == MAX_ROWS * len(FIELDS)
-    assert rows_from_values(len(FIG1), vals) == FIG1
-    assert rows_from_values(2, vals) == FIG1[:2]
+def test_rows_round_trip_through_the_page_values(demo_page):
+    page = demo_page
+    values = page.values(FIG1)
+    assert page.rows(values) == FIG1 and page.rows(values | {page.n_rows: 2}) == FIG1[:2]
+    shown = page.show_rows(FIG1[:2], "")  # what a callback writes is what the next one reads
+    assert page.rows(values | shown) == FIG1[:2] and shown[page.message] == ""
+    assert [shown[r.box].visible for r in page.row_widgets] == [True, True] + [False] * (MAX_ROWS - 2)
 
 
 def test_controls_compose_into_the_text_the_model_reads():
@@ -65,13 +63,14 @@ def test_controls_compose_into_the_text_the_model_reads():
     (Row("marche en avant, très vite", 3), ["Row 1", "è", "plain English"]),
     (Row("walks 🚶", 3), ["Row 1", "plain English"]),
 ])
-def test_each_bad_row_gets_one_clear_message(row, words):
+def test_each_bad_row_gets_one_clear_message(row, words, demo_page):
     with pytest.raises(EmsError) as e:
         check_rows([row])
     for w in words:
         assert w in str(e.value)
-    out = app.on_generate(None, 1, 0, app.MODES[0], True, *_values([row]))
-    assert all(w in _message(out) for w in words) and _message(out).startswith("⚠")
+    out = app.on_generate(demo_page, None, _values(demo_page, [row]))
+    message = out[demo_page.message]
+    assert all(w in message for w in words) and message.startswith("⚠") and set(out) == {demo_page.message}
 
 
 def test_timeline_limits():
@@ -98,28 +97,27 @@ def test_add_remove_and_move_rows():
     assert move_row(FIG1, 0, -1) == FIG1 and move_row(FIG1, 3, +1) == FIG1  # at the ends: nothing moves
 
 
-def test_editor_callbacks_return_the_whole_page():
-    out = app.on_move(1, +1, len(FIG1), *_values(FIG1))
-    assert len(out) == app.EDITOR_OUTPUTS and out[0] == 4
-    assert rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]) == move_row(FIG1, 1, +1)
-    visible = [r.visible for r in out[1 + MAX_ROWS * len(FIELDS):-1]]
-    assert visible == [True] * 4 + [False] * (MAX_ROWS - 4)
-    assert app.on_add(len(FIG1), *_values(FIG1))[0] == 5
-    assert app.on_remove(0, len(FIG1), *_values(FIG1))[0] == 3
+def test_editor_callbacks_return_the_whole_page(demo_page):
+    page = demo_page
+    out = app.on_move(page, 1, +1, page.values(FIG1))
+    assert out[page.n_rows] == 4 and page.rows(out) == move_row(FIG1, 1, +1)
+    assert [out[r.box].visible for r in page.row_widgets] == [True] * 4 + [False] * (MAX_ROWS - 4)
+    assert app.on_add(page, page.values(FIG1))[page.n_rows] == 5
+    assert app.on_remove(page, 0, page.values(FIG1))[page.n_rows] == 3
     for name in EXAMPLES:
-        out = app.on_example(name)
-        check_rows(rows_from_values(out[0], out[1:1 + MAX_ROWS * len(FIELDS)]))  # every example is valid
-    out = app.on_example("no such example")
-    assert "Unknown example" in _message(out) and len(out) == app.PAGE_OUTPUTS
-    said_plot_save = app.on_refresh(None, len(FIG1), *_values(FIG1))
-    assert said_plot_save[1] == "waves with the left hand" and said_plot_save[MAX_ROWS] is not None
-    assert json.loads(open(said_plot_save[-1]).read())["texts"][1] == "waves with the left hand"
-    assert app.on_refresh(None, 1, *_values([Row("walks", -1)]))[-1] is None  # no timeline file for a bad row
+        check_rows(page.rows(app.on_example(page, name)))  # every example is valid
+    out = app.on_example(page, "no such example")
+    assert "Unknown example" in out[page.message] and set(out) == {page.message}  # the page is left as it was
+    said = app.on_refresh(page, None, page.values(FIG1))
+    assert said[page.row_widgets[1].said] == "waves with the left hand" and said[page.plot] is not None
+    assert json.loads(open(said[page.save]).read())["texts"][1] == "waves with the left hand"
+    assert app.on_refresh(page, None, page.values([Row("walks", -1)]))[page.save] is None  # no file for a bad row
 
 
-def test_rows_far_from_the_trained_actions_say_so(shipped_model):
+def test_rows_far_from_the_trained_actions_say_so(shipped_model, demo_page):
     rows = [Row("walks forward", 3), Row("sits down on a chair", 2), Row("lowers the arms", 2)]
-    said = app.on_refresh(shipped_model, len(rows), *_values(rows))
+    out = app.on_refresh(demo_page, shipped_model, demo_page.values(rows))
+    said = [out[r.said] for r in demo_page.row_widgets]
     assert said[0] == "walks forward"
     assert said[1].startswith("sits down on a chair  ⚠ far from every trained action") and "closest:" in said[1]
     # close to "raises both arms" in the embedding, but the other way: said why
@@ -146,10 +144,10 @@ def test_timeline_json_round_trip_and_the_cli_reads_it(tmp_path):
     (b'{"rows": [1, 2]}', "list of objects"),
     (b'{"texts": [], "durations": []}', "empty"),
 ])
-def test_malformed_timeline_files_get_a_message(data, words):
+def test_malformed_timeline_files_get_a_message(data, words, demo_page):
     with pytest.raises(EmsError, match=words):
         rows_from_json(data)
-    assert words in _message(app.on_upload(data))
+    assert words in app.on_upload(demo_page, data)[demo_page.message]
 
 
 # ----------------------------------------------------------------------------- generation
@@ -188,18 +186,19 @@ def test_the_left_wave_raises_the_left_wrist(fig1_result):
     assert (j[:, joint("left_wrist"), 1] - j[:, joint("right_wrist"), 1]).mean() > 0.2
 
 
-def test_generate_callback_deterministic_repeats(shipped_model):
-    a = app.on_generate(shipped_model, len(FIG1), 5, app.MODES[1], True, *_values(FIG1))
-    b = app.on_generate(shipped_model, len(FIG1), 5, app.MODES[1], True, *_values(FIG1))
-    assert len(a) == app.RESULT_OUTPUTS and "Generated in" in _message(a)
-    np.testing.assert_array_equal(a[4].factorized.joints, b[4].factorized.joints)
-    assert a[0].value["path"].endswith("factorized.glb") if isinstance(a[0].value, dict) else \
-        str(a[0].value).endswith("factorized.glb")
-    bad = app.on_generate(shipped_model, 1, "x", app.MODES[0], True, *_values(FIG1))
-    assert "seed must be a whole number" in _message(bad)
+def test_generate_callback_deterministic_repeats(shipped_model, demo_page):
+    page = demo_page
+    a = app.on_generate(page, shipped_model, _values(page, FIG1, seed=5, mode=app.MODES[1]))
+    b = app.on_generate(page, shipped_model, _values(page, FIG1, seed=5, mode=app.MODES[1]))
+    assert "Generated in" in a[page.message] and {page.factorized_3d, page.full_3d, page.last, page.floor} <= set(a)
+    np.testing.assert_array_equal(a[page.last].factorized.joints, b[page.last].factorized.joints)
+    glb = a[page.factorized_3d].value
+    assert (glb["path"] if isinstance(glb, dict) else str(glb)).endswith("factorized.glb")
+    bad = app.on_generate(page, shipped_model, _values(page, FIG1, seed="x"))
+    assert "seed must be a whole number" in bad[page.message]
 
 
-def test_regenerate_changes_only_that_row(shipped_model, fig1_result, tmp_path):
+def test_regenerate_changes_only_that_row(shipped_model, fig1_result, tmp_path, demo_page):
     res = fig1_result
     before = res.factorized.joints.copy(), res.full.joints.copy()
     new_res, note = regenerate_row(shipped_model, res, FIG1, 2, seed=7, root=tmp_path)
@@ -227,15 +226,19 @@ def test_regenerate_changes_only_that_row(shipped_model, fig1_result, tmp_path):
     changed_row[2] = Row("walks and turns right", 2.5)
     new_res, note = regenerate_row(shipped_model, res, changed_row, 2, seed=7, root=tmp_path)
     assert new_res.factorized.segments[2].text == "walks and turns right" and "later" in note
-    out = app.on_regenerate(shipped_model, 2, res, len(FIG1), 0, True, *_values(FIG1))
-    assert "Row 3 regenerated" in _message(out) and "(seed 1000)" in _message(out)
-    out = app.on_regenerate(shipped_model, 2, None, len(FIG1), 0, True, *_values(FIG1))
-    assert "Generate first" in _message(out)
+    page = demo_page
+    out = app.on_regenerate(page, shipped_model, 2, _values(page, FIG1, last=res))
+    assert "Row 3 regenerated" in out[page.message] and "(seed 1000)" in out[page.message]
+    assert page.full_3d not in out  # the full-description side is left as it is on the page too
+    out = app.on_regenerate(page, shipped_model, 2, _values(page, FIG1, last=None))
+    assert "Generate first" in out[page.message]
 
 
-def test_video_callbacks_make_the_quick_look_then_the_mp4_downloads(fig1_result):
-    video = app.on_preview(fig1_result)
-    fact_files, full_files = app.on_video_files(fig1_result)
+def test_video_callbacks_make_the_quick_look_then_the_mp4_downloads(fig1_result, demo_page):
+    page = demo_page
+    video = app.on_preview(page, fig1_result)[page.video]
+    files = app.on_video_files(page, fig1_result)
+    fact_files, full_files = files[page.factorized_files], files[page.full_files]
     assert video.endswith("both.mp4") and open(video, "rb").read(12)[4:8] == b"ftyp"
     for files, stem in ((fact_files, "factorized"), (full_files, "full")):
         assert [Path(f).name for f in files] == [f"{stem}.{ext}" for ext in ("glb", "bvh", "npz", "mp4")]
@@ -263,9 +266,10 @@ def test_api_generate_and_its_errors(shipped_model):
         app.api_generate(shipped_model, "{", 0, True)
 
 
-def test_an_unexpected_failure_is_a_message_not_a_traceback(capsys):
-    out = app.on_generate("not a model", len(FIG1), 0, app.MODES[0], True, *_values(FIG1))
-    assert _message(out).startswith("⚠") and "Something went wrong inside the demo" in _message(out)
+def test_an_unexpected_failure_is_a_message_not_a_traceback(capsys, demo_page):
+    out = app.on_generate(demo_page, "not a model", _values(demo_page, FIG1))
+    message = out[demo_page.message]
+    assert message.startswith("⚠") and "Something went wrong inside the demo" in message and len(out) == 1
 
 
 def test_the_demo_keeps_a_bounded_number_of_results(tmp_path):
@@ -305,7 +309,7 @@ def test_saved_timelines_are_bounded(tmp_path, monkeypatch):
     assert json.loads(open(path).read())["durations"] == [1 + (app.KEEP_TIMELINES + 4) / 100]
 
 
-def test_a_model_still_loading_is_waited_for_and_a_failed_one_is_a_message(shipped_model, tmp_path):
+def test_a_model_still_loading_is_waited_for_and_a_failed_one_is_a_message(shipped_model, tmp_path, demo_page):
     from ems.demo.loading import DemoModel
 
     ready = DemoModel(shipped_model)
@@ -321,8 +325,8 @@ def test_a_model_still_loading_is_waited_for_and_a_failed_one_is_a_message(shipp
     slot.start(warm=False).join(120)
     with pytest.raises(EmsError, match="does not match its config"):
         slot.get(timeout=1)
-    out = app.on_generate(slot, len(FIG1), 0, app.MODES[0], True, *_values(FIG1))
-    assert "does not match its config" in _message(out)
+    out = app.on_generate(demo_page, slot, _values(demo_page, FIG1))
+    assert "does not match its config" in out[demo_page.message]
 
 
 def _rig_bytes(tmp_path) -> bytes:
@@ -340,23 +344,25 @@ def _rig_bytes(tmp_path) -> bytes:
     return write_bvh(tmp_path / "character.bvh", b).read_bytes()
 
 
-def test_a_rig_upload_adds_the_motions_on_it_to_the_downloads(fig1_result, tmp_path, bandai_dir):
+def test_a_rig_upload_adds_the_motions_on_it_to_the_downloads(fig1_result, tmp_path, bandai_dir, demo_page):
     from ems.data.bvh import read_bvh
 
+    page = demo_page
     data = _rig_bytes(tmp_path)
-    rig, fact_files, full_files, message = app.on_rig(data, fig1_result)
-    assert "Rig read (22 joints)" in message
+    out = app.on_rig(page, data, fig1_result)
+    rig, fact_files, full_files = out[page.rig], out[page.factorized_files], out[page.full_files]
+    assert "Rig read (22 joints)" in out[page.message]
     for files, stem in ((fact_files, "factorized"), (full_files, "full")):
         on_rig = [f for f in files if f.endswith(f"{stem}_on_your_rig.bvh")]
         assert on_rig and read_bvh(on_rig[0]).names[:3] == ["root", "pelvis", "spine_01"]
     # a generation after the upload writes its motions on the rig too
-    fact_again, _, _ = app.on_rig_files(fig1_result, rig)
+    fact_again = app.on_rig_files(page, fig1_result, rig)[page.factorized_files]
     assert any(f.endswith("factorized_on_your_rig.bvh") for f in fact_again)
     # bytes that are not a humanoid BVH: one message, nothing else changes
-    out = app.on_rig(b"HIERARCHY\nROOT x\n{\n", fig1_result)
-    assert "the uploaded rig, line 3: the hierarchy ends before its joints are closed" in _message(out)
-    out = app.on_rig(b"", fig1_result)
-    assert "empty" in _message(out)
+    out = app.on_rig(page, b"HIERARCHY\nROOT x\n{\n", fig1_result)
+    assert "the uploaded rig, line 3: the hierarchy ends before its joints are closed" in out[page.message]
+    out = app.on_rig(page, b"", fig1_result)
+    assert "empty" in out[page.message] and set(out) == {page.message}
 
 
 # ----------------------------------------------------------------------------- "while" rows (ems.tracks)
@@ -364,18 +370,16 @@ def test_a_rig_upload_adds_the_motions_on_it_to_the_downloads(fig1_result, tmp_p
 WALK_TURN = 'Walk and turn while waving (a "while" row)'
 
 
-def test_while_rows_layer_a_gesture_and_join_the_paragraph(shipped_model, tmp_path):
-    from ems.demo.timeline import (MAX_TRACK_ROWS, TRACK_FIELDS, TrackRow, example_tracks, timeline_from_json,
-                                   track_rows_from_values, values_from_track_rows)
+def test_while_rows_layer_a_gesture_and_join_the_paragraph(shipped_model, tmp_path, demo_page):
+    from ems.demo.timeline import TrackRow, example_tracks, timeline_from_json
     from ems.skeleton import joint
 
+    page = demo_page
     rows, tracks = [Row(*r) for r in EXAMPLES[WALK_TURN]], example_tracks(WALK_TURN)
-    out = app.on_example(WALK_TURN)  # the example sets the while rows too, before the message
-    assert len(out) == app.PAGE_OUTPUTS
-    assert track_rows_from_values(out[-1 - MAX_TRACK_ROWS * len(TRACK_FIELDS):-1])[:2] == \
-        [TrackRow(t.text, str(t.start), str(t.end), t.part) for t in tracks]
-    values = _values(rows) + values_from_track_rows(tracks)
-    res = app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *values)[4]
+    out = app.on_example(page, WALK_TURN)  # the example sets the while rows too
+    assert page.tracks(out)[:2] == [TrackRow(t.text, str(t.start), str(t.end), t.part) for t in tracks]
+    values = _values(page, rows, tracks)
+    res = app.on_generate(page, shipped_model, values)[page.last]
     fact = res.factorized
     assert [t.parts for t in fact.tracks] == [("left_arm",), ("right_arm",)]
     assert "walks forward while waves with the left hand" in res.description  # the full side reads the pair
@@ -383,19 +387,19 @@ def test_while_rows_layer_a_gesture_and_join_the_paragraph(shipped_model, tmp_pa
     fps = fact.fps
     assert lw[int(1.5 * fps):int(3.5 * fps)].mean() - lw[0] > 0.3  # the hand is up while walking
     # the timeline file keeps them; opening it gives the same rows and while rows back
-    said = app.on_refresh(None, len(rows), *values)
-    assert said[MAX_ROWS + 1] == ""  # no message about the while rows
-    saved = json.loads(open(said[-1]).read())
+    said = app.on_refresh(page, None, values)
+    assert said[page.while_note] == ""  # no message about the while rows
+    saved = json.loads(open(said[page.save]).read())
     assert [t["text"] for t in saved["tracks"]] == [t.text for t in tracks]
-    assert timeline_from_json(open(said[-1]).read())[1][0] == TrackRow("waves with the left hand", 0.5, 4.0, "left_arm")
+    assert timeline_from_json(open(said[page.save]).read())[1][0] == \
+        TrackRow("waves with the left hand", 0.5, 4.0, "left_arm")
     # a bad while row: one message under the while rows, and on Generate
-    bad = values_from_track_rows([TrackRow("waves with the left hand", 8, 12, "left_arm")])
-    assert "must lie within the timeline's 0-9.5 s" in app.on_refresh(None, len(rows), *_values(rows), *bad)[MAX_ROWS + 1]
-    msg = _message(app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True, *_values(rows), *bad))
+    bad = _values(page, rows, [TrackRow("waves with the left hand", 8, 12, "left_arm")])
+    assert "must lie within the timeline's 0-9.5 s" in app.on_refresh(page, None, bad)[page.while_note]
+    msg = app.on_generate(page, shipped_model, bad)[page.message]
     assert '"while" row 1' in msg and "0-9.5 s" in msg
-    missing = values_from_track_rows([TrackRow("waves", "", 2, "")])
-    assert "give its start" in _message(app.on_generate(shipped_model, len(rows), 0, app.MODES[0], True,
-                                                        *_values(rows), *missing))
+    missing = _values(page, rows, [TrackRow("waves", "", 2, "")])
+    assert "give its start" in app.on_generate(page, shipped_model, missing)[page.message]
     # ↻ with changed while rows, on a row a while row overlaps, or changing a row's duration: the
     # while rows would be lost or moved, so generate the whole timeline again; a row clear of them: fine
     with pytest.raises(EmsError, match='"while" rows changed'):

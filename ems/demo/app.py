@@ -3,7 +3,9 @@ stick-figure video of both, downloads, and "regenerate this row".
 
 Every callback here only moves values between the page and the plain functions of
 :mod:`ems.demo.timeline` and :mod:`ems.demo.results`, and turns any error into the message box
-(never a traceback). Generation runs in Gradio's queue, one at a time (2 CPU cores).
+(never a traceback). The page's components are named in an :class:`ems.demo.page.Page`: a callback
+reads a dict of their values and returns a dict of the ones it changes. :func:`build` makes the
+components, :func:`connect` their events. Generation runs in Gradio's queue, one at a time (2 CPU cores).
 """
 from __future__ import annotations
 
@@ -17,14 +19,13 @@ from ..errors import EmsError
 from ..data.labels import STYLES
 from .loading import DemoModel
 from .placing import (WAYPOINT_COLUMNS, click_on_floor, describe_keys, floor_view, key_pose_from_upload,
-                      page_constraints, table_rows, with_click)
+                      page_constraints, with_click)
 from .results import (Result, check_rig, error_markdown, generate_both, regenerate_row, render_video,
                       results_root, status_markdown, timeline_plot, write_on_rig)
-from .timeline import (DEFAULT_EXAMPLE, EXAMPLES, FIELDS, examples_for, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, TRACK_FIELDS, Row,
-                       TrackRow, add_row, check_rows, check_track_rows, composed_preview, example_rows, example_tracks,
-                       move_row, remove_row, rows_from_values, split_values, timeline_from_json, timeline_json,
-                       constraint_values, constraints_from_json,
-                       track_rows_from_values, values_from_rows, values_from_track_rows)
+from .page import Page, RowWidgets, TrackWidgets
+from .timeline import (DEFAULT_EXAMPLE, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, Row, TrackRow, add_row,
+                       check_rows, check_track_rows, composed_preview, constraints_from_json, example_rows,
+                       example_tracks, examples_for, move_row, remove_row, timeline_from_json, timeline_json)
 
 INTRO = """# EMS: compose a motion from atomic actions
 List what the person does and for how long, one row per atomic action, then **Generate**. Left: the
@@ -91,84 +92,60 @@ def _smpl(model):
     return model.smpl if isinstance(model, DemoModel) else None
 
 
-def guarded(n_outputs: int):
-    """Decorate a callback: an EmsError (or any other exception) becomes the message box, the
-    last output, and every other output is left as it was: never a traceback on the page."""
-    def wrap(fn):
-        @functools.wraps(fn)
-        def wrapped(*args):
-            try:
-                return fn(*args)
-            except EmsError as e:
-                message = error_markdown(e)
-            except Exception as e:  # a bug: say so plainly, keep the page alive
-                traceback.print_exc()
-                message = error_markdown(f"Something went wrong inside the demo ({type(e).__name__}: {e}). "
-                                         "Please report it with the timeline that caused it.")
-            import gradio as gr
-
-            return [gr.skip()] * (n_outputs - 1) + [message]
-        return wrapped
-    return wrap
+def guarded(fn):
+    """Decorate a callback whose first argument is the :class:`Page`: an EmsError (or any other
+    exception) becomes the message box, and every other output is left as it was: never a
+    traceback on the page."""
+    @functools.wraps(fn)
+    def wrapped(page, *args):
+        try:
+            return fn(page, *args)
+        except EmsError as e:
+            message = error_markdown(e)
+        except Exception as e:  # a bug: say so plainly, keep the page alive
+            traceback.print_exc()
+            message = error_markdown(f"Something went wrong inside the demo ({type(e).__name__}: {e}). "
+                                     "Please report it with the timeline that caused it.")
+        return {page.message: message}
+    return wrapped
 
 
 # ----------------------------------------------------------------------------- the callbacks
-# The editor's callbacks return [number of rows, MAX_ROWS x FIELDS values, MAX_ROWS row
-# visibilities, message]; the generation callbacks [factorized viewer, full viewer, factorized
-# files, full files, the Result kept in the session, message].
-EDITOR_OUTPUTS = 1 + MAX_ROWS * len(FIELDS) + MAX_ROWS + 1
-#: opening an example or a file also sets the "while" rows and the constraints (the waypoint table,
-#: the loop, the key poses; their values before the message)
-PAGE_OUTPUTS = EDITOR_OUTPUTS + MAX_TRACK_ROWS * len(TRACK_FIELDS) + 3
-#: ... and the floor view with its pixel maps after the Result
-RESULT_OUTPUTS = 8
+# Each takes the Page first and, where it reads the timeline, the dict of the page's values
+# (component -> value); each returns the dict of the components it changes (ems.demo.page).
+
+@guarded
+def on_add(page: Page, values: dict) -> dict:
+    return page.show_rows(*add_row(page.rows(values)))
 
 
-def show(rows: list[Row], note: str = "") -> list:
-    import gradio as gr
-
-    return [len(rows), *values_from_rows(rows), *[gr.Row(visible=i < len(rows)) for i in range(MAX_ROWS)], note]
-
-
-@guarded(EDITOR_OUTPUTS)
-def on_add(n, *vals):
-    return show(*add_row(rows_from_values(n, vals)))
+@guarded
+def on_remove(page: Page, k: int, values: dict) -> dict:
+    return page.show_rows(*remove_row(page.rows(values), k))
 
 
-@guarded(EDITOR_OUTPUTS)
-def on_remove(k, n, *vals):
-    return show(*remove_row(rows_from_values(n, vals), k))
+@guarded
+def on_move(page: Page, k: int, step: int, values: dict) -> dict:
+    return page.show_rows(move_row(page.rows(values), k, step), "")
 
 
-@guarded(EDITOR_OUTPUTS)
-def on_move(k, step, n, *vals):
-    return show(move_row(rows_from_values(n, vals), k, step))
+def show_page(page: Page, rows: list[Row], tracks: list[TrackRow], note: str = "", constraints=()) -> dict:
+    """A whole timeline on the page: its rows, its "while" rows and its constraints."""
+    return page.show_rows(rows, note) | page.show_tracks(tracks) | page.show_constraints(constraints)
 
 
-def show_page(rows: list[Row], tracks: list[TrackRow], note: str = "", constraints=()) -> list:
-    """:func:`show` with the constraints (waypoint table, loop, key poses) and the "while" rows'
-    values before the message."""
-    from ..constraints import KeyPose, Loop, Waypoint
-
-    out = show(rows, note)
-    table = table_rows([c for c in constraints if isinstance(c, Waypoint)])
-    keys = [c for c in constraints if isinstance(c, KeyPose)]
-    return (out[:-1] + [table, any(isinstance(c, Loop) for c in constraints), keys] + values_from_track_rows(tracks)
-            + out[-1:])
+@guarded
+def on_example(page: Page, name: str) -> dict:
+    return show_page(page, example_rows(name), example_tracks(name))
 
 
-@guarded(PAGE_OUTPUTS)
-def on_example(name):
-    return show_page(example_rows(name), example_tracks(name))
-
-
-@guarded(PAGE_OUTPUTS)
-def on_upload(data):
+@guarded
+def on_upload(page: Page, data) -> dict:
     rows, tracks = timeline_from_json(data)
     constraints = constraints_from_json(data)
     layered = f' and {len(tracks)} "while" rows' if tracks else ""
     placed = f", {len(constraints)} constraints" if constraints else ""
-    return show_page(rows, tracks, f"Opened a timeline of {len(rows)} rows{layered}{placed}.", constraints)
+    return show_page(page, rows, tracks, f"Opened a timeline of {len(rows)} rows{layered}{placed}.", constraints)
 
 
 def _while_note(rows: list[Row], tracks: list[TrackRow]) -> str:
@@ -184,22 +161,21 @@ def _while_note(rows: list[Row], tracks: list[TrackRow]) -> str:
     return ""
 
 
-def on_refresh(model, n, *vals):
+def on_refresh(page: Page, model, values: dict) -> dict:
     """Per row the text the model reads (or what is wrong, or that it is far from everything the
     model was trained on), the timeline plot, what is wrong with the "while" rows or the
-    constraints, the saved JSON. ``vals``: the rows', the "while" rows', then the waypoint table,
-    the loop and the key poses."""
-    row_values, track_values = split_values(vals)
-    rows, tracks = rows_from_values(n, row_values), track_rows_from_values(track_values)
+    constraints, the saved JSON."""
+    rows, tracks = page.rows(values), page.tracks(values)
     model = model.current() if isinstance(model, DemoModel) else model
     said = composed_preview(rows, model.vocabulary.nearest if model is not None else None)
     note = _while_note(rows, tracks)
     try:
-        constraints = page_constraints(*constraint_values(vals), sum(s for _, s in check_rows(rows)))
+        constraints = page_constraints(*page.constraint_values(values), sum(s for _, s in check_rows(rows)))
     except EmsError as e:
         constraints, note = (), note or error_markdown(e)
-    return [*said, *[""] * (MAX_ROWS - len(said)), timeline_plot(rows, tracks), note,
-            saved_timeline(rows, tracks, constraints)]
+    out = {w.said: text for w, text in zip(page.row_widgets, said + [""] * (MAX_ROWS - len(said)))}
+    return out | {page.plot: timeline_plot(rows, tracks), page.while_note: note,
+                  page.save: saved_timeline(rows, tracks, constraints)}
 
 
 def viewer(res: Result, which: str):
@@ -212,51 +188,53 @@ def viewer(res: Result, which: str):
     return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 3.0 + 0.9 * extent))
 
 
-@guarded(RESULT_OUTPUTS)
-def on_generate(model, n, seed, mode, plant, *vals):
-    """``vals``: the rows', the "while" rows', then the waypoint table, the loop and the key poses."""
-    row_values, track_values = split_values(vals)
-    table, loop, keys = constraint_values(vals)
-    rows = rows_from_values(n, row_values)
-    constraints = page_constraints(table, bool(loop), keys, sum(s for _, s in check_rows(rows)))  # the page's names
-    res = generate_both(_loaded(model), rows, seed, mode == MODES[1], bool(plant), smpl=_smpl(model),
-                        tracks=track_rows_from_values(track_values), constraints=constraints)
+def show_result(page: Page, res: Result, message: str, *, full: bool = True) -> dict:
+    """A result on the page: both 3D viewers (the factorized one alone after an edit of one row,
+    ``full`` False), both downloads, the floor view, the Result kept for the session, the message."""
     image, maps = floor_view(res, res.constraints)
-    return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
-            image, maps, status_markdown(res)]
+    out = {page.factorized_3d: viewer(res, "factorized"), page.factorized_files: res.files("factorized"),
+           page.full_files: res.files("full"), page.last: res, page.floor: image, page.floor_maps: maps,
+           page.message: message}
+    return out | ({page.full_3d: viewer(res, "full")} if full else {})
 
 
-@guarded(RESULT_OUTPUTS)
-def on_regenerate(model, k, res, n, seed, plant, *vals):
+@guarded
+def on_generate(page: Page, model, values: dict) -> dict:
+    rows = page.rows(values)
+    constraints = page_constraints(*page.constraint_values(values), sum(s for _, s in check_rows(rows)))
+    res = generate_both(_loaded(model), rows, values[page.seed], values[page.mode] == MODES[1],
+                        bool(values[page.plant]), smpl=_smpl(model), tracks=page.tracks(values),
+                        constraints=constraints)
+    return show_result(page, res, status_markdown(res))
+
+
+@guarded
+def on_regenerate(page: Page, model, k: int, values: dict) -> dict:
     """Row k again, with a new seed per edit (the same seed would give the same motion back)."""
-    import gradio as gr
-
+    res = values[page.last]
     edits = (res.edits if res is not None else 0) + 1
-    edit_seed = (int(float(seed or 0)) + 1000 * edits) % 2**31
-    row_values, track_values = split_values(vals)
-    new, note = regenerate_row(_loaded(model), res, rows_from_values(n, row_values), k, edit_seed, bool(plant),
-                               smpl=_smpl(model), tracks=track_rows_from_values(track_values))
+    edit_seed = (int(float(values[page.seed] or 0)) + 1000 * edits) % 2**31
+    new, note = regenerate_row(_loaded(model), res, page.rows(values), k, edit_seed, bool(values[page.plant]),
+                               smpl=_smpl(model), tracks=page.tracks(values))
     new.edits = edits
-    image, maps = floor_view(new, new.constraints)
-    return [viewer(new, "factorized"), gr.skip(), new.files("factorized"), new.files("full"), new, image, maps,
-            status_markdown(new, f"{note} (seed {edit_seed})")]
+    return show_result(page, new, status_markdown(new, f"{note} (seed {edit_seed})"), full=False)
 
 
-@guarded(RESULT_OUTPUTS)
-def on_open(model):
+@guarded
+def on_open(page: Page, model) -> dict:
     """The page as it opens: the default example made at start-up, on both 3D viewers (which
     also loads the browser's 3D viewer before the first click)."""
     import gradio as gr
 
+    nothing = {page.message: gr.skip()}
     if not isinstance(model, DemoModel):
-        return [gr.skip()] * RESULT_OUTPUTS
+        return nothing
     model.get()  # waits for the start-up; says so if loading failed
     res = model.example
     if res is None or not res.folder.is_dir():
-        return [gr.skip()] * RESULT_OUTPUTS
-    image, maps = floor_view(res, res.constraints)
-    return [viewer(res, "factorized"), viewer(res, "full"), res.files("factorized"), res.files("full"), res,
-            image, maps, "The default example, made when the demo started (seed 0). Edit the rows, then **Generate**."]
+        return nothing
+    return show_result(page, res, "The default example, made when the demo started (seed 0). Edit the rows, "
+                                  "then **Generate**.")
 
 
 def _video(res, which: str):
@@ -268,22 +246,21 @@ def _video(res, which: str):
         return None
 
 
-def on_preview(res):
+def on_preview(page: Page, res) -> dict:
     """The stick-figure video of both, side by side with the timeline (the quick look)."""
     import gradio as gr
 
     video = _video(res, "both")
-    return gr.skip() if video is None else video
+    return {page.video: gr.skip() if video is None else video}
 
 
-def on_video_files(res):
+def on_video_files(page: Page, res) -> dict:
     """Each result's mp4 added to its downloads (after the quick look)."""
     import gradio as gr
 
-    videos = [_video(res, "factorized"), _video(res, "full")]
-    if None in videos:
-        return [gr.skip()] * 2
-    return [_downloads(res, "factorized"), _downloads(res, "full")]
+    if None in (_video(res, "factorized"), _video(res, "full")):
+        return {page.factorized_files: gr.skip()}
+    return {page.factorized_files: _downloads(res, "factorized"), page.full_files: _downloads(res, "full")}
 
 
 def _downloads(res, which: str) -> list[str]:
@@ -292,44 +269,44 @@ def _downloads(res, which: str) -> list[str]:
     return res.files(which) + ([str(video)] if video.is_file() else [])
 
 
-@guarded(4)
-def on_rig(data, res):
+@guarded
+def on_rig(page: Page, data, res) -> dict:
     """An uploaded rig (bytes, never a path): kept for this page, and the motions on it added to the
-    downloads. Outputs: the rig kept, factorized files, full files, message."""
-    import gradio as gr
-
+    downloads."""
     rig = check_rig(data)
     if res is None or not res.folder.is_dir():
-        return [rig, gr.skip(), gr.skip(), f"Rig read ({len(rig.names)} joints): the next motions' downloads "
-                "include a BVH on it."]
+        return {page.rig: rig, page.message: f"Rig read ({len(rig.names)} joints): the next motions' downloads "
+                                             "include a BVH on it."}
     write_on_rig(res, rig)
-    return [rig, _downloads(res, "factorized"), _downloads(res, "full"),
-            f"Rig read ({len(rig.names)} joints): *factorized_on_your_rig.bvh* and *full_on_your_rig.bvh* are in "
-            "the downloads."]
+    return {page.rig: rig, page.factorized_files: _downloads(res, "factorized"),
+            page.full_files: _downloads(res, "full"),
+            page.message: f"Rig read ({len(rig.names)} joints): *factorized_on_your_rig.bvh* and "
+                          "*full_on_your_rig.bvh* are in the downloads."}
 
 
-@guarded(3)
-def on_rig_files(res, rig):
+@guarded
+def on_rig_files(page: Page, res, rig) -> dict:
     """After a generation: the new motions on the page's rig, if one was uploaded."""
     import gradio as gr
 
     if rig is None or res is None or not res.folder.is_dir():
-        return [gr.skip()] * 3
+        return {page.message: gr.skip()}
     write_on_rig(res, rig)
-    return [_downloads(res, "factorized"), _downloads(res, "full"), gr.skip()]
+    return {page.factorized_files: _downloads(res, "factorized"), page.full_files: _downloads(res, "full")}
 
 
-@guarded(3)
-def on_floor(res, table, loop, keys):
+@guarded
+def on_floor(page: Page, values: dict) -> dict:
     """The floor view redrawn with the page's constraints (and the last result's motions)."""
     import gradio as gr
 
     try:
-        constraints = page_constraints(table, bool(loop), keys)
+        constraints = page_constraints(*page.constraint_values(values))
     except EmsError:
-        return [gr.skip(), gr.skip(), gr.skip()]  # the refresh says what is wrong
+        return {page.message: gr.skip()}  # the refresh says what is wrong
+    res = values[page.last]
     image, maps = floor_view(res if res is not None and res.folder.is_dir() else None, constraints)
-    return [image, maps, gr.skip()]
+    return {page.floor: image, page.floor_maps: maps}
 
 
 def on_floor_click(maps, time, table, evt=None):
@@ -345,13 +322,13 @@ def on_floor_click(maps, time, table, evt=None):
         return [gr.skip(), error_markdown(e)]
 
 
-@guarded(3)
-def on_key_pose(data, frame, time, keys):
-    """Hold frame ``frame`` of the uploaded BVH (bytes, never a path) at ``time``. Outputs: key
-    poses, their list, message."""
+@guarded
+def on_key_pose(page: Page, data, frame, time, keys) -> dict:
+    """Hold frame ``frame`` of the uploaded BVH (bytes, never a path) at ``time``."""
     key = key_pose_from_upload(data, frame, time)
     keys = sorted([*(keys or []), key], key=lambda k: k.time)
-    return [keys, describe_keys(keys), f"Key pose added: {key.source} held at {key.time:g} s."]
+    return {page.keys: keys, page.extra["key_list"]: describe_keys(keys),
+            page.message: f"Key pose added: {key.source} held at {key.time:g} s."}
 
 
 def api_generate(model, timeline: str, seed=0, deterministic=False):
@@ -373,9 +350,55 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     return str(res.folder / "factorized.glb"), str(res.folder / "full.glb"), info
 
 
+# ----------------------------------------------------------------------------- the page
+
+def timeline_editor(gr, offered: list[str], rows0: list[Row]) -> list[RowWidgets]:
+    """The rows of the timeline: MAX_ROWS of them, the first ``len(rows0)`` shown."""
+    widgets = []
+    for i in range(MAX_ROWS):
+        r = rows0[i] if i < len(rows0) else Row("", 3.0)
+        with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
+            text = gr.Dropdown(offered, value=r.text, label=f"{i + 1}. atomic action", scale=4, min_width=200,
+                               allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
+            secs = gr.Textbox(str(r.seconds), label="seconds", scale=1, min_width=70, max_lines=1,
+                              elem_id=f"row-{i}-seconds")
+            side = gr.Dropdown(SIDE_CHOICES, value=r.side, label="side", elem_id=f"row-{i}-side", scale=1, min_width=110)
+            speed = gr.Dropdown(SPEED_CHOICES, value=r.speed, label="speed", elem_id=f"row-{i}-speed", scale=1,
+                                min_width=110)
+            style = gr.Dropdown(STYLE_CHOICES, value=r.style, label="style", elem_id=f"row-{i}-style", scale=1,
+                                min_width=130)
+            said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=3,
+                              elem_id=f"row-{i}-composed")
+            with gr.Column(scale=0, min_width=96):
+                with gr.Row():
+                    up = gr.Button("↑", size="sm", min_width=28)
+                    down = gr.Button("↓", size="sm", min_width=28)
+                with gr.Row():
+                    rm = gr.Button("✕", size="sm", min_width=28, elem_id=f"row-{i}-remove")
+                    again = gr.Button("↻", size="sm", min_width=28, elem_id=f"row-{i}-regenerate")
+        widgets.append(RowWidgets(box, text, secs, side, speed, style, said, up, down, rm, again))
+    return widgets
+
+
+def while_rows(gr, offered: list[str], tracks0: list[TrackRow]) -> list[TrackWidgets]:
+    """The "while" rows: MAX_TRACK_ROWS of them."""
+    widgets = []
+    for i in range(MAX_TRACK_ROWS):
+        t = tracks0[i] if i < len(tracks0) else TrackRow()
+        with gr.Row(equal_height=True, elem_id=f"while-{i}"):
+            widgets.append(TrackWidgets(
+                gr.Dropdown(offered, value=t.text, label=f"while {i + 1}: action", scale=4, min_width=200,
+                            allow_custom_value=True, filterable=True, elem_id=f"while-{i}-text"),
+                gr.Textbox(str(t.start), label="start (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-start"),
+                gr.Textbox(str(t.end), label="end (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-end"),
+                gr.Dropdown(PART_CHOICES, value=t.part, label="body part", scale=2, min_width=140,
+                            allow_custom_value=True, elem_id=f"while-{i}-part")))
+    return widgets
+
+
 def build(gr, model: DemoModel):
+    """The page's components (named in a :class:`Page`) and the events that connect them."""
     rows0 = example_rows(DEFAULT_EXAMPLE)
-    refresh = partial(on_refresh, model)
     offered = suggestions(model.actions)
     gr.set_static_paths([results_root()])  # results are served from where they are written, not copied
     with gr.Blocks(title="EMS: compose atomic actions", delete_cache=(3600, 3600)) as app:
@@ -390,48 +413,12 @@ def build(gr, model: DemoModel):
                                      elem_id="open-timeline")
             save = gr.DownloadButton("Save timeline (.json)", value=saved_timeline(rows0), scale=1,
                                      elem_id="save-timeline")
-        containers, values, composed, regen, row_buttons = [], [], [], [], []
-        vals0 = values_from_rows(rows0)
-        for i in range(MAX_ROWS):
-            v = vals0[i * len(FIELDS):(i + 1) * len(FIELDS)]
-            with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
-                text = gr.Dropdown(offered, value=v[0], label=f"{i + 1}. atomic action", scale=4, min_width=200,
-                                   allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
-                secs = gr.Textbox(str(v[1]), label="seconds", scale=1, min_width=70, max_lines=1,
-                                  elem_id=f"row-{i}-seconds")
-                side = gr.Dropdown(SIDE_CHOICES, value=v[2], label="side", elem_id=f"row-{i}-side", scale=1, min_width=110)
-                speed = gr.Dropdown(SPEED_CHOICES, value=v[3], label="speed", elem_id=f"row-{i}-speed", scale=1, min_width=110)
-                style = gr.Dropdown(STYLE_CHOICES, value=v[4], label="style", elem_id=f"row-{i}-style", scale=1, min_width=130)
-                said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=3,
-                                  elem_id=f"row-{i}-composed")
-                with gr.Column(scale=0, min_width=96):
-                    with gr.Row():
-                        up = gr.Button("↑", size="sm", min_width=28)
-                        down = gr.Button("↓", size="sm", min_width=28)
-                    with gr.Row():
-                        rm = gr.Button("✕", size="sm", min_width=28, elem_id=f"row-{i}-remove")
-                        again = gr.Button("↻", size="sm", min_width=28, elem_id=f"row-{i}-regenerate")
-            containers.append(box)
-            values += [text, secs, side, speed, style]
-            composed.append(said)
-            regen.append(again)
-            row_buttons.append((up, down, rm))
+        row_widgets = timeline_editor(gr, offered, rows0)
         with gr.Row():
             add = gr.Button("+ Add row", elem_id="add-row")
         gr.Markdown('**While** (optional): an action layered over one body part from its start to its end second, '
                     "as the rows play; the rest of the body keeps the rows' motion.")
-        track_values = []
-        tracks0 = values_from_track_rows(example_tracks(DEFAULT_EXAMPLE))
-        for i in range(MAX_TRACK_ROWS):
-            v = tracks0[i * len(TRACK_FIELDS):(i + 1) * len(TRACK_FIELDS)]
-            with gr.Row(equal_height=True, elem_id=f"while-{i}"):
-                track_values += [
-                    gr.Dropdown(offered, value=v[0], label=f"while {i + 1}: action", scale=4, min_width=200,
-                                allow_custom_value=True, filterable=True, elem_id=f"while-{i}-text"),
-                    gr.Textbox(v[1], label="start (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-start"),
-                    gr.Textbox(v[2], label="end (s)", scale=1, min_width=70, max_lines=1, elem_id=f"while-{i}-end"),
-                    gr.Dropdown(PART_CHOICES, value=v[3], label="body part", scale=2, min_width=140,
-                                allow_custom_value=True, elem_id=f"while-{i}-part")]
+        track_widgets = while_rows(gr, offered, example_tracks(DEFAULT_EXAMPLE))
         while_note = gr.Markdown(elem_id="while-note")
         plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
         with gr.Accordion("Where it goes: waypoints, key poses, a loop", open=True, elem_id="constraints"):
@@ -486,55 +473,73 @@ def build(gr, model: DemoModel):
             api_in = [gr.Textbox(), gr.Number(0, precision=0), gr.Checkbox(False)]
             api_out = [gr.File(), gr.File(), gr.JSON()]
             api_go = gr.Button()
-
-        # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
-        # page, whose HTML carries the API description, stays small enough to serve at once)
-        page = dict(api_visibility="private")
-
-        # ---- the timeline editor
-        editor = [n_rows, *values, *containers, message]
-        page_out = [n_rows, *values, *containers, table, loop, keys, *track_values, message]  # an example or a file
-        rows_in = [n_rows, *values, *track_values]
-        refresh_in = [*rows_in, table, loop, keys]
-        refreshed = [*composed, plot, while_note, save]
-        for i, (up, down, rm) in enumerate(row_buttons):
-            for button, fn in ((up, partial(on_move, i, -1)), (down, partial(on_move, i, +1)),
-                               (rm, partial(on_remove, i))):
-                button.click(fn, rows_in, editor, **page).then(refresh, refresh_in, refreshed, **page)
-        add.click(on_add, rows_in, editor, **page).then(refresh, refresh_in, refreshed, **page)
-        load_example.click(on_example, [example], page_out, **page).then(refresh, refresh_in, refreshed, **page)
-        upload.upload(on_upload, [upload], page_out, **page).then(refresh, refresh_in, refreshed, **page)
-        for comp in [*values, *track_values]:
-            comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
-        floor_in, floor_out = [last, table, loop, keys], [floor, floor_maps, message]
-        for comp in (table, loop, keys):
-            comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **page)
-            comp.change(on_floor, floor_in, floor_out, trigger_mode="always_last", show_progress="hidden", **page)
-        on_floor_click.__annotations__["evt"] = gr.SelectData  # Gradio hands the click's pixel to this argument
-        floor.select(on_floor_click, [floor_maps, click_time, table], [table, message], **page)
-        clear.click(lambda: [], [], [table], **page)
-        key_upload.upload(on_key_pose, [key_upload, key_frame, key_time, keys], [keys, key_list, message], **page)
-        key_clear.click(lambda: [[], describe_keys([])], [], [keys, key_list], **page)
-
-        # ---- generation: both 3D results first, then the videos
-        results = [fact3d, full3d, fact_files, full_files, last, floor, floor_maps, message]
-        downloads = [fact_files, full_files]
-        go.click(partial(on_generate, model), [n_rows, seed, mode, plant, *values, *track_values, table, loop, keys],
-                 results,
-                 concurrency_id="model", **page).then(on_rig_files, [last, rig], [*downloads, message], **page) \
-            .then(on_preview, [last], [video], concurrency_id="render", **page) \
-            .then(on_video_files, [last], downloads, concurrency_id="render", **page)
-        for i, again in enumerate(regen):
-            again.click(partial(on_regenerate, model, i), [last, n_rows, seed, plant, *values, *track_values], results,
-                        concurrency_id="model", **page).then(on_rig_files, [last, rig], [*downloads, message], **page) \
-                .then(on_preview, [last], [video], concurrency_id="render", **page) \
-                .then(on_video_files, [last], downloads, concurrency_id="render", **page)
-        rig_upload.upload(on_rig, [rig_upload, last], [rig, *downloads, message], **page)
-        api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline",
-                     concurrency_id="model")
-        app.load(refresh, refresh_in, refreshed, **page)
-        app.load(partial(on_open, model), [], results, concurrency_limit=None, **page)
+        page = Page(n_rows, row_widgets, track_widgets, table, loop, keys, seed, mode, plant, message, plot,
+                    while_note, save, fact3d, full3d, fact_files, full_files, last, floor, floor_maps, video, rig,
+                    extra={"key_list": key_list})
+        connect(gr, app, page, model, example=example, load_example=load_example, upload=upload, add=add, go=go,
+                click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
+                key_clear=key_clear, rig_upload=rig_upload, api=(api_in, api_out, api_go))
+    app.ems_page = page
     return app
+
+
+def connect(gr, app, page: Page, model, *, example, load_example, upload, add, go, click_time, clear, key_frame,
+            key_time, key_upload, key_clear, rig_upload, api) -> None:
+    """The page's events: the editor, the refresh of what the model reads, the floor, generation."""
+    # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
+    # page, whose HTML carries the API description, stays small enough to serve at once)
+    private = dict(api_visibility="private")
+    timeline = page.timeline_inputs()
+    rows_out = {page.n_rows, page.message, *(c for r in page.row_widgets for c in (*r.fields, r.box))}
+    whole_out = rows_out | {c for t in page.track_widgets for c in t.fields} | page.constraint_inputs()
+    refresh_in = timeline | page.constraint_inputs()
+    refreshed = {page.plot, page.while_note, page.save, *(r.said for r in page.row_widgets)}
+    refresh = partial(on_refresh, page, model)
+    for i, r in enumerate(page.row_widgets):
+        for button, fn in ((r.up, partial(on_move, page, i, -1)), (r.down, partial(on_move, page, i, +1)),
+                           (r.remove, partial(on_remove, page, i))):
+            button.click(fn, timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **private)
+    add.click(partial(on_add, page), timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **private)
+    load_example.click(partial(on_example, page), [example], whole_out, **private) \
+        .then(refresh, refresh_in, refreshed, **private)
+    upload.upload(partial(on_upload, page), [upload], whole_out, **private).then(refresh, refresh_in, refreshed,
+                                                                                 **private)
+    for comp in timeline - {page.n_rows}:
+        comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **private)
+    floor_in, floor_out = page.constraint_inputs() | {page.last}, {page.floor, page.floor_maps, page.message}
+    for comp in page.constraint_inputs():
+        comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **private)
+        comp.change(partial(on_floor, page), floor_in, floor_out, trigger_mode="always_last", show_progress="hidden",
+                    **private)
+    on_floor_click.__annotations__["evt"] = gr.SelectData  # Gradio hands the click's pixel to this argument
+    page.floor.select(on_floor_click, [page.floor_maps, click_time, page.table], [page.table, page.message],
+                      **private)
+    clear.click(lambda: [], [], [page.table], **private)
+    key_list = page.extra["key_list"]
+    key_upload.upload(partial(on_key_pose, page), [key_upload, key_frame, key_time, page.keys],
+                      [page.keys, key_list, page.message], **private)
+    key_clear.click(lambda: [[], describe_keys([])], [], [page.keys, key_list], **private)
+
+    # ---- generation: both 3D results first, then the videos
+    results = {page.factorized_3d, page.full_3d, page.factorized_files, page.full_files, page.last, page.floor,
+               page.floor_maps, page.message}
+    downloads = [page.factorized_files, page.full_files]
+    generate_in = timeline | page.constraint_inputs() | {page.seed, page.mode, page.plant}
+
+    def then_videos(event):
+        return event.then(partial(on_rig_files, page), [page.last, page.rig], [*downloads, page.message], **private) \
+            .then(partial(on_preview, page), [page.last], [page.video], concurrency_id="render", **private) \
+            .then(partial(on_video_files, page), [page.last], downloads, concurrency_id="render", **private)
+
+    then_videos(go.click(partial(on_generate, page, model), generate_in, results, concurrency_id="model", **private))
+    for i, r in enumerate(page.row_widgets):
+        then_videos(r.again.click(partial(on_regenerate, page, model, i), timeline | {page.last, page.seed, page.plant},
+                                  results, concurrency_id="model", **private))
+    rig_upload.upload(partial(on_rig, page), [rig_upload, page.last], [page.rig, *downloads, page.message], **private)
+    api_in, api_out, api_go = api
+    api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline", concurrency_id="model")
+    app.load(refresh, refresh_in, refreshed, **private)
+    app.load(partial(on_open, page, model), [], results, concurrency_limit=None, **private)
 
 
 def build_app(model=None, checkpoint=None, smpl=None):

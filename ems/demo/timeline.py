@@ -15,7 +15,7 @@ from ..tracks import PARTS, as_track, check_tracks
 
 MAX_ROWS = 12  # rows on the page (the library takes up to 256 actions)
 MAX_TOTAL_SECONDS = MAX_FULL_SECONDS  # the full-description side decodes the whole timeline at once
-FIELDS = ("text", "seconds", "side", "speed", "style")  # the page's values per row, in order
+FIELDS = ("text", "seconds", "side", "speed", "style")  # a row's fields (Row), as the page shows them
 SPEED_CHOICES = ("slowly", "quickly")
 EXAMPLES = {  # in the training vocabulary (ems.data.labels.CONTENTS)
     "Walk, wave, turn, walk back (like the paper's figure 1)": [
@@ -92,36 +92,6 @@ def example_tracks(name: str = DEFAULT_EXAMPLE) -> list[TrackRow]:
     return [TrackRow(*t) for t in EXAMPLE_TRACKS.get(name, [])]
 
 
-def track_rows_from_values(values) -> list[TrackRow]:
-    """The page's "while" rows from their flat list of values (``TRACK_FIELDS`` per row)."""
-    values, k = list(values), len(TRACK_FIELDS)
-    return [TrackRow(*values[i * k:(i + 1) * k]) for i in range(min(MAX_TRACK_ROWS, len(values) // k))]
-
-
-def values_from_track_rows(tracks: list[TrackRow]) -> list:
-    """The page's flat list of values for ``MAX_TRACK_ROWS`` "while" rows (empty ones after)."""
-    out = []
-    for i in range(MAX_TRACK_ROWS):
-        t = tracks[i] if i < len(tracks) else TrackRow()
-        out += [t.text, "" if t.start is None else str(t.start), "" if t.end is None else str(t.end), t.part]
-    return out
-
-
-def split_values(values) -> tuple[list, list]:
-    """The page's values: the rows' (``MAX_ROWS`` x ``FIELDS``), then the "while" rows' (if any;
-    what follows them, the constraints' inputs, is :func:`constraint_values`')."""
-    values = list(values)
-    n, m = MAX_ROWS * len(FIELDS), MAX_TRACK_ROWS * len(TRACK_FIELDS)
-    return values[:n], values[n:n + m]
-
-
-def constraint_values(values) -> tuple:
-    """The constraints' inputs after the rows' and "while" rows' values: (waypoint table, loop,
-    key poses), or nothing asked if the page gave none."""
-    rest = list(values)[MAX_ROWS * len(FIELDS) + MAX_TRACK_ROWS * len(TRACK_FIELDS):]
-    return tuple(rest) if len(rest) == 3 else ([], False, [])
-
-
 def check_track_rows(tracks: list[TrackRow], total_seconds: float) -> list[Track]:
     """The used "while" rows as :class:`ems.motion.Track` over a timeline of ``total_seconds``,
     or one clear EmsError naming the row."""
@@ -143,22 +113,6 @@ def example_rows(name: str = DEFAULT_EXAMPLE) -> list[Row]:
     if name not in EXAMPLES:
         raise EmsError(f"Unknown example {name!r}.")
     return [Row(*r) for r in EXAMPLES[name]]
-
-
-def rows_from_values(n: int, values) -> list[Row]:
-    """The first ``n`` rows from the page's flat list of values (``FIELDS`` per row)."""
-    values = list(values)
-    k = len(FIELDS)
-    return [Row(*values[i * k:(i + 1) * k]) for i in range(min(int(n), len(values) // k))]
-
-
-def values_from_rows(rows: list[Row]) -> list:
-    """The page's flat list of values for ``MAX_ROWS`` rows (empty rows after ``rows``)."""
-    out = []
-    for i in range(MAX_ROWS):
-        r = rows[i] if i < len(rows) else Row("", 3.0)
-        out += [r.text, r.seconds, r.side, r.speed, r.style]
-    return out
 
 
 def check_row(k: int, row: Row) -> tuple[str, float]:
