@@ -52,9 +52,10 @@ def assert_close_tree(actual, expected, path: str = "") -> None:
         assert actual == expected, f"{path}: {actual!r} vs recorded {expected!r}"
 
 
-def test_the_shipped_checkpoint_generates_the_recorded_motion(shipped_model, arrays):
+def test_the_shipped_checkpoint_generates_the_recorded_motion(arrays, tmp_path):
     assert golden.SHIPPED.name == GOLDEN["checkpoint"], "the default shipped checkpoint changed: re-record"
-    for name, feats in golden.generation_cases(shipped_model).items():
+    model = golden.isolated_model(tmp_path / "text")  # not the session's model: no features other tests cached
+    for name, feats in golden.generation_cases(model).items():
         assert_same(feats, arrays[f"generate/{name}"], name)
 
 

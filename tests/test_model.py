@@ -31,11 +31,17 @@ def test_checkpoint_is_safetensors_and_json(tiny_run):
 def test_training_logs_every_loss_term_and_the_cache(tiny_run):
     log = [json.loads(line) for line in (tiny_run / "train_log.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == list(range(1, preset("tiny").steps + 1))
-    for key in ("rec_text", "rec_motion", "rec_synthetic", "rec_connection", "emb", "nat", "con",
-                "cache_replaced_ground_truth", "cache_below_threshold"):
+    for key in ("rec_text", "rec_motion", "rec_synthetic", "rec_connection", "emb", "nat", "con"):
         assert key in log[-1]
     assert [r for r in log if r["phase"] == "ems"][-1]["nat"] > 0  # the frozen prior is in use
     assert "val_rec_text" in log[-1]
+    # the motion cache in the loop: offered every atom's head and tail after each step of the EMS
+    # phase only (the warm-up and the text phase have no N_cvae), every offer counted once
+    branches = ("cache_replaced_ground_truth", "cache_improved", "cache_below_threshold", "cache_not_better")
+    offers = [sum(r[k] for k in branches) for r in log]
+    for before, r, now in zip([0] + offers, log, offers):
+        assert now >= before and (now > before) == (r["phase"] == "ems")
+        assert 0.0 <= r["cache_generated"] <= 1.0  # (which offers a tiny run's cache takes: tests/test_units.py)
 
 
 def test_the_warm_up_trains_the_motion_autoencoder_only(tiny_run, bandai_dir, cache_dir, prepared, tmp_path):

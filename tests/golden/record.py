@@ -10,6 +10,13 @@ What is recorded (``tests/test_golden.py`` compares against it):
 * a few training steps of the ``tiny`` preset for EMS and each baseline (every loss term of
   every step, and the trained model's z = mu output for one timeline).
 
+Nothing is read from a cache another run filled: the generation cases run on a model of their own
+whose text features come from the shipped feature pack or the language model alone
+(:func:`isolated_model`), ``ems evaluate`` runs with a text-feature cache of its own, and each
+training run starts from an empty one (training keeps its features in memory). The text features
+of a text encoded among others can differ in the last bit from the same text encoded alone, so a
+shared cache would make the recorded bytes depend on what ran before.
+
 The recording machine's fingerprint (torch version, CPU, threads) is stored with it: on the same
 machine the test asks for the same bytes; elsewhere, for the same numbers up to float rounding
 (different CPUs pick different matrix kernels).
@@ -62,6 +69,17 @@ def fingerprint() -> dict:
             "threads": torch.get_num_threads()}
 
 
+def isolated_model(text_cache: Path):
+    """The default shipped checkpoint, its text features read from the shipped pack or encoded anew
+    into ``text_cache`` (an empty folder): never from a cache that other runs filled."""
+    from ems.model.motion_model import MotionModel
+    from ems.text.encoder import TextFeatures
+
+    model = MotionModel.from_pretrained(SHIPPED)
+    model.text_features = TextFeatures(model.cfg.text_encoder, model.cfg.max_text_tokens, cache_dir=text_cache)
+    return model
+
+
 def generation_cases(model) -> dict[str, np.ndarray]:
     """Raw features of each generation case."""
     t = model.transform
@@ -83,8 +101,9 @@ def evaluate_report(checkpoint: Path, cache_dir: Path) -> dict:
         path = Path(tmp) / "evaluate.json"
         subprocess.run([sys.executable, "-m", "ems.cli", "evaluate", "--checkpoint", str(checkpoint), *EVALUATE,
                         "--data-dir", str(BANDAI), "--cache-dir", str(cache_dir), "--json", str(path)],
-                       check=True, capture_output=True, env={**os.environ, "TQDM_DISABLE": "1"})
-        report = json.loads(path.read_text())
+                       check=True, capture_output=True,
+                       env={**os.environ, "TQDM_DISABLE": "1", "EMS_CACHE_DIR": str(Path(tmp) / "ems-cache")})
+        report = json.loads(path.read_text())  # (its text features: a cache of its own, EMS_CACHE_DIR below)
     for key in ("checkpoint", "data_dir", "seconds"):
         report.pop(key, None)
     return report
@@ -103,12 +122,9 @@ def training_run(method: str, cache_dir: Path, out: Path):
 def record() -> None:
     from safetensors.numpy import save_file
 
-    from ems.model.motion_model import MotionModel
-
     arrays, meta = {}, {"fingerprint": fingerprint(), "checkpoint": SHIPPED.name}
-    model = MotionModel.from_pretrained(SHIPPED)
-    arrays |= {f"generate/{k}": v for k, v in generation_cases(model).items()}
     with tempfile.TemporaryDirectory() as tmp:
+        arrays |= {f"generate/{k}": v for k, v in generation_cases(isolated_model(Path(tmp) / "text")).items()}
         cache = Path(tmp) / "cache"
         meta["evaluate"] = evaluate_report(SHIPPED, cache)
         meta["training"] = {}
