@@ -16,6 +16,8 @@ from ems.config import preset
 from ems.errors import EmsError
 from ems.model.motion_model import MotionModel
 
+from .conftest import SHIPPED
+
 ACTIONS = [("a person walks forward", 3.0), ("the person waves with the left hand", 2.0),
            ("turns around", 2.0), ("walks back quickly", 4.0)]
 
@@ -173,13 +175,17 @@ def test_regenerating_one_action_leaves_the_rest_untouched(tiny):
     ([("walks " * 100, 2.0)], "characters long"),
     ([("walks", 2.0, 3)], "pair"),
 ])
-def test_bad_actions_get_one_clear_error(tiny, actions, message):
+def test_bad_actions_get_one_clear_error(actions, message):
+    from tests.test_units import stub_model  # input checks need no trained model
+
     with pytest.raises(EmsError, match=message):
-        tiny.generate(actions)
+        stub_model().generate(actions)
 
 
-def test_non_ascii_text_is_fine(tiny):
-    assert tiny.generate([("a person waves — happily ☺", 2.0)], seed=0).num_frames == 25
+def test_non_ascii_text_is_fine():
+    from tests.test_units import stub_model
+
+    assert stub_model().generate([("a person waves — happily ☺", 2.0)], seed=0).num_frames == 25
 
 
 def test_corrupt_checkpoint_is_reported(tiny_run, tmp_path):
@@ -306,20 +312,20 @@ def test_cli_edit_changes_only_the_chosen_action(tiny_run, tmp_path):
     (["--json", "missing.json"], "no such file"),
     (["--edit", "prev.npz", "--action", "walks:2"], "needs --index"),
 ])
-def test_cli_bad_generate_input(tiny_run, tmp_path, capsys, monkeypatch, args, message):
-    monkeypatch.chdir(tmp_path)
-    assert _cli("generate", *args, "--out", tmp_path / "x.npz", "--checkpoint", tiny_run / "checkpoint") == 2
+def test_cli_bad_generate_input(tmp_path, capsys, monkeypatch, args, message):
+    monkeypatch.chdir(tmp_path)  # each fails before any checkpoint is loaded: the shipped one is named
+    assert _cli("generate", *args, "--out", tmp_path / "x.npz", "--checkpoint", SHIPPED) == 2
     assert message in capsys.readouterr().err
 
 
-def test_cli_malformed_timeline_and_missing_checkpoint(tiny_run, tmp_path, capsys):
+def test_cli_malformed_timeline_and_missing_checkpoint(tmp_path, capsys):
     (tmp_path / "bad.json").write_text("{texts: [")
     assert _cli("generate", "--json", tmp_path / "bad.json", "--out", tmp_path / "x.npz",
-                "--checkpoint", tiny_run / "checkpoint") == 2
+                "--checkpoint", SHIPPED) == 2
     assert "not valid JSON" in capsys.readouterr().err
     (tmp_path / "odd.json").write_text(json.dumps({"texts": ["walks"], "durations": [1, 2]}))
     assert _cli("generate", "--json", tmp_path / "odd.json", "--out", tmp_path / "x.npz",
-                "--checkpoint", tiny_run / "checkpoint") == 2
+                "--checkpoint", SHIPPED) == 2
     assert "1 texts but 2 durations" in capsys.readouterr().err
     assert _cli("generate", "--action", "walks:2", "--out", tmp_path / "x.npz", "--checkpoint", tmp_path / "none") == 2
     assert "no checkpoint" in capsys.readouterr().err
