@@ -23,14 +23,12 @@ them as for actions it never saw (``ems.text.vocab.not_performed``).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from ems.action_measures import MEASURES, passes, real_label
 from ems.data.hdm05 import CLASSES
@@ -39,10 +37,8 @@ from ems.io import atomic_write_bytes
 from ems.shipped import checkpoint_folder, default_checkpoint
 from ems.data.labels import CONTENTS
 from ems.text.edits import swap_sides
+from harness import REPO, RESULTS, Benchmark
 
-REPO = Path(__file__).resolve().parents[1]
-DATA = REPO.parent / "shared" / "data" / "hdm05-subset"
-RESULTS = Path(__file__).parent / "results"
 FPS = 12.5
 
 
@@ -173,26 +169,21 @@ def record(checkpoint, notes: dict[str, str]) -> Path:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint", help="an ems checkpoint folder (default: the best shipped model)")
-    ap.add_argument("--data-dir", default=str(DATA), help="the HDM05 subset folder")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--texts", choices=("canonical", "all"), default="canonical",
-                    help="each label's canonical phrasing only, or every phrasing")
-    ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    ap.add_argument("--out", help="the JSON to write (default: benchmarks/results/action_measures[_NAME].json)")
-    ap.add_argument("--record", action="store_true", help="also write the rows passing in fewer than half the "
-                    "seeds into the checkpoint's config.json (training.not_performed), so that the model warns "
-                    "for them (ems.text.vocab)")
-    args = ap.parse_args()
+    # the results file is named after the checkpoint (out_path) unless --out names one
+    bench = Benchmark(__doc__, "action_measures[_NAME].json", checkpoint=True, data="hdm05-subset", seeds=10)
+    bench.parser.set_defaults(out=None)
+    bench.add_argument("--texts", choices=("canonical", "all"), default="canonical",
+                       help="each label's canonical phrasing only, or every phrasing")
+    bench.add_argument("--record", action="store_true", help="also write the rows passing in fewer than half the "
+                       "seeds into the checkpoint's config.json (training.not_performed), so that the model warns "
+                       "for them (ems.text.vocab)")
+    args = bench.parse()
     try:
-        if args.seeds < 1 or args.threads < 1:
-            raise EmsError(f"--seeds and --threads must be >= 1, got {args.seeds} and {args.threads}.")
-        torch.set_num_threads(args.threads)
+        if args.seeds < 1:
+            raise EmsError(f"--seeds must be >= 1, got {args.seeds}.")
         from ems.data.hdm05 import HDM05
-        from ems.model.motion_model import MotionModel
 
-        model = MotionModel.from_pretrained(args.checkpoint)
+        model = bench.model(args)
         if abs(model.transform.fps - FPS) > 1e-6:
             raise EmsError(f"the model runs at {model.transform.fps} fps; the real medians are measured at {FPS}")
         start = time.perf_counter()
@@ -207,9 +198,8 @@ def main() -> None:
                   "wall_seconds": round(time.perf_counter() - start, 1)}
     except EmsError as e:
         sys.exit(f"error: {e}")
-    out = Path(args.out) if args.out else out_path(args.checkpoint)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
+    args.out = args.out or out_path(args.checkpoint)
+    out = bench.write(args, result)
     print(table(rows))
     print("\nthe motion autoencoder on the same real clips (z = mu, raw): decoded / real median")
     for label, a in result["autoencoder"].items():

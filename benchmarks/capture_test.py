@@ -24,17 +24,13 @@ apart, the difference is made by the decoder, not by what the text asks for.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
-import torch
 
 from ems.data.bandai import BandaiNamco
-from ems.model.motion_model import MotionModel
 from ems.text.describe import describe
+from harness import Benchmark
 
 LABELS = ("walk", "run", "walk-turn-left", "walk-turn-right", "wave-left-hand", "wave-right-hand",
           "wave-both-hands", "raise-up-left-hand", "raise-up-right-hand", "raise-up-both-hands")
@@ -169,23 +165,19 @@ def fmt(accuracy) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--data-dir")
-    ap.add_argument("--seeds", type=int, default=20, help="generated motions (one window each) per label")
-    ap.add_argument("--labels", nargs="+", default=list(LABELS))
-    ap.add_argument("--folds", type=int, default=5)
-    ap.add_argument("--repeats", type=int, default=10, help="fresh balanced subsamples, each cross-validated")
-    ap.add_argument("--C", type=float, default=1.0, help="inverse L2 strength of the logistic regression")
-    ap.add_argument("--no-plant-feet", action="store_true", help="the decoder's raw output (no foot cleanup)")
-    ap.add_argument("--reconstruct", action="store_true",
-                    help="instead of generating from text, the motion autoencoder's raw reconstruction of each real "
-                         "test window: what the decoder alone costs")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "capture_test.json"))
-    args = ap.parse_args()
-    torch.set_num_threads(1)
+    bench = Benchmark(__doc__, "capture_test.json", data="bandai-namco", seeds=20)
+    bench.add_argument("--checkpoint", required=True)
+    bench.add_argument("--labels", nargs="+", default=list(LABELS))
+    bench.add_argument("--folds", type=int, default=5)
+    bench.add_argument("--repeats", type=int, default=10, help="fresh balanced subsamples, each cross-validated")
+    bench.add_argument("--C", type=float, default=1.0, help="inverse L2 strength of the logistic regression")
+    bench.add_argument("--no-plant-feet", action="store_true", help="the decoder's raw output (no foot cleanup)")
+    bench.add_argument("--reconstruct", action="store_true",
+                       help="instead of generating from text, the motion autoencoder's raw reconstruction of each real "
+                            "test window: what the decoder alone costs")
+    args = bench.parse()
     t = time.perf_counter()
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     frames = int(round(WINDOW_SECONDS * model.transform.fps))
@@ -215,11 +207,10 @@ def main() -> None:
               "real_vs_real": {"labels": control, "overall": overall(control)}}
     result["goal_met"] = all(r["accuracy"] is not None and r["accuracy"] <= GOAL for r in labels.values())
     result["seconds"] = round(time.perf_counter() - t, 1)
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=2))
+    bench.write(args, result)
     print(f"all labels: generated vs real {result['overall']['accuracy']:.2f} ({result['overall']['windows']} windows); "
           f"real test vs val {result['real_vs_real']['overall']['accuracy']:.2f}; goal (<= {GOAL}) met: "
-          f"{result['goal_met']}; {result['seconds']} s; wrote {args.out}")
+          f"{result['goal_met']}; {result['seconds']} s")
 
 
 if __name__ == "__main__":

@@ -26,8 +26,6 @@ on this machine against the unconstrained generation measured in the same run.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import statistics
 import sys
 import time
@@ -38,6 +36,7 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 from capture_test import cross_validated, real_windows, window_features  # noqa: E402
+from harness import Benchmark  # noqa: E402
 
 from ems.constraints import MAX_JOINT_SPEED, Loop, Reach, RootPath, Waypoint, key_pose_from_motion  # noqa: E402
 from ems.constraints import search as search_module  # noqa: E402
@@ -45,7 +44,6 @@ from ems.constraints.exact import seam  # noqa: E402
 from ems.data.bandai import BandaiNamco  # noqa: E402
 from ems.errors import EmsError  # noqa: E402
 from ems.metrics import foot_skating, jerk_curve  # noqa: E402
-from ems.model.motion_model import MotionModel  # noqa: E402
 from ems.recognition import ActionRecognizer  # noqa: E402
 from ems.shipped import default_recognizer  # noqa: E402
 
@@ -125,18 +123,13 @@ def fastest_joint(ds, prepared) -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint", help="default: the shipped default model")
-    ap.add_argument("--data-dir")
-    ap.add_argument("--seeds", type=int, default=5)
+    bench = Benchmark(__doc__, "constraints.json", checkpoint=True, data="bandai-namco", seeds=5, threads=2)
     default_steps = search_module.STEPS
-    ap.add_argument("--steps", type=int, nargs="+", default=[0, default_steps, 100],
-                    help="search settings compared (0: the exact correction alone)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "constraints.json"))
-    args = ap.parse_args()
-    torch.set_num_threads(2)
+    bench.add_argument("--steps", type=int, nargs="+", default=[0, default_steps, 100],
+                       help="search settings compared (0: the exact correction alone)")
+    args = bench.parse()
     t_start = time.perf_counter()
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     recognizer = ActionRecognizer.load(default_recognizer())
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
@@ -245,9 +238,8 @@ def main() -> None:
               "fastest_joint_in_capture": fastest_joint(ds, prepared), "max_joint_speed": MAX_JOINT_SPEED,
               "impossible": {"asked": "a waypoint 30 m ahead at 2 s of 'runs'", "refused": refused},
               "torch_threads": torch.get_num_threads(), "seconds": round(time.perf_counter() - t_start, 1)}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(result, indent=2))
-    print(f"impossible: {refused}\nwrote {args.out} in {result['seconds']} s")
+    print(f"impossible: {refused}\nran in {result['seconds']} s")
+    bench.write(args, result)
 
 
 if __name__ == "__main__":

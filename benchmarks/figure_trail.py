@@ -27,11 +27,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(HERE.parent / "docs" / "images" / "figure1-trail.png"))
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    import ems
     from ems.text import full_description
     from ems.views import save_trail_png
+    from harness import Benchmark
 
-    model = ems.MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else ems.MotionModel.from_pretrained()
+    model = Benchmark.model(args)
     factorized = model.generate(FIG1, seed=args.seed)
     paragraph = full_description([t for t, _ in FIG1])
     full = model.generate_full(paragraph, sum(s for _, s in FIG1), seed=args.seed)

@@ -27,15 +27,12 @@ real capture's. Writes ``benchmarks/results/foot_cleanup.json`` (or ``--out``).
 """
 from __future__ import annotations
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-DATA = HERE.parent.parent / "shared" / "data" / "bandai-namco"
+from harness import Benchmark
+
 SECONDS = 5.0
 WAYS = {"any lower toe (before)": {"max_vertical_speed": None}, "not rising or falling (now)": {}}
 
@@ -55,27 +52,18 @@ def measures(motion) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint")
-    ap.add_argument("--data-dir", default=str(DATA))
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default=str(HERE / "results" / "foot_cleanup.json"))
-    args = ap.parse_args(argv)
-    import torch
+    bench = Benchmark(__doc__, "foot_cleanup.json", checkpoint=True, data="bandai-namco", seeds=10)
+    args = bench.parse(argv)
 
     from capture_test import LABELS
     from ems.contact import plant_feet
     from ems.metrics import planted_feet
     from ems.data.bandai import BandaiNamco
-    from ems.io import atomic_write_bytes
     from ems.metrics import foot_skating
-    from ems.model.motion_model import MotionModel
     from ems.text.describe import describe
 
-    torch.set_num_threads(args.threads)
     t0 = time.perf_counter()
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     rows, ratios = {}, {w: [] for w in WAYS}
@@ -106,9 +94,7 @@ def main(argv=None) -> int:
     result = {"benchmark": "foot_cleanup", "checkpoint": str(args.checkpoint or "default"), "seeds": args.seeds,
               "seconds": SECONDS, "ways": WAYS, "labels": rows, "overall_ratio_to_raw": overall,
               "wall_seconds": round(time.perf_counter() - t0, 1)}
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out, (json.dumps(result, indent=2) + "\n").encode())
+    out = bench.write(args, result)
     print("| label | pinned | skating raw / before / now / real (m/s) | acc spread before / now (x raw) "
           "| acc spread raw / now (x real) | acc peak before / now (x raw) |")
     print("|---|---|---|---|---|---|")

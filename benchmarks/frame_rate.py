@@ -13,16 +13,15 @@ writes benchmarks/results/frame_rate.json.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import time
-from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
 from ems.data.bandai import BandaiNamco
 from ems.skeleton import joint
+from harness import RESULTS, Benchmark
 
 RATES = (10.0, 12.5, 15.0, 20.0)
 
@@ -35,7 +34,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data-dir")
     ap.add_argument("--clips", type=int, default=120, help="clips sampled (every n-th by name)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "frame_rate.json"))
+    ap.add_argument("--out", default=str(RESULTS / "frame_rate.json"))
     args = ap.parse_args()
     ds = BandaiNamco(args.data_dir)
     names = ds.names()
@@ -66,8 +65,7 @@ def main() -> None:
     out = {"clips": len(names), "wave_clips": len(waves), "seconds": round(time.perf_counter() - t0, 1),
            "machine": {"python": platform.python_version(), "cpu": platform.processor() or platform.machine()},
            "results": results}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    Benchmark.write(args, out)
     print(f"{len(names)} clips ({len(waves)} waves)")
     print("fps    mean err   p99 err   wave wrist err   wave oscillation kept")
     for r in results:

@@ -11,18 +11,15 @@ writes benchmarks/results/generation_speed.json.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import resource
 import statistics
 import time
-from pathlib import Path
 
 import torch
 
-from ems.model.motion_model import MotionModel
+from harness import Benchmark
 
 TEXTS = ["a person walks forward", "waves with the left hand", "turns left while walking", "runs forward quickly",
          "raises both hands", "walks backward slowly", "waves the right hand happily", "walks and turns right"]
@@ -38,13 +35,11 @@ def timed(fn, repeats: int) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
-    ap.add_argument("--repeats", type=int, default=7)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "generation_speed.json"))
-    args = ap.parse_args()
-    torch.set_num_threads(os.cpu_count() or 1)
-    model = MotionModel.from_pretrained(args.checkpoint)
+    bench = Benchmark(__doc__, "generation_speed.json", threads=os.cpu_count() or 1)
+    bench.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
+    bench.add_argument("--repeats", type=int, default=7)
+    args = bench.parse()
+    model = bench.model(args)
     rows = []
     for n in (1, 4, 16, 64, 128):
         actions = [(TEXTS[k % len(TEXTS)], 3.0) for k in range(n)]
@@ -66,8 +61,7 @@ def main() -> None:
     out = {"checkpoint": args.checkpoint, "rows": rows, "t128_over_t16": round(by[128] / by[16], 2),
            "peak_rss_mb": round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
            "cpus": os.cpu_count(), "torch": torch.__version__, "python": platform.python_version()}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    bench.write(args, out)
     print(f"t(128)/t(16) = {out['t128_over_t16']}, peak memory {out['peak_rss_mb']} MB")
 
 

@@ -15,8 +15,6 @@ writes benchmarks/results/mesh_render_speed.json and prints a summary.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import os
 import platform
 import statistics
@@ -25,6 +23,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from harness import Benchmark  # noqa: E402
 from render_speed import timed  # noqa: E402  (the median-of-repeats timer of the stick-figure benchmark)
 
 TIMELINE = [("a person walks forward", 3.0), ("waves with the left hand", 2.0), ("walks and turns left", 3.0),
@@ -32,18 +31,18 @@ TIMELINE = [("a person walks forward", 3.0), ("waves with the left hand", 2.0), 
 
 
 def main() -> None:
-    import ems
-    from ems.io import atomic_write_bytes
+    import torch
+
     from ems.views import render_motions
     from ems.views.mesh import MeshView
 
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--size", type=int, default=400)
-    ap.add_argument("--fps", type=float, default=30.0)
-    ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "mesh_render_speed.json"))
-    args = ap.parse_args()
-    motion = ems.MotionModel.from_pretrained().generate(TIMELINE, seed=0).resample(args.fps)
+    # torch's own thread count unless --threads (this benchmark never set one)
+    bench = Benchmark(__doc__, "mesh_render_speed.json", threads=torch.get_num_threads())
+    bench.add_argument("--size", type=int, default=400)
+    bench.add_argument("--fps", type=float, default=30.0)
+    bench.add_argument("--repeats", type=int, default=3)
+    args = bench.parse()
+    motion = bench.model(args).generate(TIMELINE, seed=0).resample(args.fps)
     frames = motion.num_frames
     view = MeshView(motion)
     view.image(0, args.size)  # the GL context and shaders, once
@@ -68,15 +67,12 @@ def main() -> None:
         "goal": "12 s at 30 fps in <= 15 s",
     }
     result["mesh_over_stick"] = round(result["mesh_mp4"]["seconds"] / result["stick_mp4"]["seconds"], 2)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
     print(f"{frames} frames ({motion.duration:.1f} s at {args.fps:g} fps), {args.size} px: renderer alone "
           f"{result['renderer_alone']['seconds']:.2f} s ({result['renderer_alone']['frames_per_second']:.0f} frames/s, "
           f"the floor {result['floor_alone']['ms_per_frame']:.1f} ms a frame); "
           f"mesh mp4 {result['mesh_mp4']['seconds']:.2f} s, stick mp4 {result['stick_mp4']['seconds']:.2f} s "
           f"({result['mesh_over_stick']} x)")
-    print(f"wrote {out}")
+    bench.write(args, result)
 
 
 if __name__ == "__main__":

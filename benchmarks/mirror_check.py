@@ -13,15 +13,14 @@ writes benchmarks/results/mirror_check.json.
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
 from ems.augment import mirror
 from ems.data.bandai import BandaiNamco
 from ems.skeleton import joint
+from harness import RESULTS, Benchmark
 
 
 def descriptor(motion) -> np.ndarray:
@@ -53,14 +52,13 @@ def check(ds: BandaiNamco, action: str, limit: int | None = None) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data-dir")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "mirror_check.json"))
+    ap.add_argument("--out", default=str(RESULTS / "mirror_check.json"))
     args = ap.parse_args()
     ds = BandaiNamco(args.data_dir)
     t = time.perf_counter()
     results = [check(ds, a) for a in ("wave", "raise-up")]
     out = {"seconds": round(time.perf_counter() - t, 1), "results": results}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    Benchmark.write(args, out)
     for r in results:
         print(f"{r['action']}: {r['left_clips']} mirrored left-hand clips; closer to real right-hand clips in "
               f"{r['mirrored_closer_to_right'] * 100:.1f}% (distance {r['mean_distance_to_right_centroid']:.3f} "

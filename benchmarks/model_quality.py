@@ -9,7 +9,6 @@ run: ``--seeds 2 --sequences 2 --long-sequences 1 --out /tmp/q/model_quality.jso
 """
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 import time
@@ -21,11 +20,11 @@ from ems.data.bandai import BandaiNamco
 from ems.data.sequences import SequenceBuilder
 from ems.evaluate import (autoencoder_direction, autoencoder_fidelity, control_checks, fidelity, real_fidelity_clips,
                           sequence_errors)
-from ems.model.motion_model import MotionModel
 from ems.motion import Motion
 from ems.skeleton import joint
 from ems.text.describe import describe
 from ems.views.traces import TracePanel, plot_traces
+from harness import Benchmark
 
 
 def real_examples(dataset, prepared, content: str, count: int) -> list[Motion]:
@@ -61,18 +60,16 @@ def fidelity_picture(model, dataset, prepared, path, name: str, seeds: int = PIC
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--data-dir")
-    ap.add_argument("--sequences", type=int, default=50)
-    ap.add_argument("--long-sequences", type=int, help="long sequences (default: max(5, sequences / 5))")
-    ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "model_quality.json"))
-    ap.add_argument("--checkpoint-picture", action="store_true",
-                    help="also write the picture into the checkpoint folder as fidelity.png (for the model card)")
-    args = ap.parse_args()
+    # torch's own thread count unless --threads (this benchmark never set one)
+    bench = Benchmark(__doc__, "model_quality.json", data="bandai-namco", seeds=20, threads=torch.get_num_threads())
+    bench.add_argument("--checkpoint", required=True)
+    bench.add_argument("--sequences", type=int, default=50)
+    bench.add_argument("--long-sequences", type=int, help="long sequences (default: max(5, sequences / 5))")
+    bench.add_argument("--checkpoint-picture", action="store_true",
+                       help="also write the picture into the checkpoint folder as fidelity.png (for the model card)")
+    args = bench.parse()
     torch.manual_seed(0)
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=model.transform.fps)
     out = Path(args.out)
@@ -99,7 +96,7 @@ def main() -> None:
     if args.checkpoint_picture:
         shutil.copyfile(picture, Path(args.checkpoint) / "fidelity.png")
     result["seconds"] = round(time.perf_counter() - t, 1)
-    out.write_text(json.dumps(result, indent=2))
+    bench.write(args, result)
     print(json.dumps(result, indent=2))
 
 

@@ -20,20 +20,17 @@ writes benchmarks/results/paraphrase_controls.json. Torch runs on one thread unl
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
-import torch
 
 from ems.errors import EmsError
 from ems.evaluate import LW, RW
 from ems.metrics import wrist_rise
 from ems.metrics import displacement_along_facing, heading_change, planar_speed
 from ems.text.heldout import CONTROLS, HELDOUT, PAIRED_CONTROLS, HeldOutText, heldout_texts, pairs
+from harness import Benchmark
 
 SECONDS = {"side": 4.0, "speed": 5.0, "backwards": 5.0, "turn": 5.0, "locomotion": 5.0}
 TARGET = 0.9
@@ -125,19 +122,13 @@ def table(result: dict) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint", required=True, help="an ems checkpoint folder")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "paraphrase_controls.json"))
-    args = ap.parse_args()
+    bench = Benchmark(__doc__, "paraphrase_controls.json", seeds=10)
+    bench.add_argument("--checkpoint", required=True, help="an ems checkpoint folder")
+    args = bench.parse()
     try:
-        if args.seeds < 1 or args.threads < 1:
-            raise EmsError(f"--seeds and --threads must be >= 1, got {args.seeds} and {args.threads}.")
-        torch.set_num_threads(args.threads)
-        from ems import MotionModel
-
-        model = MotionModel.from_pretrained(args.checkpoint)
+        if args.seeds < 1:
+            raise EmsError(f"--seeds must be >= 1, got {args.seeds}.")
+        model = bench.model(args)
         start = time.perf_counter()
         values = measure_all(model, args.seeds)
         result = {"checkpoint": str(args.checkpoint), "seeds": args.seeds, "seconds": SECONDS,
@@ -145,9 +136,7 @@ def main() -> None:
         result["wall_seconds"] = round(time.perf_counter() - start, 1)
     except EmsError as e:
         sys.exit(f"error: {e}")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2))
+    out = bench.write(args, result)
     print(table(result))
     print(f"\n{len(RECORDS)} texts x {args.seeds} seeds in {result['wall_seconds']} s -> {out}")
 

@@ -11,7 +11,6 @@ writes benchmarks/results/prepare_speed.json.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -20,12 +19,13 @@ import time
 from pathlib import Path
 
 from ems.data.bandai import BandaiNamco
+from harness import RESULTS, Benchmark
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data-dir")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "prepare_speed.json"))
+    ap.add_argument("--out", default=str(RESULTS / "prepare_speed.json"))
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as cache:
         t = time.perf_counter()
@@ -41,8 +41,7 @@ def main() -> None:
            "cold_seconds": round(cold, 2), "warm_seconds_median": round(statistics.median(warm), 2),
            "warm_seconds": [round(w, 2) for w in warm], "cache_mb": round(size / 2**20, 1),
            "cpus": os.cpu_count(), "python": platform.python_version()}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    Benchmark.write(args, out)
     print(f"{out['clips']} clips ({out['frames']} frames at {out['fps']:g} fps) on {out['cpus']} CPUs: "
           f"cold {out['cold_seconds']} s, warm {out['warm_seconds_median']} s (median of 3); cache {out['cache_mb']} MB")
 

@@ -37,13 +37,13 @@ def main(argv=None) -> int:
     from matplotlib.figure import Figure
 
     from ems.io import atomic_write_bytes
-    from ems.model.motion_model import MotionModel
     from ems.shipped import default_checkpoint
     from ems.skeleton import LEFT, RIGHT
     from ems.text import full_description
     from ems.views import Panel, render_frames
+    from harness import Benchmark
 
-    model = MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else MotionModel.from_pretrained()
+    model = Benchmark.model(args)
     name = Path(args.checkpoint or default_checkpoint()).name
     total = sum(s for _, s in ACTIONS)
     factorized = model.generate(ACTIONS, seed=SEED)

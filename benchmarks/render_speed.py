@@ -11,7 +11,6 @@ writes benchmarks/results/render_speed.json and prints a short summary.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -26,6 +25,7 @@ import numpy as np
 from ems.data.bandai import resolve_data_dir
 from ems.data.bvh import read_bvh
 from ems.views import Panel, render_frames, render_video
+from harness import RESULTS, Benchmark
 
 CLIPS = {"walk": ("walk_normal_001", [("walk forward", 0.0, 2.0), ("keep walking", 2.0, 4.0)]),
          "wave": ("wave-left-hand_normal_001", [("raise the left hand", 0.0, 1.5), ("wave", 1.5, 4.0)])}
@@ -56,7 +56,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=120)
     ap.add_argument("--size", type=int, default=360)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "render_speed.json"))
+    ap.add_argument("--out", default=str(RESULTS / "render_speed.json"))
     args = ap.parse_args()
     args.data_dir = resolve_data_dir(args.data_dir)
     walk, fps = load(Path(args.data_dir), "walk", args.frames)
@@ -82,12 +82,9 @@ def main() -> None:
               "machine": {"cpu_count": os.cpu_count(), "python": sys.version.split()[0],
                           "matplotlib": matplotlib.__version__, "numpy": np.__version__,
                           "platform": platform.platform(), "processor": platform.processor()}}
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
     goal = next(r for r in runs if r["format"] == "mp4" and r["panels"] == 2)["seconds"]
     print(f"goal (2 panels, mp4, <= 3 s): {goal:.2f} s, {'met' if goal <= 3 else 'NOT met'}")
-    print(f"wrote {out}")
+    Benchmark.write(args, result)
 
 
 if __name__ == "__main__":

@@ -24,9 +24,7 @@ writes benchmarks/results/rig_round_trips.json.
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
-import json
 import sys
 import time
 from pathlib import Path
@@ -45,6 +43,7 @@ from ems.export import load_motion, save_bvh  # noqa: E402
 from ems.motion import Motion  # noqa: E402
 from ems.rig import motion_on_rig, rig_frame  # noqa: E402
 from ems.skeleton import JOINT_NAMES  # noqa: E402
+from harness import Benchmark  # noqa: E402
 
 #: one clip per kind of movement: locomotion, arms, kicks, whole-body
 CLIP_CONTENTS = ["walk", "run", "dash", "walk-turn-left", "wave-left-hand", "wave-right-hand", "kick", "punch",
@@ -162,10 +161,7 @@ def proportion_rigs(bvh) -> list:
             ("CMU-style layout (joints at one place, low hips)", cmu_style_rig())]
 
 
-def proportions(ds: BandaiNamco, checkpoint: str | None, seeds: int) -> dict:
-    import ems
-
-    model = ems.MotionModel.from_pretrained(checkpoint)
+def proportions(ds: BandaiNamco, model, checkpoint: str | None, seeds: int) -> dict:
     rest_clip = ds.bvh(ds.names(content="walk")[0])
     rigs = proportion_rigs(rest_clip)
     results = {}
@@ -214,13 +210,13 @@ def _leg(joints: np.ndarray) -> float:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--data-dir", required=True)
-    ap.add_argument("--clips-per-content", type=int, default=1)
-    ap.add_argument("--checkpoint", default=None)
-    ap.add_argument("--seeds", type=int, default=3)
-    ap.add_argument("--out", default=str(HERE / "results" / "rig_round_trips.json"))
-    args = ap.parse_args(argv)
+    import torch
+
+    # torch's own thread count unless --threads (this benchmark never set one)
+    bench = Benchmark(__doc__, "rig_round_trips.json", checkpoint=True, seeds=3, threads=torch.get_num_threads())
+    bench.add_argument("--data-dir", required=True)
+    bench.add_argument("--clips-per-content", type=int, default=1)
+    args = bench.parse(argv)
     ds = BandaiNamco(args.data_dir)
     t0 = time.perf_counter()
     import tempfile
@@ -228,13 +224,9 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         trips = round_trips(ds, args.clips_per_content, Path(tmp))
     result = {"round_trips": trips,
-              "other_proportions": proportions(ds, args.checkpoint, args.seeds)}
+              "other_proportions": proportions(ds, bench.model(args), args.checkpoint, args.seeds)}
     result["seconds"] = time.perf_counter() - t0
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2))
-    tmp.replace(out)
+    bench.write(args, result)
     for label, r in result["round_trips"]["per_skeleton"].items():
         a, b = r["in_memory"], r["via_smpl_bvh"]
         print(f"{label:42s} {r['clips']} clips  in memory mean {a['mean_cm']:.2g} max {a['max_cm']:.2g} cm;"
@@ -242,7 +234,6 @@ def main(argv=None) -> int:
     for label, r in result["other_proportions"]["per_rig"].items():
         print(f"{label:42s} {r['motions']} motions  mean {r['mean_angle_deg']:.2f} deg  p95 {r['p95_angle_deg']:.2f}"
               f"  max {r['max_angle_deg']:.2f}  travel {r['root_travel_over_leg_scaled_travel']:.3f}")
-    print(f"wrote {out}")
     return 0
 
 

@@ -13,8 +13,6 @@ writes benchmarks/results/sequence_transitions.json.
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +20,7 @@ import ems.data.sequences as sequences
 from ems.data.bandai import BandaiNamco
 from ems.metrics import planted_feet
 from ems.skeleton import FEET, joint
+from harness import RESULTS, Benchmark
 
 TOES = [joint("left_foot"), joint("right_foot")]
 
@@ -55,7 +54,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--data-dir")
     ap.add_argument("--sequences", type=int, default=50)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "sequence_transitions.json"))
+    ap.add_argument("--out", default=str(RESULTS / "sequence_transitions.json"))
     args = ap.parse_args()
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared()
@@ -65,8 +64,7 @@ def main() -> None:
         sequences.MAX_TRANSITION_ACCEL = accel
         results[label] = measure(sequences.SequenceBuilder(ds, prepared, "test"), args.sequences)
     out = {"sequences": args.sequences, "results": results}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    Benchmark.write(args, out)
     for label, r in results.items():
         print(f"{label}: foot skating {r['foot_skate_near_joins_m_s']:.2f} m/s near joins vs "
               f"{r['foot_skate_inside_clips_m_s']:.2f} inside clips; peak root acceleration "

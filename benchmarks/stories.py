@@ -21,16 +21,13 @@ Writes ``benchmarks/results/stories.json`` (or ``--out``).
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-SHARED = HERE.parent.parent / "shared" / "data"
+from harness import REPO, SHARED_DATA, Benchmark
+
 #: (a name, the timeline: text and seconds, the content label of each action)
 STORIES = [
     ("walk, put down, squat, jump, lie down",
@@ -64,7 +61,7 @@ def real_references(count: int) -> dict:
     from ems.data.sequences import SequenceBuilder
     from ems.data.sources import open_motion_data
 
-    ds = open_motion_data([SHARED / "bandai-namco", SHARED / "hdm05-subset"])
+    ds = open_motion_data([SHARED_DATA / "bandai-namco", SHARED_DATA / "hdm05-subset"])
     builder = SequenceBuilder(ds, ds.prepared(), "test")
     rows = []
     for i in range(count):
@@ -78,7 +75,7 @@ def real_medians() -> dict:
     from ems.action_measures import MEASURES, measure, real_label
     from ems.data.hdm05 import HDM05
 
-    ds = HDM05(SHARED / "hdm05-subset")
+    ds = HDM05(SHARED_DATA / "hdm05-subset")
     out = {}
     for label in MEASURES:
         names = ds.names(split="test", content=real_label(label))
@@ -102,23 +99,15 @@ def judge_actions(motion, labels, spans, medians) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--checkpoint")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--reference-sequences", type=int, default=50)
-    ap.add_argument("--videos", action="store_true")
-    ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default=str(HERE / "results" / "stories.json"))
-    args = ap.parse_args(argv)
-    import torch
+    bench = Benchmark(__doc__, "stories.json", checkpoint=True, seeds=10)
+    bench.add_argument("--reference-sequences", type=int, default=50)
+    bench.add_argument("--videos", action="store_true")
+    args = bench.parse(argv)
 
-    torch.set_num_threads(args.threads)
-    import ems
-    from ems.io import atomic_write_bytes
     from ems.text import full_description
 
     started = time.perf_counter()
-    model = ems.MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else ems.MotionModel.from_pretrained()
+    model = bench.model(args)
     medians = real_medians()
     result = {"benchmark": "stories", "checkpoint": str(args.checkpoint or "shipped default"), "seeds": args.seeds,
               "real_joins": real_references(args.reference_sequences), "real_medians": medians, "stories": []}
@@ -137,7 +126,7 @@ def main(argv=None) -> int:
                 from ems.views import render_motions, save_trail_png
 
                 shown = full.with_segments([(paragraph, 0.0, full.duration)])
-                images = HERE.parent / "docs" / "images"
+                images = REPO / "docs" / "images"
                 render_motions([fact, shown], images / f"story-{k}.mp4",
                                captions=["EMS, factorized", "the same model given the whole paragraph"])
                 save_trail_png([fact, shown], images / f"story-{k}.png",
@@ -152,7 +141,7 @@ def main(argv=None) -> int:
                             for label in rs[0]["actions"]}}
         result["stories"].append(story)
     result["wall_seconds"] = round(time.perf_counter() - started, 1)
-    atomic_write_bytes(Path(args.out), json.dumps(result, indent=2).encode())
+    bench.write(args, result)
     ref = result["real_joins"]
     print(f"real joins (median of {ref['sequences']} test sequences): peak jerk {ref['peak_jerk']:.0f} m/s^3, "
           f"AUJ {ref['area_under_jerk']:.1f} m/s^2, foot skating {ref['foot_skating']:.3f} m/s")

@@ -22,23 +22,19 @@ controls are the same two (it walks, the left hand rises).
 
     python benchmarks/tracks.py --seeds 10
 
-writes benchmarks/results/tracks.json and prints a table. Torch runs on one thread.
+writes benchmarks/results/tracks.json and prints a table. Torch runs on one thread unless ``--threads``.
 """
 from __future__ import annotations
 
-import argparse
-import json
 import sys
-from pathlib import Path
 
 import numpy as np
-import torch
 
-from ems.io import atomic_write_bytes
 from ems.metrics import foot_skating, heading_change, planar_speed, transition_jerk, wrist_rise
 from ems.skeleton import joint
 from ems.tracks import frame_span
 from ems.motion import Track
+from harness import Benchmark
 
 LW, RW = joint("left_wrist"), joint("right_wrist")
 SECONDS, SPAN = 4.0, (0.5, 3.5)
@@ -120,20 +116,12 @@ def run(model, seeds: int) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--checkpoint", help="a checkpoint folder (default: the shipped default model)")
-    ap.add_argument("--seeds", type=int, default=10)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "tracks.json"))
-    args = ap.parse_args(argv)
-    import ems
-
-    torch.set_num_threads(1)
-    model = ems.MotionModel.from_pretrained(args.checkpoint) if args.checkpoint else ems.MotionModel.from_pretrained()
+    bench = Benchmark(__doc__, "tracks.json", checkpoint=True, seeds=10)
+    args = bench.parse(argv)
+    model = bench.model(args)
     result = run(model, args.seeds)
     result["checkpoint"] = args.checkpoint or "shipped default"
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out, json.dumps(result, indent=2).encode())
+    bench.write(args, result)
     print(f"{'pair':30s} {'as tracks':>9s} {'one text':>9s}  main / rise (tracks)  edge PJ, AUJ: / main alone,"
           " / in turn   skating: tracks, main alone, in turn (m/s)")
     for p in result["pairs"]:
@@ -144,7 +132,6 @@ def main(argv=None) -> int:
               f"      {p['peak_jerk_ratio']:.2f}, {p['area_under_jerk_ratio']:.2f} / "
               f"{p['peak_jerk_ratio_in_turn']:.2f}, {p['area_under_jerk_ratio_in_turn']:.2f}"
               f"         {fs['tracks']:.3f}, {fs['main_alone']:.3f}, {fs['in_turn']:.3f}")
-    print(f"wrote {out}")
     return 0
 
 

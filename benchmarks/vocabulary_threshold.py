@@ -16,14 +16,12 @@ Writes ``benchmarks/results/vocabulary_threshold.json``.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
+from harness import Benchmark
 
 
 def auc(pos: np.ndarray, neg: np.ndarray) -> float:
@@ -41,18 +39,17 @@ def best_threshold(pos: np.ndarray, neg: np.ndarray) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint")
-    ap.add_argument("--out", default=str(HERE / "results" / "vocabulary_threshold.json"))
-    args = ap.parse_args(argv)
     import torch
 
-    from ems.model.motion_model import MotionModel
+    # torch's own thread count unless --threads (this benchmark never set one)
+    bench = Benchmark(__doc__, "vocabulary_threshold.json", checkpoint=True, threads=torch.get_num_threads())
+    args = bench.parse(argv)
+
     from ems.text import atomic_text
     from ems.text.heldout import HELDOUT, action_label
     from ems.text.vocab import ABSENT, ABSENT_HELDOUT, FAR, NEAR_MISSES, Match, is_far, model_phrasings
 
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     phrasings = model_phrasings(model.actions)  # only what this model was trained on
     form = lambda t: "The person " + atomic_text(t)
 
@@ -109,9 +106,7 @@ def main(argv=None) -> int:
                 "heldout_absent_silent_texts": [[round(s, 3), t, p] for t, (k, s, p) in zip(ABSENT_HELDOUT, held) if k],
                 "near_misses": {t: {"silent": k, "similarity": round(s, 3), "closest": p}
                                 for t, (k, s, p) in zip(NEAR_MISSES, near)}}
-    from ems.io import atomic_write_bytes
-
-    atomic_write_bytes(Path(args.out), json.dumps(result, indent=2).encode())
+    bench.write(args, result)
     print(json.dumps(result, indent=2))
     return 0
 

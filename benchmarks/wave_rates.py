@@ -14,16 +14,12 @@ spread of the dominant rate over seeds at least half the real spread"). Writes
 """
 from __future__ import annotations
 
-import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
-import torch
 
-HERE = Path(__file__).resolve().parent
-DATA = HERE.parent.parent / "shared" / "data" / "bandai-namco"
+from harness import Benchmark
+
 SECONDS = 5.0
 WAVES = {"wave-left-hand": "left_wrist", "wave-right-hand": "right_wrist"}
 
@@ -37,18 +33,13 @@ def main(argv=None) -> int:
     from ems.data.bandai import BandaiNamco
     from ems.evaluate import reconstruct
     from ems.metrics import wave_frequency
-    from ems.model.motion_model import MotionModel
     from ems.text.describe import describe
 
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
-    ap.add_argument("--data-dir", default=str(DATA))
-    ap.add_argument("--seeds", type=int, default=20)
-    ap.add_argument("--out", default=str(HERE / "results" / "wave_rates.json"))
-    args = ap.parse_args(argv)
-    torch.set_num_threads(1)
+    bench = Benchmark(__doc__, "wave_rates.json", data="bandai-namco", seeds=20)
+    bench.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
+    args = bench.parse(argv)
     t0 = time.perf_counter()
-    model = MotionModel.from_pretrained(args.checkpoint)
+    model = bench.model(args)
     tf, fps = model.transform, model.transform.fps
     ds = BandaiNamco(args.data_dir)
     prepared = ds.prepared(fps=fps)
@@ -77,11 +68,7 @@ def main(argv=None) -> int:
               f"{row['generated']['std_hz']:.2f} ({row['generated_spread_over_real']:.2f} x the real spread; goal >= 0.5)")
     out = {"benchmark": "wave_rates", "checkpoint": str(args.checkpoint), "seeds": args.seeds, "seconds": SECONDS,
            "labels": labels, "wall_seconds": round(time.perf_counter() - t0, 1)}
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(args.out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(out, indent=2))
-    tmp.replace(args.out)
-    print(f"wrote {args.out}")
+    bench.write(args, out)
     return 0
 
 

@@ -301,7 +301,7 @@ def vocabulary_lines(v: dict) -> list[str]:
     w = v.get("warning")
     if not w:
         return []
-    return ["", f"## Vocabulary (`python benchmarks/vocabulary_threshold.py`)", "",
+    return ["", "## Vocabulary (`python benchmarks/vocabulary_threshold.py`)", "",
             f"The model knows {v['actions']} actions ({v['known_phrasings']} phrasings, mirrors included). At the "
             f"warning threshold {w['threshold']:.2f} (sentence space): {w['positives_kept']:.0%} of the held-out "
             f"paraphrases of known actions pass without a warning; {w['absent_flagged']:.0%} of the {v['negatives']} "
