@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from ems.action_measures import MEASURES, passes, real_label
+from ems.config import MODEL_FPS
 from ems.data.hdm05 import CLASSES
 from ems.errors import EmsError
 from ems.io import atomic_write_bytes
@@ -39,7 +40,7 @@ from ems.data.labels import CONTENTS
 from ems.text.edits import swap_sides
 from harness import REPO, RESULTS, Benchmark
 
-FPS = 12.5
+FPS = MODEL_FPS
 
 
 def real_stats(ds) -> dict[str, dict]:
@@ -170,8 +171,7 @@ def record(checkpoint, notes: dict[str, str]) -> Path:
 
 def main() -> None:
     # the results file is named after the checkpoint (out_path) unless --out names one
-    bench = Benchmark(__doc__, "action_measures[_NAME].json", checkpoint=True, data="hdm05-subset", seeds=10)
-    bench.parser.set_defaults(out=None)
+    bench = Benchmark(__doc__, None, checkpoint=True, data="hdm05-subset", seeds=10)  # --out: action_measures_NAME.json
     bench.add_argument("--texts", choices=("canonical", "all"), default="canonical",
                        help="each label's canonical phrasing only, or every phrasing")
     bench.add_argument("--record", action="store_true", help="also write the rows passing in fewer than half the "

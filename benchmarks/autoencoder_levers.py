@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ems.config import preset
+from ems.config import MODEL_FPS, preset
 from ems.data.bandai import BandaiNamco
 from ems.data.batch import TrainingBatch, pad
 from ems.evaluate import autoencoder_direction, autoencoder_fidelity
@@ -79,9 +79,9 @@ def train_autoencoder(cfg, clips: list[np.ndarray], transform) -> MotionModel:
 
 def run_variant(name: str, args) -> dict:
     ds = BandaiNamco(args.data_dir)
-    prepared = ds.prepared(fps=12.5)
+    prepared = ds.prepared(fps=MODEL_FPS)
     names = ds.names(split="train")
-    transform = FeatureTransform(fps=12.5).fit([prepared.clip_features(n) for n in names])
+    transform = FeatureTransform(fps=MODEL_FPS).fit([prepared.clip_features(n) for n in names])
     clips = [transform.normalize(prepared.clip_features(n)).astype(np.float32) for n in names]
     clips = [c for c in clips if len(c) >= 10]
     cfg = preset("small", seed=args.seed, steps=args.steps, autoencoder_steps=args.steps, text_steps=0, **VARIANTS[name])

@@ -165,8 +165,7 @@ def fmt(accuracy) -> str:
 
 
 def main() -> None:
-    bench = Benchmark(__doc__, "capture_test.json", data="bandai-namco", seeds=20)
-    bench.add_argument("--checkpoint", required=True)
+    bench = Benchmark(__doc__, "capture_test.json", checkpoint="required", data="bandai-namco", seeds=20)
     bench.add_argument("--labels", nargs="+", default=list(LABELS))
     bench.add_argument("--folds", type=int, default=5)
     bench.add_argument("--repeats", type=int, default=10, help="fresh balanced subsamples, each cross-validated")

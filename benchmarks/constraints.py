@@ -124,7 +124,7 @@ def fastest_joint(ds, prepared) -> dict:
 
 def main() -> None:
     bench = Benchmark(__doc__, "constraints.json", checkpoint=True, data="bandai-namco", seeds=5, threads=2)
-    default_steps = search_module.STEPS
+    default_steps = search_module.SEARCH_STEPS
     bench.add_argument("--steps", type=int, nargs="+", default=[0, default_steps, 100],
                        help="search settings compared (0: the exact correction alone)")
     args = bench.parse()
@@ -157,7 +157,7 @@ def main() -> None:
             free[name, seed] = (model.generate(actions, seed=seed), time.perf_counter() - t)
     settings = {}
     for steps in args.steps:
-        search_module.STEPS = steps
+        search_module.SEARCH_STEPS = steps
         per_case, gen_windows, free_windows = {}, [], []
         after_search, after, skate, skate_free, jerk, jerk_free, rec, rec_free = ([] for _ in range(8))
         timed, timed_free, speeds = [], [], []

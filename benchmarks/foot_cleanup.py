@@ -7,7 +7,7 @@ raised hands), ``--seeds`` motions of its canonical text (5 s each) are generate
 (``plant_feet=False``) and then cleaned by :func:`ems.contact.plant_feet` two ways: the earlier
 rule, which pinned the lower toe whenever it was near the ground (``max_vertical_speed=None``), and
 the current one, which leaves a lower toe alone while it rises or falls faster than
-``ems.metrics.MAX_VERTICAL_SPEED`` (a running foot touching down or pushing off; what generation
+``ems.tuning.MAX_VERTICAL_SPEED`` (a running foot touching down or pushing off; what generation
 does for a checkpoint whose ``cleanup_skips_moving_toes`` is on, as ``small`` and ``base`` set it). Both carry the
 correction across each swing with a continuous velocity and bring it to rest over 0.25 s (the
 linear 2-frame fade before that is in the git history of this file's results).

@@ -1,4 +1,4 @@
-"""How much motion is lost at the model's frame rate? (the choice behind ems.features.MODEL_FPS)
+"""How much motion is lost at the model's frame rate? (the choice behind ems.config.MODEL_FPS)
 
 For each candidate rate, every sampled clip (30 fps) is resampled down (slerp) and back up to
 30 fps, and compared with the original: mean / 99th-percentile joint error, the wrist error on

@@ -35,8 +35,8 @@ def timed(fn, repeats: int) -> float:
 
 
 def main() -> None:
-    bench = Benchmark(__doc__, "generation_speed.json", threads=os.cpu_count() or 1)
-    bench.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
+    bench = Benchmark(__doc__, "generation_speed.json", checkpoint="checkpoints_stub/ems-small",
+                      threads=os.cpu_count() or 1)
     bench.add_argument("--repeats", type=int, default=7)
     args = bench.parse()
     model = bench.model(args)

@@ -3,7 +3,8 @@ and writing its results atomically beside the others.
 
     from harness import Benchmark
 
-    bench = Benchmark(__doc__, "wave_rates.json", checkpoint=True, data="bandai-namco", seeds=20)
+    bench = Benchmark(__doc__, "wave_rates.json", checkpoint="checkpoints_stub/ems-small", data="bandai-namco",
+                      seeds=20)
     args = bench.parse(argv)            # --checkpoint, --data-dir, --threads, --seeds, --out, and its own
     model = bench.model(args)           # the checkpoint asked for (default: the shipped default model)
     ...
@@ -36,15 +37,20 @@ def data_folder(name: str = "bandai-namco") -> Path:
 
 class Benchmark:
     """One benchmark's command line (``doc``: its module text, whose first line is the description)
-    and its results file (``result``: a name under ``benchmarks/results``)."""
+    and its results file (``result``: a name under ``benchmarks/results``; None: the script names
+    it, ``--out`` defaults to None). ``checkpoint``: a ``--checkpoint`` argument, True for the shipped
+    default model, a folder or name for another default, or ``"required"``."""
 
-    def __init__(self, doc: str | None, result: str, *, checkpoint: bool = False, data: str | None = None,
-                 seeds: int | None = None, threads: int = 1):
+    def __init__(self, doc: str | None, result: str | None, *, checkpoint: bool | str = False,
+                 data: str | None = None, seeds: int | None = None, threads: int = 1):
         self.parser = argparse.ArgumentParser(description=(doc or "").strip().split("\n")[0],
                                               formatter_class=argparse.RawDescriptionHelpFormatter)
-        if checkpoint:
-            self.parser.add_argument("--checkpoint", help="a checkpoint folder or a shipped model's name "
-                                                          "(default: the shipped default model)")
+        if checkpoint == "required":
+            self.parser.add_argument("--checkpoint", required=True, help="a checkpoint folder or a shipped model's name")
+        elif checkpoint:
+            default = None if checkpoint is True else str(checkpoint)
+            self.parser.add_argument("--checkpoint", default=default, help="a checkpoint folder or a shipped model's "
+                                     f"name (default: {default or 'the shipped default model'})")
         if data:
             self.parser.add_argument("--data-dir", default=str(data_folder(data)),
                                      help=f"the data folder (default: {data_folder(data)})")
@@ -52,8 +58,8 @@ class Benchmark:
             self.parser.add_argument("--seeds", type=int, default=seeds, help=f"seeds per case (default {seeds})")
         self.parser.add_argument("--threads", type=int, default=threads,
                                  help=f"torch threads (default {threads})")
-        self.parser.add_argument("--out", default=str(RESULTS / result), help=f"results file (default "
-                                                                              f"benchmarks/results/{result})")
+        self.parser.add_argument("--out", default=str(RESULTS / result) if result else None,
+                                 help=f"results file (default: benchmarks/results/{result or 'named by the run'})")
 
     def add_argument(self, *args, **kw):
         return self.parser.add_argument(*args, **kw)

@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 from ems.augment import mirror
+from ems.config import MODEL_FPS
 from ems.data.bandai import BandaiNamco
 from ems.skeleton import joint
 from harness import RESULTS, Benchmark
@@ -31,9 +32,9 @@ def descriptor(motion) -> np.ndarray:
 def check(ds: BandaiNamco, action: str, limit: int | None = None) -> dict:
     left = ds.names(content=f"{action}-left-hand")[:limit]
     right = ds.names(content=f"{action}-right-hand")[:limit]
-    left_m = [ds.motion(n, fps=12.5) for n in left]
+    left_m = [ds.motion(n, fps=MODEL_FPS) for n in left]
     d_left = np.stack([descriptor(m) for m in left_m])
-    d_right = np.stack([descriptor(ds.motion(n, fps=12.5)) for n in right])
+    d_right = np.stack([descriptor(ds.motion(n, fps=MODEL_FPS)) for n in right])
     mirrored = [mirror(m) for m in left_m]
     d_mirror = np.stack([descriptor(m) for m in mirrored])
     to_right = np.linalg.norm(d_mirror - d_right.mean(0), axis=1)

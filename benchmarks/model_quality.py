@@ -61,8 +61,8 @@ def fidelity_picture(model, dataset, prepared, path, name: str, seeds: int = PIC
 
 def main() -> None:
     # torch's own thread count unless --threads (this benchmark never set one)
-    bench = Benchmark(__doc__, "model_quality.json", data="bandai-namco", seeds=20, threads=torch.get_num_threads())
-    bench.add_argument("--checkpoint", required=True)
+    bench = Benchmark(__doc__, "model_quality.json", checkpoint="required", data="bandai-namco", seeds=20,
+                      threads=torch.get_num_threads())
     bench.add_argument("--sequences", type=int, default=50)
     bench.add_argument("--long-sequences", type=int, help="long sequences (default: max(5, sequences / 5))")
     bench.add_argument("--checkpoint-picture", action="store_true",

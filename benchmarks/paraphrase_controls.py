@@ -122,8 +122,7 @@ def table(result: dict) -> str:
 
 
 def main() -> None:
-    bench = Benchmark(__doc__, "paraphrase_controls.json", seeds=10)
-    bench.add_argument("--checkpoint", required=True, help="an ems checkpoint folder")
+    bench = Benchmark(__doc__, "paraphrase_controls.json", checkpoint="required", seeds=10)
     args = bench.parse()
     try:
         if args.seeds < 1:

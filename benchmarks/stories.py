@@ -26,6 +26,8 @@ import time
 
 import numpy as np
 
+from ems.config import MODEL_FPS
+
 from harness import REPO, SHARED_DATA, Benchmark
 
 #: (a name, the timeline: text and seconds, the content label of each action)
@@ -79,7 +81,7 @@ def real_medians() -> dict:
     out = {}
     for label in MEASURES:
         names = ds.names(split="test", content=real_label(label))
-        values = [measure(real_label(label), ds.motion(n, fps=12.5).joints, 12.5) for n in names]
+        values = [measure(real_label(label), ds.motion(n, fps=MODEL_FPS).joints, MODEL_FPS) for n in names]
         if values:
             out[label] = [float(v) for v in np.median(np.array(values), axis=0)]
     return out

@@ -35,8 +35,8 @@ def main(argv=None) -> int:
     from ems.metrics import wave_frequency
     from ems.text.describe import describe
 
-    bench = Benchmark(__doc__, "wave_rates.json", data="bandai-namco", seeds=20)
-    bench.add_argument("--checkpoint", default="checkpoints_stub/ems-small")
+    bench = Benchmark(__doc__, "wave_rates.json", checkpoint="checkpoints_stub/ems-small", data="bandai-namco",
+                      seeds=20)
     args = bench.parse(argv)
     t0 = time.perf_counter()
     model = bench.model(args)

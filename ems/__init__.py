@@ -21,7 +21,8 @@ Where things are (the layout follows the paper; docs/model.md has the map and th
 * ``ems.views``       stick-figure and shaded-body videos, timelines, stills, animated GLB; ``ems.export``: .npz / .bvh
 """
 from .errors import EmsError
-from .features import FEATURE_SIZE, MODEL_FPS, FeatureTransform
+from .config import MODEL_FPS
+from .features import FEATURE_SIZE, FeatureTransform
 from .motion import Motion, Segment, Track
 from .skeleton import JOINT_NAMES, Skeleton
 

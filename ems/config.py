@@ -37,6 +37,8 @@ from .limits import MAX_ACTION_SECONDS
 METHODS = ("ems", "temos", "teach", "text-context")
 #: the model's frame rate; see benchmarks/frame_rate.py for the measurement behind it
 MODEL_FPS = 12.5
+#: how a video draws a motion: a stick figure, or a shaded body (:mod:`ems.views`)
+VIEWS = ("stick", "mesh")
 
 
 @dataclass

@@ -180,8 +180,6 @@ def plant_feet(motion, *, max_height: float = PLANTED_MAX_HEIGHT, still_speed: f
     ``soft`` as in :func:`toe_offsets` and :func:`two_bone_ik` (``blend="linear", fade=0.16,
     soft=0`` is the cleanup as it was before, for comparison); ``frames``
     limits the change to those frames (local editing)."""
-    from .motion import Motion
-
     kinematics = forward_kinematics(motion.rotations, motion.root, motion.skeleton, return_global=True)
     j = kinematics[0]
     planted = planted_feet(j, motion.fps, max_height, still_speed, max_vertical_speed)
@@ -202,5 +200,4 @@ def plant_feet(motion, *, max_height: float = PLANTED_MAX_HEIGHT, still_speed: f
         keep = np.ones(len(rotations), bool)
         keep[frames] = False
         rotations[keep] = motion.rotations[keep]
-    return Motion(rotations, motion.root, fps=motion.fps, skeleton=motion._skeleton, segments=motion.segments,
-                  name=motion.name, generation=motion.generation, tracks=motion.tracks)
+    return motion.derive(rotations=rotations, root=motion.root)

@@ -182,7 +182,7 @@ def load_motion(path, joint_map=None) -> Motion:
 def check_rig_output(path) -> None:
     """A rig applies to ``.bvh``, ``.bvh.gz`` and ``.glb`` files only."""
     if not Path(path).name.lower().endswith((*BVH_SUFFIXES, ".glb")):
-        raise EmsError(f"{path}: a rig applies to .bvh, .bvh.gz or .glb output")
+        raise EmsError(f"{path}: a rig (--rig) applies to .bvh, .bvh.gz or .glb output")
 
 
 def read_rig_for(path, rig, rig_map=None) -> Bvh:

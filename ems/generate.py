@@ -55,7 +55,7 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     ends = np.round(np.cumsum([s for _, s in actions]) * fps).astype(int)
     durations = np.maximum(np.diff(np.concatenate([[0], ends])), 2).tolist()
     found = None
-    if constraints and hasattr(method, "connected_actions"):
+    if constraints and method.connects:  # the search optimises the texts' and the connections' latents
         found = _search_factorized(model, method, texts, durations, seed, deterministic, constraints)
         feats = method.generate(model, texts, durations, seed, deterministic,
                                 draws=tuple(draw_with(eps) for eps in found.noise))
@@ -81,7 +81,7 @@ def _search_factorized(model, method, texts, durations, seed, deterministic, con
 
     text = model.encode_text(contexts(prompt_heads(texts)))
     noise = GenerationNoise(seed, deterministic)
-    eps = tuple(noise.eps(text[0].shape, s, model.device) for s in (GenerationStream.TEXT, GenerationStream.CONNECTION))
+    eps = tuple(noise.eps(s, text[0].shape, model.device) for s in (GenerationStream.TEXT, GenerationStream.CONNECTION))
 
     def decode(n):
         return assemble_windows(*method.connected_actions(model, text, durations, tuple(map(draw_with, n))),
@@ -163,7 +163,7 @@ def _warning(k: int, c, e: dict) -> str | None:
 def _plant(model, motion: Motion, frames: slice | None = None) -> Motion:
     """:func:`ems.contact.plant_feet` with the rule the checkpoint was made for."""
     from .contact import plant_feet
-    from .metrics import MAX_VERTICAL_SPEED
+    from .tuning import MAX_VERTICAL_SPEED
 
     return plant_feet(motion, frames=frames,
                       max_vertical_speed=MAX_VERTICAL_SPEED if model.cfg.cleanup_skips_moving_toes else None)
@@ -230,7 +230,7 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
         from .constraints.search import search
 
         found = search(model, lambda n: model.path(dist, draw_with(n[0]), lengths).decoded[0],
-                       (noise.eps(dist[0].shape, GenerationStream.TEXT, model.device),), constraints)
+                       (noise.eps(GenerationStream.TEXT, dist[0].shape, model.device),), constraints)
         draw = draw_with(found.noise[0])
     T = model.path(dist, draw, lengths)
     return output_motion(model, T.decoded[0].cpu().numpy(), [text], [D], seed, deterministic, plant_feet,

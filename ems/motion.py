@@ -144,8 +144,9 @@ class Motion:
 
     def derive(self, *, rotations=None, root=None, joints=None, **fields) -> "Motion":
         """This motion with some parts replaced and every other field kept (shared, not copied):
-        ``fps``, ``skeleton``, ``segments``, ``tracks``, ``name``, ``generation``, and the decoded
-        features while the poses are this motion's own. New poses are ``rotations`` with ``root``,
+        ``fps``, ``skeleton``, ``segments``, ``tracks``, ``name``, ``generation`` (how it was made,
+        also after a crop, a new frame rate or a move: so a constrained motion stays one, and is not
+        edited one action at a time), and the decoded features while the poses are this motion's own. New poses are ``rotations`` with ``root``,
         or ``joints``; a new ``skeleton`` or ``fps`` also gives other poses, so no features are kept."""
         args = dict(fps=self.fps, skeleton=self._skeleton, segments=self.segments, name=self.name,
                     tracks=self.tracks, generation=self.generation) | fields

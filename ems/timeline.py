@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .errors import EmsError
-from .limits import is_number
+from .limits import is_number, number
 
 
 @dataclass
@@ -99,10 +99,7 @@ def parse_action(item: str) -> tuple[str, float]:
     text, sep, seconds = str(item).rpartition(":")
     if not sep or not text.strip():
         raise EmsError(f"--action needs TEXT:SECONDS, e.g. 'walks forward:3', got '{item}'")
-    try:
-        return text.strip(), float(seconds)
-    except ValueError:
-        raise EmsError(f"--action '{item}': '{seconds}' is not a number of seconds") from None
+    return text.strip(), number(seconds, f"--action '{item}': the duration", "seconds")
 
 
 def parse_track(item: str):

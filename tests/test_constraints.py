@@ -306,7 +306,7 @@ def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_m
     page = demo_page
     data = gzip.decompress(clip_path("dataset-2_raise-up-both-hands_active_086").read_bytes())
     added = app.on_key_pose(page, data, 40, 6.0, [])
-    keys, listed = added[page.keys], added[page.extra["key_list"]]
+    keys, listed = added[page.keys], added[page.key_list]
     assert "uploaded .bvh#40 at 6 s" in listed and "held at 6 s" in added[page.message]
     table = [[4, 0, 4.5, ""], [8, -3, 6, -90]]
     settings = dict(seed=0, mode=app.MODES[0], plant=True)
@@ -324,10 +324,12 @@ def test_the_demo_takes_waypoints_a_key_pose_and_a_loop_for_both_sides(shipped_m
     col = m.left + (-1.0 - m.x_left) / (m.x_right - m.x_left) * (m.right - m.left)
     row = m.top + (2.0 - m.z_top) / (m.z_bottom - m.z_top) * (m.bottom - m.top)
     assert click_on_floor(maps, col, row) == pytest.approx((-1.0, 2.0), abs=1e-6)
-    added, note = app.on_floor_click(maps, 2.0, table, SimpleNamespace(index=[col, row]))
+    clicked = app.on_floor_click(page, maps, 2.0, table, SimpleNamespace(index=[col, row]))
+    added, note = clicked[page.table], clicked[page.message]
     assert waypoints_from_table(added)[0] == Waypoint(2.0, -1.0, 2.0)
     assert "outside" not in note and "Waypoint added" in note
-    assert "Click inside one of the floor plots" in app.on_floor_click(maps, 2.0, table, SimpleNamespace(index=[0, 0]))[1]
+    outside = app.on_floor_click(page, maps, 2.0, table, SimpleNamespace(index=[0, 0]))
+    assert "Click inside one of the floor plots" in outside[page.message] and page.table not in outside
     # the saved timeline keeps them and opening it gives them back; one row of a constrained motion is not redone
     text = timeline_json(rows, (), waypoints_from_table(table) + keys)
     back = constraints_from_json(text)

@@ -4,7 +4,8 @@ import pytest
 
 from benchmarks.foot_cleanup import measures
 from ems.contact import SOFT_REACH, plant_feet, soft_reach, toe_offsets, two_bone_ik
-from ems.metrics import MAX_VERTICAL_SPEED, planted_feet
+from ems.metrics import planted_feet
+from ems.tuning import MAX_VERTICAL_SPEED
 from ems.metrics import foot_skating, foot_swing
 from ems.motion import Motion
 from ems.skeleton import forward_kinematics, joint

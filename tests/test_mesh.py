@@ -128,7 +128,7 @@ def test_the_command_line_renders_a_mesh_video_and_refuses_it_for_other_files(me
     assert 28 <= imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "w.mp4"))[0] <= 31  # 1 s at 30 fps
     capsys.readouterr()
     assert main([*args, "--out", str(tmp_path / "w.npz")]) == 2
-    assert "the mesh view makes a video" in capsys.readouterr().err
+    assert "the mesh view (--view mesh) makes a video" in capsys.readouterr().err
     assert not (tmp_path / "w.npz").exists()
 
 

@@ -306,7 +306,8 @@ def test_cli_edit_changes_only_the_chosen_action(tiny_run, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--action", "walks"], "TEXT:SECONDS"),
-    (["--action", "walks:soon"], "not a number"),
+    (["--action", "walks:soon"], "the duration must be a number of seconds, got 'soon'"),
+    (["--action", "walks:nan"], "must be a finite number of seconds"),
     (["--action", "walks:0"], "positive"),
     (["--full", "walks"], "needs --seconds"),
     (["--json", "missing.json"], "no such file"),

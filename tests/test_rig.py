@@ -94,7 +94,7 @@ def test_ems_generate_writes_onto_a_rig_and_a_bad_rig_fails_first(rig, tmp_path,
     assert main([*args, "--rig", str(tmp_path / "nope.bvh"), "--out", str(tmp_path / "x.bvh")]) == 2
     assert "no such rig file" in capsys.readouterr().err
     assert main([*args, "--rig", str(rig_path), "--out", str(tmp_path / "x.mp4")]) == 2
-    assert "a rig applies to .bvh, .bvh.gz or .glb output" in capsys.readouterr().err
+    assert "a rig (--rig) applies to .bvh, .bvh.gz or .glb output" in capsys.readouterr().err
     assert not (tmp_path / "x.bvh").exists() and not (tmp_path / "x.mp4").exists()
 
 

@@ -398,3 +398,13 @@ def test_mirroring_and_retiming_keep_the_tracks():
     assert mirrored.segments[0].text == "waves with the right hand" and mirrored.name == "m"
     faster = change_speed(m, 2.0, relabel=False)
     assert [(tr.start, tr.end) for tr in faster.tracks] == [(0.1, 0.5)] and faster.segments[0].end == 0.8
+
+
+def test_constraints_on_a_method_without_a_connection_net_are_met_by_the_correction_alone():
+    from ems.constraints import Waypoint
+
+    model = stub_model("text-context")  # no N_cvae: nothing for the latent search to optimise but its own
+    motion = model.generate([("walks forward", 2.0), ("turns left", 2.0)], seed=0,
+                            constraints=[Waypoint(4.0, 0.5, 1.0)])
+    end = motion.root[-1, [0, 2]]
+    assert np.abs(end - [0.5, 1.0]).max() < 0.05 and motion.generation["constraints"]["after"]

@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import argparse
 
+from ..config import VIEWS
+from ..data.body_frame import UNITS
+
 #: --checkpoint takes a folder or the name of a shipped model (ems.shipped.checkpoint_folder)
 CHECKPOINT_HELP = ("checkpoint folder, or a shipped model by name (ems-small, ems-base, ems-small-hdm05); "
                    "default: $EMS_CHECKPOINT or ems-small")
@@ -26,7 +29,7 @@ def add_target(p: argparse.ArgumentParser, suffixes: str) -> None:
 
 
 def add_view(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--view", choices=["stick", "mesh"], default="stick",
+    p.add_argument("--view", choices=VIEWS, default="stick",
                    help="video of a stick figure (fast, the default) or a shaded body (mesh: needs the render extra)")
 
 
@@ -35,7 +38,7 @@ def add_rig(p: argparse.ArgumentParser) -> None:
                    "hierarchy, joint names, rest offsets, channels)")
     p.add_argument("--rig-map", metavar="MAP.json", help="JSON map of SMPL joint -> rig joint, for a rig ems cannot "
                    "read alone")
-    p.add_argument("--rig-units", choices=["m", "cm", "mm", "inch"], help="the rig's unit, for the .glb's scale "
+    p.add_argument("--rig-units", choices=list(UNITS), help="the rig's unit, for the .glb's scale "
                    "(default: read from its height; a child-sized rig in cm would read as inches)")
 
 

@@ -101,7 +101,7 @@ def repeated(motion: Motion, times: int = 2) -> Motion:
     f = motion.features(t)
     again = f.copy()
     again[0, VELOCITIES] = f[min(1, len(f) - 1), VELOCITIES]
-    return Motion.from_features(np.concatenate([f] + [again] * (times - 1)), t, skeleton=motion._skeleton)
+    return Motion.from_features(np.concatenate([f] + [again] * (times - 1)), t, skeleton=motion.skeleton)
 
 
 def seam(motion: Motion) -> dict:
@@ -190,16 +190,11 @@ def follow_root(motion: Motion, constraints) -> tuple[Motion, float]:
         root[:, [0, 2]] = new
     frames = [frame_of(t, fps, F) for t, _ in facings]
     for (t, want), k, half in zip(facings, frames, _halves(frames, fps, FACING_BLEND_SECONDS)):
-        h = Motion(rotations, root, fps=fps, skeleton=motion._skeleton).heading[k]
+        h = motion.derive(rotations=rotations, root=root).heading[k]
         w = bump(F, k, half)
         w = w / gaussian_filter1d(w, HEADING_SMOOTHING * fps, mode="nearest")[k]  # the heading is the yaw smoothed
         rotations[:, 0] = rot_y(w * ((want - h + np.pi) % (2 * np.pi) - np.pi)) @ rotations[:, 0]
-    return _like(motion, rotations, root), speed
-
-
-def _like(motion: Motion, rotations, root) -> Motion:
-    return Motion(rotations, root, fps=motion.fps, skeleton=motion._skeleton, segments=motion.segments,
-                  name=motion.name, generation=motion.generation, tracks=motion.tracks)
+    return motion.derive(rotations=rotations, root=root), speed
 
 
 # -- key poses and reach targets ----------------------------------------------------------------
@@ -236,7 +231,7 @@ def hold_key_poses(motion: Motion, constraints) -> Motion:
         q = slerp(matrix_to_quat(rotations[on]), matrix_to_quat(target), w[on][:, None])
         rotations[on] = quat_to_matrix(q)
         root[on, 1] += w[on] * (key.height - root[on, 1])
-    return _like(motion, rotations, root)
+    return motion.derive(rotations=rotations, root=root)
 
 
 def reach_targets(motion: Motion, constraints) -> Motion:
@@ -258,7 +253,7 @@ def reach_targets(motion: Motion, constraints) -> Motion:
         on = np.flatnonzero(w > 0)
         goal = end[on] + w[on][:, None] * (np.asarray(c.position) - end[k])
         rotations[on] = two_bone_ik(rotations[on], motion.root[on], motion.skeleton, limb, goal, soft=0.0)
-    return _like(motion, rotations, motion.root)
+    return motion.derive(rotations=rotations, root=motion.root)
 
 
 def correct(motion: Motion, constraints) -> tuple[Motion, float]:

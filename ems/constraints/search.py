@@ -6,8 +6,8 @@ the eps are not kept as drawn but optimised: a few dozen Adam steps on
 
     sum over constraints of its squared error (m^2; a facing as 2 (1 - cos), a loop as the
     squared seam of the normalised features)
-    + SKATE_WEIGHT * the feet's sliding           (only with root targets: :func:`skating`)
-    + PRIOR_WEIGHT * 1/2 |eps|^2 / latent size   (the negative log-likelihood of z under the
+    + SEARCH_SKATE_WEIGHT * the feet's sliding           (only with root targets: :func:`skating`)
+    + SEARCH_PRIOR_WEIGHT * 1/2 |eps|^2 / size   (the negative log-likelihood of z under the
                                                    action's own distribution N(mu, sigma^2))
 
 differentiating through M_dec, M_con and the cross-fade of the windows to the pelvis's path
@@ -33,9 +33,6 @@ from ..tuning import (SEARCH_FACING_WEIGHT, SEARCH_LEARNING_RATE, SEARCH_LOOP_WE
                       SEARCH_SKATE_WEIGHT, SEARCH_STEPS)
 from .exact import at_time, frame_of
 
-#: the search's numbers (:mod:`ems.tuning`, chosen by benchmarks/constraints.py)
-STEPS, LEARNING_RATE, PRIOR_WEIGHT = SEARCH_STEPS, SEARCH_LEARNING_RATE, SEARCH_PRIOR_WEIGHT
-FACING_WEIGHT, LOOP_WEIGHT, SKATE_WEIGHT = SEARCH_FACING_WEIGHT, SEARCH_LOOP_WEIGHT, SEARCH_SKATE_WEIGHT
 
 
 @dataclass
@@ -91,10 +88,10 @@ def constraint_loss(raw: torch.Tensor, normalized: torch.Tensor, constraints, fp
             x = normalized
             start = torch.cat([x[0, :VELOCITIES.start], x[1, VELOCITIES], x[0, VELOCITIES.stop:]])
             step = x[1] - start
-            terms.append(LOOP_WEIGHT * (((x[-1] - (start - step)) ** 2).mean()
+            terms.append(SEARCH_LOOP_WEIGHT * (((x[-1] - (start - step)) ** 2).mean()
                                         + ((x[-1] - x[-2] - step) ** 2).mean()))
     for t, want in facing_targets(constraints):
-        terms.append(FACING_WEIGHT * 2 * (1 - torch.cos(at_time(heading, t, fps) - want)))
+        terms.append(SEARCH_FACING_WEIGHT * 2 * (1 - torch.cos(at_time(heading, t, fps) - want)))
     if not terms:
         return raw.sum() * 0
     return torch.stack(terms).sum()
@@ -116,13 +113,13 @@ def search(model, decode, noise: tuple, constraints, steps: int | None = None, l
            prior_weight: float | None = None, skate_weight: float | None = None) -> Search:
     """Optimise ``noise`` (a tuple of eps tensors) so that ``decode(noise)`` (normalised
     features (F, 136)) meets ``constraints``; the model's weights stay as they are. ``steps``,
-    ``lr``, ``prior_weight``: default :data:`STEPS`, :data:`LEARNING_RATE`, :data:`PRIOR_WEIGHT`."""
+    ``lr``, ``prior_weight``: default :data:`ems.tuning.SEARCH_STEPS`, ``SEARCH_LEARNING_RATE``, ``SEARCH_PRIOR_WEIGHT``."""
     from ..model.layers import frozen
 
-    steps = STEPS if steps is None else steps
-    lr = LEARNING_RATE if lr is None else lr
-    prior_weight = PRIOR_WEIGHT if prior_weight is None else prior_weight
-    skate_weight = SKATE_WEIGHT if skate_weight is None else skate_weight
+    steps = SEARCH_STEPS if steps is None else steps
+    lr = SEARCH_LEARNING_RATE if lr is None else lr
+    prior_weight = SEARCH_PRIOR_WEIGHT if prior_weight is None else prior_weight
+    skate_weight = SEARCH_SKATE_WEIGHT if skate_weight is None else skate_weight
     moves = bool(root_targets(constraints))  # only a search that moves the root can glide it
 
     t0 = time.perf_counter()

@@ -1,24 +1,9 @@
 """Any humanoid BVH onto the model's SMPL-22 skeleton, by what each joint is.
 
-The joints are matched by :mod:`ems.data.joint_matching` and the up axis and units found by
-:mod:`ems.data.body_frame`; this module reads a file's motion through them (:func:`smpl_joints`,
-:func:`bvh_to_motion`).
-
-A file's joints are matched to SMPL's 22 by their names' words (side: ``Left``, ``L``, ``_l``,
-``.L``, a leading ``l`` as in CMU's ``lhumerus``; part: ``UpLeg`` / ``thigh`` / ``femur`` for the
-hip, ``Leg`` / ``calf`` / ``shin`` for the knee, ``ForeArm`` / ``lowerarm`` for the elbow, ...)
-and by their place in the chain from the root: the elbow is the wrist's parent, the shoulder
-the elbow's, the collar the shoulder's when that is not a spine joint, the pelvis the joint
-where the two legs meet. So Bandai-Namco, CMU (both its ASF-converted and MotionBuilder-friendly
-names), the classic Biovision example (``LeftHip``, ``LeftKnee``, ``LeftAnkle``), Mixamo (``mixamorig:``), SMPL, Unreal-mannequin-like (``pelvis``, ``thigh_l``,
-``calf_l``) and Blender-style (``.L`` / ``.R``) skeletons map without a table per convention.
-Fingers, twist bones, props and dummy roots are not on those chains and are ignored. A user
-map (``{"left_hip": "MyThigh.L", ...}``, SMPL joint -> file joint) overrides any joint.
-
-Joints the model needs and the skeleton lacks are placed on the bones around them, as the
-Bandai-Namco ``spine3`` is: a missing third (or second) spine joint evenly between the last
-spine joint and the neck, a missing collar halfway from the top of the spine to the shoulder,
-a missing toe joint at the ankle's End Site (as in the classic Biovision ``LeftAnkle`` files).
+The joints are matched by :mod:`ems.data.joint_matching` (by their names' words and their place in
+the chain from the root; joints the model needs and the skeleton lacks placed on the bones around
+them) and the up axis and units found by :mod:`ems.data.body_frame`; this module reads a file's
+motion through them (:func:`smpl_joints`, :func:`bvh_to_motion`).
 
 The retargeting reads joint *positions* (forward kinematics of the file), so no rest pose is
 assumed (T-pose, A-pose or any other), nor any Euler order; the rotations of the result come

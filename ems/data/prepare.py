@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import EmsError
-from ..features import FEATURE_SIZE, FeatureTransform, MODEL_FPS
+from ..config import MODEL_FPS
+from ..features import FEATURE_SIZE, FeatureTransform
 from ..io import atomic_write_bytes
 from ..io import resolve_cache_dir
 from ..motion import Motion

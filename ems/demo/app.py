@@ -309,17 +309,14 @@ def on_floor(page: Page, values: dict) -> dict:
     return {page.floor: image, page.floor_maps: maps}
 
 
-def on_floor_click(maps, time, table, evt=None):
-    """A click on the floor view: a waypoint there at the time in the box. Outputs: table, message."""
-    import gradio as gr
-
-    try:
-        if evt is None or evt.index is None:
-            raise EmsError("Click inside one of the floor plots to add a waypoint there.")
-        x, z = click_on_floor(maps, *evt.index[:2])
-        return [with_click(table, time, x, z), f"Waypoint added: ({x:.2f}, {z:.2f}) m at {float(time):g} s."]
-    except EmsError as e:
-        return [gr.skip(), error_markdown(e)]
+@guarded
+def on_floor_click(page: Page, maps, time, table, evt=None) -> dict:
+    """A click on the floor view (``evt``: where): a waypoint there at the time in the box."""
+    if evt is None or evt.index is None:
+        raise EmsError("Click inside one of the floor plots to add a waypoint there.")
+    x, z = click_on_floor(maps, *evt.index[:2])
+    return {page.table: with_click(table, time, x, z),
+            page.message: f"Waypoint added: ({x:.2f}, {z:.2f}) m at {float(time):g} s."}
 
 
 @guarded
@@ -327,7 +324,7 @@ def on_key_pose(page: Page, data, frame, time, keys) -> dict:
     """Hold frame ``frame`` of the uploaded BVH (bytes, never a path) at ``time``."""
     key = key_pose_from_upload(data, frame, time)
     keys = sorted([*(keys or []), key], key=lambda k: k.time)
-    return {page.keys: keys, page.extra["key_list"]: describe_keys(keys),
+    return {page.keys: keys, page.key_list: describe_keys(keys),
             page.message: f"Key pose added: {key.source} held at {key.time:g} s."}
 
 
@@ -356,7 +353,7 @@ def timeline_editor(gr, offered: list[str], rows0: list[Row]) -> list[RowWidgets
     """The rows of the timeline: MAX_ROWS of them, the first ``len(rows0)`` shown."""
     widgets = []
     for i in range(MAX_ROWS):
-        r = rows0[i] if i < len(rows0) else Row("", 3.0)
+        r = rows0[i] if i < len(rows0) else Row()
         with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
             text = gr.Dropdown(offered, value=r.text, label=f"{i + 1}. atomic action", scale=4, min_width=200,
                                allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
@@ -473,9 +470,11 @@ def build(gr, model: DemoModel):
             api_in = [gr.Textbox(), gr.Number(0, precision=0), gr.Checkbox(False)]
             api_out = [gr.File(), gr.File(), gr.JSON()]
             api_go = gr.Button()
-        page = Page(n_rows, row_widgets, track_widgets, table, loop, keys, seed, mode, plant, message, plot,
-                    while_note, save, fact3d, full3d, fact_files, full_files, last, floor, floor_maps, video, rig,
-                    extra={"key_list": key_list})
+        page = Page(n_rows=n_rows, row_widgets=row_widgets, track_widgets=track_widgets, table=table, loop=loop,
+                    keys=keys, seed=seed, mode=mode, plant=plant, message=message, plot=plot, while_note=while_note,
+                    save=save, factorized_3d=fact3d, full_3d=full3d, factorized_files=fact_files,
+                    full_files=full_files, last=last, floor=floor, floor_maps=floor_maps, video=video, rig=rig,
+                    key_list=key_list)
         connect(gr, app, page, model, example=example, load_example=load_example, upload=upload, add=add, go=go,
                 click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
                 key_clear=key_clear, rig_upload=rig_upload, api=(api_in, api_out, api_go))
@@ -511,14 +510,17 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
         comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **private)
         comp.change(partial(on_floor, page), floor_in, floor_out, trigger_mode="always_last", show_progress="hidden",
                     **private)
-    on_floor_click.__annotations__["evt"] = gr.SelectData  # Gradio hands the click's pixel to this argument
-    page.floor.select(on_floor_click, [page.floor_maps, click_time, page.table], [page.table, page.message],
-                      **private)
+    def floor_click(maps, time, table, evt=None):
+        return on_floor_click(page, maps, time, table, evt)
+
+    floor_click.__annotations__["evt"] = gr.SelectData  # Gradio hands the click's pixel to ``evt``
+
+    page.floor.select(floor_click, [page.floor_maps, click_time, page.table], [page.table, page.message], **private)
     clear.click(lambda: [], [], [page.table], **private)
-    key_list = page.extra["key_list"]
     key_upload.upload(partial(on_key_pose, page), [key_upload, key_frame, key_time, page.keys],
-                      [page.keys, key_list, page.message], **private)
-    key_clear.click(lambda: [[], describe_keys([])], [], [page.keys, key_list], **private)
+                      [page.keys, page.key_list, page.message], **private)
+    key_clear.click(lambda: {page.keys: [], page.key_list: describe_keys([])}, [], [page.keys, page.key_list],
+                    **private)
 
     # ---- generation: both 3D results first, then the videos
     results = {page.factorized_3d, page.full_3d, page.factorized_files, page.full_files, page.last, page.floor,

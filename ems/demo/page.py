@@ -9,7 +9,7 @@ callback counts positions in a flat list, and a component added to the page chan
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from .timeline import FIELDS, MAX_ROWS, MAX_TRACK_ROWS, TRACK_FIELDS, Row, TrackRow
@@ -75,9 +75,9 @@ class Page:
     last: Any                    # the last Result (a State): what a row's ↻ edits
     floor: Any                   # the floor seen from above
     floor_maps: Any              # its pixel maps, for clicks (a State)
-    video: Any = None
-    rig: Any = None              # the uploaded rig (a State)
-    extra: dict = field(default_factory=dict)
+    video: Any                   # the stick-figure video of both
+    rig: Any                     # the uploaded rig (a State)
+    key_list: Any                # the key poses held, listed
 
     # -- reading ------------------------------------------------------------------------------
     def timeline_inputs(self) -> set:
@@ -102,18 +102,20 @@ class Page:
         return values.get(self.table, []), bool(values.get(self.loop, False)), values.get(self.keys, [])
 
     # -- writing ------------------------------------------------------------------------------
-    def show_rows(self, rows: list[Row], note: str | None = None) -> dict:
-        """Updates that show ``rows`` (and empty hidden rows after them), and ``note`` if given."""
-        import gradio as gr
-
+    def _row_fields(self, rows: list[Row]) -> dict:
+        """How many rows, and each row's fields showing ``rows`` (blank rows after them)."""
         out = {self.n_rows: len(rows)}
         for i, widgets in enumerate(self.row_widgets):
-            row = rows[i] if i < len(rows) else Row("", 3.0)
-            out |= dict(zip(widgets.fields, (row.text, row.seconds, row.side, row.speed, row.style)))
-            out[widgets.box] = gr.Row(visible=i < len(rows))
-        if note is not None:
-            out[self.message] = note
+            row = rows[i] if i < len(rows) else Row()
+            out |= {c: getattr(row, name) for c, name in zip(widgets.fields, FIELDS)}
         return out
+
+    def show_rows(self, rows: list[Row], note: str | None = None) -> dict:
+        """Updates that show ``rows`` (and blank hidden rows after them), and ``note`` if given."""
+        import gradio as gr
+
+        out = self._row_fields(rows) | {w.box: gr.Row(visible=i < len(rows)) for i, w in enumerate(self.row_widgets)}
+        return out | ({self.message: note} if note is not None else {})
 
     def show_tracks(self, tracks: list[TrackRow]) -> dict:
         """Updates that show ``tracks`` in the "while" rows (empty ones after)."""
@@ -137,11 +139,7 @@ class Page:
                **others) -> dict:
         """The dict of values the page would hand a callback showing these (for scripts and tests);
         ``others``: more components' values by their :class:`Page` field name (``seed=3``)."""
-        out = {self.n_rows: len(rows)}
-        for i, widgets in enumerate(self.row_widgets):
-            row = rows[i] if i < len(rows) else Row("", 3.0)
-            out |= dict(zip(widgets.fields, (row.text, row.seconds, row.side, row.speed, row.style)))
-        out |= self.show_tracks(list(tracks))
+        out = self._row_fields(rows) | self.show_tracks(list(tracks))
         out |= {self.table: list(table), self.loop: loop, self.keys: list(keys)}
         return out | {getattr(self, name): value for name, value in others.items()}
 

@@ -171,7 +171,7 @@ def composed_preview(rows: list[Row], nearest=None) -> list[str]:
 def add_row(rows: list[Row]) -> tuple[list[Row], str]:
     if len(rows) >= MAX_ROWS:
         return rows, f"⚠ This page holds at most {MAX_ROWS} rows; use `ems generate --json` for longer timelines."
-    return rows + [Row("", 3.0)], ""
+    return rows + [Row()], ""
 
 
 def remove_row(rows: list[Row], k: int) -> tuple[list[Row], str]:

@@ -43,6 +43,8 @@ class Method:
     whole_sequences = False
     #: ends with the text phase (T_enc alone, by L_match)
     text_phase = True
+    #: N_cvae refines and connects the atoms (EMS; the constraints' latent search optimises its latents too)
+    connects = False
 
     def networks(self, cfg: EMSConfig) -> tuple[str, ...]:
         """The networks of :data:`ems.objective.NETWORKS` this method builds."""

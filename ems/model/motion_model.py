@@ -38,7 +38,7 @@ from ..features import FEATURE_SIZE, FeatureTransform
 from ..methods import method_of
 from ..objective import NETWORKS
 from ..text.encoder import TextFeatures
-from ..text.vocab import Vocabulary, trained_actions
+from ..text.vocab import Vocabulary
 from .critic import WindowCritic
 from .layers import DistributionEncoder, MotionDecoder, frozen, lengths_to_valid
 from .paths import Distribution, Draw, PathOutput
@@ -226,7 +226,7 @@ class MotionModel(nn.Module):
     def actions(self) -> tuple[str, ...]:
         """The content labels this model was trained on: as its checkpoint records them, else (a
         checkpoint from before they were recorded, or a new model) the Bandai-Namco labels."""
-        return trained_actions(self.meta)
+        return self.vocabulary.actions
 
     @property
     def sources(self) -> tuple[str, ...]:

@@ -31,9 +31,10 @@ class PathOutput:
     """One arrow of Figure 2 for a batch: its encoder's ``distribution`` (mu, logvar), the
     ``latent`` z drawn from it (by ``draw``, when first needed: the decoding draws it), and
     ``decoded``: M_dec(z, lengths), normalised features (B, max length, 136); None until decoded
-    (paths decoded together: ``MotionModel.decode_together``). A training step's terms depend on
-    the order in which its operations were recorded down to the last bit of the gradients, so
-    each latent is drawn where the decoder first reads it."""
+    (paths decoded together: ``MotionModel.decode_together``). The latent is drawn when the
+    decoder first reads it, where the training code drew it before the paths existed: the order in
+    which autograd records the operations decides the order in which their gradients are summed,
+    and so a step's gradients to the last bit (checked unchanged by the refactor that made them)."""
 
     def __init__(self, distribution: Distribution, lengths: torch.Tensor, draw: Draw | None = None,
                  latent: torch.Tensor | None = None):
@@ -110,6 +111,7 @@ class TrainingNoise:
         return torch.Generator().manual_seed(self.seed * 16 + int(stream))
 
     def eps(self, stream: TrainingStream, width: int, rows) -> torch.Tensor:
+        """The eps of ``stream`` for the batch's ``rows`` (``width``: the latent size)."""
         return torch.randn(self.global_rows, width, generator=self.generator(stream))[rows]
 
     def draw(self, stream: TrainingStream, rows) -> Draw:
@@ -125,7 +127,8 @@ class GenerationNoise:
     def __init__(self, seed: int | None, deterministic: bool = False):
         self.seed, self.deterministic = int(seed or 0), bool(deterministic)
 
-    def eps(self, shape, stream: int, device=None) -> torch.Tensor:
+    def eps(self, stream: int, shape, device=None) -> torch.Tensor:
+        """The eps of ``stream`` (shape ``shape``), as :meth:`draw` draws it."""
         if self.deterministic:
             return torch.zeros(shape, device=device)
         g = torch.Generator(device="cpu").manual_seed(self.seed * 1_000_003 + int(stream))
@@ -136,7 +139,7 @@ class GenerationNoise:
             mu = dist[0]
             if self.deterministic:
                 return mu
-            return reparameterise(dist, self.eps(mu.shape, stream, mu.device))
+            return reparameterise(dist, self.eps(stream, mu.shape, mu.device))
         return draw
 
 

@@ -30,12 +30,12 @@ from ..errors import EmsError
 from ..skeleton import Skeleton, forward_kinematics, joint
 from .body import Body, default_body, pelvis_height
 from .floor import Footprint, Rays, floor_image, over, rays
-from .camera import ELEVATION, YAW, camera_track
+from .camera import CAMERA, camera_track
 
 YFOV = np.radians(32.0)
 TARGET_HEIGHT = 0.85  # metres: the camera looks at this height above the followed point
 #: from the target towards the camera: the stick figure's angle (yaw 35 degrees, elevation 20)
-VIEW_DIRECTION = np.array([np.cos(ELEVATION) * np.sin(YAW), np.sin(ELEVATION), np.cos(ELEVATION) * np.cos(YAW)])
+VIEW_DIRECTION = CAMERA[2]
 INSTALL = ("pip install -e '.[render]' (pyrender-maintained) and an offscreen OpenGL: "
            "apt-get install libegl1 libgl1-mesa-dri (EGL), or libosmesa6 with PYOPENGL_PLATFORM=osmesa")
 

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from typing import Sequence
 
+from ..config import VIEWS
 from ..errors import EmsError
 from ..skeleton import LEFT, RIGHT
 from .render import render_video, save_frame_png
 from .stick import Panel
 
-
-VIEWS = ("stick", "mesh")
 
 
 def check_view(view: str, out) -> None:
@@ -21,12 +20,12 @@ def check_view(view: str, out) -> None:
     if view == "stick":
         return
     if not str(out).lower().endswith((".mp4", ".gif")):
-        raise EmsError(f"the {view} view makes a video; {out} is not one (use .mp4 or .gif)")
+        raise EmsError(f"the {view} view (--view {view}) makes a video; {out} is not one (use .mp4 or .gif)")
     from .mesh import unavailable
 
     reason = unavailable()
     if reason:
-        raise EmsError(f"the {view} view cannot render here: {reason}")
+        raise EmsError(f"the {view} view (--view {view}) cannot render here: {reason}")
 
 
 def motion_panel(motion, caption: str = "", view: str = "stick", body=None) -> Panel:
