@@ -30,7 +30,7 @@ import json
 from dataclasses import dataclass, field
 
 from .errors import EmsError
-from .limits import MAX_ACTION_SECONDS
+from .limits import MAX_ACTION_SECONDS, MAX_SEED
 
 
 #: the methods a config may name (their implementations: :data:`ems.methods.METHODS`, built from this list)
@@ -190,6 +190,8 @@ class EMSConfig:
         if self.decoder_tokens < 1 or self.decoder_oscillators < 0:
             raise EmsError(f"decoder_tokens must be >= 1 and decoder_oscillators >= 0, got "
                            f"{self.decoder_tokens} and {self.decoder_oscillators}")
+        if not 0 <= self.seed <= MAX_SEED:
+            raise EmsError(f"seed must be between 0 and {MAX_SEED}, got {self.seed}")
         if not 0.0 <= self.text_token_dropout < 1.0:
             raise EmsError(f"text_token_dropout must be in [0, 1), got {self.text_token_dropout}")
         if self.autoencoder_crop_seconds <= 0:

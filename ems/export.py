@@ -93,7 +93,9 @@ def load_npz(path) -> Motion:
                                            skeleton=skeleton, segments=segments, name=path.stem, tracks=tracks)
         return Motion(joints=data["joints"], fps=float(data["fps"]), skeleton=skeleton,
                       segments=segments, name=path.stem, tracks=tracks)
-    except (ValueError, TypeError) as e:
+    except KeyError as e:  # rotations without their root
+        raise EmsError(f"{path} has rotations but lacks {e}: it is not an ems motion file") from None
+    except (ValueError, TypeError, IndexError) as e:
         raise EmsError(f"{path} has malformed motion arrays ({e})") from None
 
 

@@ -18,7 +18,8 @@ import torch
 
 from .errors import EmsError
 from .features import VELOCITIES, joint_rotation, ramp
-from .limits import MAX_DESCRIPTION_CHARS, MAX_FULL_SECONDS, MIN_ACTION_SECONDS, check_actions, check_seconds, check_text
+from .limits import (MAX_DESCRIPTION_CHARS, MAX_FULL_SECONDS, MIN_ACTION_SECONDS, check_actions, check_seconds,
+                     check_seed, check_text)
 from .methods import method_of
 from .model.paths import GenerationNoise, GenerationStream, draw_with
 from .motion import Motion, Segment
@@ -43,7 +44,7 @@ def generate(model, actions, seed: int | None = 0, deterministic: bool = False, 
     waypoints, paths, key poses, reach targets and loops on the timeline (:mod:`ems.constraints`),
     met by a search of the latents and an exact correction; what is left is reported in
     ``motion.generation["constraints"]``."""
-    actions = check_actions(actions)
+    actions, seed = check_actions(actions), check_seed(seed)
     total = sum(s for _, s in actions)
     tracks = check_tracks(tracks, total)
     constraints = check_constraints(constraints, total)
@@ -217,7 +218,7 @@ def generate_full(model, text: str, seconds: float, seed: int | None = 0, determ
                   plant_feet: bool = True, constraints=()) -> Motion:
     """"Ours (full)": the whole description from one latent, ``seconds`` long; ``constraints`` as
     in :func:`generate` (the search optimises that one latent)."""
-    text = check_text(text, "the description", MAX_DESCRIPTION_CHARS)
+    text, seed = check_text(text, "the description", MAX_DESCRIPTION_CHARS), check_seed(seed)
     seconds = check_seconds(seconds, "the description", MIN_ACTION_SECONDS, MAX_FULL_SECONDS)
     constraints = check_constraints(constraints, seconds)
     model.eval()
@@ -249,6 +250,7 @@ def regenerate(model, motion: Motion, index: int, text: str | None = None, secon
     """
     method = method_of(model.cfg)
     method.require_editing()
+    seed = check_seed(seed)
     if not isinstance(motion, Motion):
         raise EmsError(f"regenerate needs the ems.Motion that generate returned, got {type(motion).__name__}")
     segs = list(motion.segments)

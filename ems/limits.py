@@ -17,6 +17,8 @@ MAX_TOTAL_SECONDS = 30 * 60.0
 MAX_FULL_SECONDS = 60.0
 MAX_TEXT_CHARS = 300  # an atomic action
 MAX_DESCRIPTION_CHARS = 2000  # a whole description (full-description mode)
+#: seeds are whole numbers 0 .. MAX_SEED (every stream derived from one stays inside the generator's range)
+MAX_SEED = 2**31 - 1
 
 
 def number(value, what: str, unit: str = "") -> float:
@@ -30,6 +32,26 @@ def number(value, what: str, unit: str = "") -> float:
     if not math.isfinite(x):
         raise EmsError(f"{what} must be a finite number{' of ' + unit if unit else ''}, got {value!r}")
     return x
+
+
+def check_seed(seed, what: str = "the seed") -> int | None:
+    """``seed`` as a whole number from 0 to :data:`MAX_SEED` (None: the default, seed 0), or one clear
+    error. A negative seed is refused, not folded onto another: two seeds never draw the same noise."""
+    if seed is None:
+        return None
+    if isinstance(seed, bool):
+        raise EmsError(f"{what} must be a whole number, got {seed!r}")
+    try:
+        s = int(seed) if isinstance(seed, int) or hasattr(seed, "__index__") else float(seed)
+    except (TypeError, ValueError, OverflowError):
+        raise EmsError(f"{what} must be a whole number, got {seed!r}") from None
+    if isinstance(s, float):
+        if not math.isfinite(s) or s != int(s):
+            raise EmsError(f"{what} must be a whole number, got {seed!r}")
+        s = int(s)
+    if not 0 <= s <= MAX_SEED:
+        raise EmsError(f"{what} must be between 0 and {MAX_SEED}, got {s}")
+    return s
 
 
 def bounded_list(items, noun: str, limit: int, form: str) -> list:

@@ -185,7 +185,7 @@ DATA_FIXTURES = {"bandai_dir", "hdm05_dir", "hdm05", "dataset", "prepared", "tin
 UNIT_MODULES = {"test_units.py", "test_metrics.py", "test_constraints.py", "test_structure.py", "test_docs.py",
                 "test_tracks.py", "test_contact.py", "test_critic.py", "test_floor.py", "test_glb.py",
                 "test_losses_cache.py", "test_motion_losses.py", "test_skeleton_features.py", "test_model_card.py",
-                "test_ci_skips.py", "test_demo.py", "test_text.py", "test_motion_export.py", "test_render.py",
+                "test_ci_skips.py", "test_demo.py", "test_fuzz.py", "test_text.py", "test_motion_export.py", "test_render.py",
                 "test_model.py"}
 
 

@@ -5,6 +5,7 @@ import json
 import time
 
 from ..errors import EmsError
+from ..limits import check_seed
 from .common import dataset, rig_of
 
 
@@ -14,8 +15,7 @@ def target_motion(args):
         raise EmsError("give either a clip NAME or --sequence SPLIT:INDEX (not both, not neither)")
     if not (0 < args.fps <= 240):
         raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
-    if args.seed < 0:
-        raise EmsError(f"--seed must be 0 or more, got {args.seed}")
+    check_seed(args.seed, "--seed")
     ds = dataset(args)
     if args.name:
         ds.info(args.name)  # a clear error for an unknown name

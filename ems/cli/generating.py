@@ -13,11 +13,13 @@ from .common import load_model, rig_of
 def cmd_generate(args) -> int:
     from ..export import MOTION_SUFFIXES, load_motion, save
     from ..io import check_output_path
+    from ..limits import check_seed
     from ..timeline import parse_action, parse_track
 
     out = check_output_path(args.out, MOTION_SUFFIXES + (".glb", ".mp4", ".gif"))
     if not (0 < args.fps <= 240):
         raise EmsError(f"--fps must be between 0 and 240, got {args.fps:g}")
+    check_seed(args.seed, "--seed")
     if args.full is not None and args.seconds is None:
         raise EmsError("--full needs --seconds, the duration of the whole motion")
     if args.edit and (args.index is None or not args.action or len(args.action) != 1):

@@ -6,6 +6,7 @@ import time
 from pathlib import Path
 
 from ..errors import EmsError
+from ..limits import check_seed
 from ..shipped import checkpoint_folder, default_recognizer
 from .common import dataset, load_model
 
@@ -38,6 +39,7 @@ def cmd_train_prior(args) -> int:
 def cmd_train_recognizer(args) -> int:
     if args.steps < 1:
         raise EmsError(f"--steps must be at least 1, got {args.steps}")
+    check_seed(args.seed, "--seed")
     ds = dataset(args)
     from ..recognition import train_recognizer
 
@@ -58,6 +60,7 @@ def cmd_evaluate(args) -> int:
     from ..io import atomic_write_bytes, check_output_path
 
     out = check_output_path(args.json, (".json",)) if args.json else None
+    check_seed(args.seed, "--seed")
     if args.sequences < 2:
         raise EmsError(f"--sequences must be at least 2, got {args.sequences}")
     from ..data.sources import data_dirs

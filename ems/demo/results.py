@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import EmsError
 from ..text import full_description
-from ..limits import MAX_ACTION_SECONDS
+from ..limits import MAX_ACTION_SECONDS, check_seed
 from .timeline import Row, TrackRow, check_row, check_rows, check_track_rows
 
 @dataclass
@@ -206,13 +206,13 @@ def _what_changed(old, new, k: int, transform) -> str:
 
 
 def _seed(seed) -> int:
-    try:
-        s = int(float(seed))
-    except (TypeError, ValueError):
-        raise EmsError(f"The seed must be a whole number, got {seed!r}.") from None
-    if not 0 <= s < 2**31:
-        raise EmsError(f"The seed must be between 0 and {2**31 - 1}, got {s}.")
-    return s
+    """The page's seed box (a number, or text typed into it) as a seed (:func:`ems.limits.check_seed`)."""
+    if isinstance(seed, str):
+        try:
+            seed = float(seed)
+        except ValueError:
+            raise EmsError(f"The seed must be a whole number, got {seed!r}.") from None
+    return check_seed(0 if seed is None else seed, "The seed")
 
 
 CAPTIONS = {"factorized": "EMS, factorized", "full": "the whole description at once"}

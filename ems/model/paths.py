@@ -108,7 +108,7 @@ class TrainingNoise:
         self.seed, self.global_rows = int(batch_seed), int(global_rows)
 
     def generator(self, stream: TrainingStream) -> torch.Generator:
-        return torch.Generator().manual_seed(self.seed * 16 + int(stream))
+        return torch.Generator().manual_seed((self.seed * 16 + int(stream)) % 2**63)
 
     def eps(self, stream: TrainingStream, width: int, rows) -> torch.Tensor:
         """The eps of ``stream`` for the batch's ``rows`` (``width``: the latent size)."""
@@ -131,7 +131,7 @@ class GenerationNoise:
         """The eps of ``stream`` (shape ``shape``), as :meth:`draw` draws it."""
         if self.deterministic:
             return torch.zeros(shape, device=device)
-        g = torch.Generator(device="cpu").manual_seed(self.seed * 1_000_003 + int(stream))
+        g = torch.Generator(device="cpu").manual_seed((self.seed * 1_000_003 + int(stream)) % 2**63)
         return torch.randn(shape, generator=g).to(device)
 
     def draw(self, stream: int) -> Draw:
