@@ -34,7 +34,7 @@ def test_rows_round_trip_through_the_page_values(demo_page):
     assert page.rows(values) == FIG1 and page.rows(values | {page.n_rows: 2}) == FIG1[:2]
     shown = page.show_rows(FIG1[:2], "")  # what a callback writes is what the next one reads
     assert page.rows(values | shown) == FIG1[:2] and shown[page.message] == ""
-    assert [shown[r.box].visible for r in page.row_widgets] == [True, True] + [False] * (MAX_ROWS - 2)
+    assert [shown[r.box]["visible"] for r in page.row_widgets] == [True, True] + [False] * (MAX_ROWS - 2)
 
 
 def test_controls_compose_into_the_text_the_model_reads():
@@ -101,7 +101,7 @@ def test_editor_callbacks_return_the_whole_page(demo_page):
     page = demo_page
     out = app.on_move(page, 1, +1, page.values(FIG1))
     assert out[page.n_rows] == 4 and page.rows(out) == move_row(FIG1, 1, +1)
-    assert [out[r.box].visible for r in page.row_widgets] == [True] * 4 + [False] * (MAX_ROWS - 4)
+    assert [out[r.box]["visible"] for r in page.row_widgets] == [True] * 4 + [False] * (MAX_ROWS - 4)
     assert app.on_add(page, page.values(FIG1))[page.n_rows] == 5
     assert app.on_remove(page, 0, page.values(FIG1))[page.n_rows] == 3
     for name in EXAMPLES:

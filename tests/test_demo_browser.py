@@ -212,14 +212,22 @@ def test_the_page_in_a_browser(served, bandai_dir):
         page.wait_for_function(
             "() => [...document.querySelectorAll('#row-1-composed textarea, #row-1-composed input')]"
             ".some(e => e.value === 'waves with the right hand')", timeout=30_000)
-        # a "while" row: the left hand waves over the first walk (its part from the text)
+        # a "while" row: the left hand waves over the first walk (its part from the text); the rows
+        # are folded away until asked for
+        assert not page.locator("#while-0-text").is_visible()
+        page.locator("#while-rows").locator("button").first.click()
+        page.wait_for_selector("#while-0-text", state="visible")
         page.fill("#while-0-text textarea, #while-0-text input", "waves with the left hand")
         page.fill("#while-0-start textarea, #while-0-start input", "0.5")
         page.fill("#while-0-end textarea, #while-0-end input", "3")
         page.wait_for_timeout(1000)  # the editor's refresh settles
         page.click("#generate")
-        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
-                               timeout=120_000)
+        try:
+            page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
+                                   timeout=120_000)
+        except Exception:  # say what the page said instead
+            page.screenshot(path=str(ARTIFACTS / "demo-stuck.png"), full_page=True)
+            raise AssertionError("no result after Generate; the message box says: " + page.inner_text("#message"))
         # both 3D viewers fetched their GLB and drew it
         deadline = time.time() + 60
         while time.time() < deadline and not ({"factorized.glb", "full.glb"} <= {u.rsplit("/", 1)[-1] for u in glbs}):
@@ -251,6 +259,7 @@ def test_the_page_in_a_browser(served, bandai_dir):
         body = page.request.get(link if link.startswith("http") else served.rstrip("/") + link).body()
         assert b"mixamorig:LeftForeArm" in body
         # where it goes: a click on the floor view adds a waypoint (at the time in its box); Generate meets it
+        page.locator("#constraints").locator("button").first.click()
         floor = page.locator("#floor img").first
         floor.wait_for(timeout=60_000)
         box = floor.bounding_box()
@@ -275,4 +284,34 @@ def test_the_page_in_a_browser(served, bandai_dir):
         assert "Row 1: the duration must be a positive number of seconds" in message
         assert "Traceback" not in page.content()
         page.screenshot(path=str(ARTIFACTS / "demo-error.png"), full_page=False)
+        browser.close()
+
+
+@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
+                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+@pytest.mark.parametrize("width, height", [(1440, 900), (1024, 768)])
+def test_the_results_are_on_the_first_screen_beside_the_timeline(served, width, height):
+    """On a laptop window the two 3D results sit beside the rows you edit: after Generate both are
+    inside the first screen, without scrolling; the unused "while" rows and the constraints are folded."""
+    playwright = pytest.importorskip("playwright.sync_api",
+                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": width, "height": height})
+        page.goto(served)
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
+                               timeout=120_000)
+        page.click("#generate")
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
+                               timeout=120_000)
+        page.wait_for_selector("#factorized-3d canvas", timeout=30_000)
+        page.wait_for_timeout(1500)
+        page.screenshot(path=str(ARTIFACTS / f"demo-{width}x{height}.png"), full_page=False)
+        assert page.evaluate("() => window.scrollY") == 0
+        for view in ("#factorized-3d", "#full-3d", "#generate", "#row-0-text"):
+            box = page.locator(view).bounding_box()
+            assert box is not None and box["x"] >= 0 and box["y"] >= 0, (view, box)
+            assert box["x"] + box["width"] <= width + 1 and box["y"] + box["height"] <= height + 1, (view, box)
+        assert not page.locator("#while-0-text").is_visible() and not page.locator("#floor").is_visible()
         browser.close()

@@ -28,15 +28,15 @@ from .timeline import (DEFAULT_EXAMPLE, MAX_ROWS, MAX_TRACK_ROWS, PART_CHOICES, 
                        example_tracks, examples_for, move_row, remove_row, timeline_from_json, timeline_json)
 
 INTRO = """# EMS: compose a motion from atomic actions
-List what the person does and for how long, one row per atomic action, then **Generate**. Left: the
-factorized EMS motion (each action from its own text, refined and connected to its neighbours by the
-connection net). Right: what the same model makes of the whole description at once, as one paragraph
-(the paper's "Ours (full)"). The label above each body names the action playing; the body's left
-limbs are blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it
-was, which a full-description model cannot do. **While** rows layer an action over one body part as the rows
-play (waving while walking): the factorized side generates it on its own and hands that part its motion;
-the full side reads it joined into the paragraph ("walks forward while waves with the left hand"). Model `{model}` (trained on 2 CPU cores on
-{data})."""
+One row per atomic action and how long it lasts, then **Generate**. Model `{model}`, trained on 2 CPU cores on {data}."""
+#: what the page explains, folded under the title
+ABOUT = """Left of the results: the factorized EMS motion (each action from its own text, refined and connected
+to its neighbours by the connection net). Right: what the same model makes of the whole description at once, as one
+paragraph (the paper's "Ours (full)"). The label above each body names the action playing; the body's left limbs are
+blue, its right limbs orange. **↻** regenerates one row and leaves the rest of the motion as it was, which a
+full-description model cannot do. **While** rows layer an action over one body part as the rows play (waving while
+walking): the factorized side generates it on its own and hands that part its motion; the full side reads it joined
+into the paragraph ("walks forward while waves with the left hand")."""
 #: what the page says of the data a model saw, by whether it knows HDM05's actions
 DATA_NOTE = {False: "the Bandai-Namco motion-capture datasets, **CC BY-NC 4.0: non-commercial use only**",
              True: "the Bandai-Namco motion-capture datasets (**CC BY-NC 4.0: non-commercial use only**) and 11 "
@@ -350,29 +350,30 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
 # ----------------------------------------------------------------------------- the page
 
 def timeline_editor(gr, offered: list[str], rows0: list[Row]) -> list[RowWidgets]:
-    """The rows of the timeline: MAX_ROWS of them, the first ``len(rows0)`` shown."""
+    """The rows of the timeline: MAX_ROWS of them, the first ``len(rows0)`` shown; each one line of
+    fields and buttons over the line the model reads."""
     widgets = []
     for i in range(MAX_ROWS):
         r = rows0[i] if i < len(rows0) else Row()
-        with gr.Row(visible=i < len(rows0), equal_height=True, elem_id=f"row-{i}") as box:
-            text = gr.Dropdown(offered, value=r.text, label=f"{i + 1}. atomic action", scale=4, min_width=200,
-                               allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
-            secs = gr.Textbox(str(r.seconds), label="seconds", scale=1, min_width=70, max_lines=1,
-                              elem_id=f"row-{i}-seconds")
-            side = gr.Dropdown(SIDE_CHOICES, value=r.side, label="side", elem_id=f"row-{i}-side", scale=1, min_width=110)
-            speed = gr.Dropdown(SPEED_CHOICES, value=r.speed, label="speed", elem_id=f"row-{i}-speed", scale=1,
-                                min_width=110)
-            style = gr.Dropdown(STYLE_CHOICES, value=r.style, label="style", elem_id=f"row-{i}-style", scale=1,
-                                min_width=130)
-            said = gr.Textbox(label="the model reads", interactive=False, scale=4, min_width=200, max_lines=3,
-                              elem_id=f"row-{i}-composed")
-            with gr.Column(scale=0, min_width=96):
-                with gr.Row():
-                    up = gr.Button("↑", size="sm", min_width=28)
-                    down = gr.Button("↓", size="sm", min_width=28)
-                with gr.Row():
-                    rm = gr.Button("✕", size="sm", min_width=28, elem_id=f"row-{i}-remove")
-                    again = gr.Button("↻", size="sm", min_width=28, elem_id=f"row-{i}-regenerate")
+        with gr.Column(visible=i < len(rows0), elem_id=f"row-{i}", variant="panel") as box:
+            with gr.Row(equal_height=True):
+                text = gr.Dropdown(offered, value=r.text, label=f"{i + 1}. atomic action", scale=4, min_width=160,
+                                   allow_custom_value=True, filterable=True, elem_id=f"row-{i}-text")
+                secs = gr.Textbox(str(r.seconds), label="seconds", scale=1, min_width=64, max_lines=1,
+                                  elem_id=f"row-{i}-seconds")
+                side = gr.Dropdown(SIDE_CHOICES, value=r.side, label="side", elem_id=f"row-{i}-side", scale=1,
+                                   min_width=104)
+                speed = gr.Dropdown(SPEED_CHOICES, value=r.speed, label="speed", elem_id=f"row-{i}-speed", scale=1,
+                                    min_width=104)
+            with gr.Row(equal_height=True):
+                style = gr.Dropdown(STYLE_CHOICES, value=r.style, label="style", elem_id=f"row-{i}-style", scale=1,
+                                    min_width=110, container=False)
+                said = gr.Textbox(show_label=False, container=False, interactive=False, max_lines=2, scale=3,
+                                  min_width=150, placeholder="what the model reads", elem_id=f"row-{i}-composed")
+                up = gr.Button("↑", size="sm", min_width=32, scale=0)
+                down = gr.Button("↓", size="sm", min_width=32, scale=0)
+                rm = gr.Button("✕", size="sm", min_width=32, scale=0, elem_id=f"row-{i}-remove")
+                again = gr.Button("↻", size="sm", min_width=32, scale=0, elem_id=f"row-{i}-regenerate")
         widgets.append(RowWidgets(box, text, secs, side, speed, style, said, up, down, rm, again))
     return widgets
 
@@ -403,69 +404,79 @@ def build(gr, model: DemoModel):
         rig = gr.State(None)  # the user's rig (a Bvh read from the uploaded bytes), for BVH downloads on it
         last = gr.State(None)  # the last Result (its factorized motion is what a row regenerates)
         gr.Markdown(INTRO.format(model=model.name, data=DATA_NOTE["hdm05" in model.sources]))
-        with gr.Row(equal_height=True):
-            example = gr.Dropdown(examples_for(model.sources), value=DEFAULT_EXAMPLE, label="example timelines", scale=3)
-            load_example = gr.Button("Load example", scale=1)
-            upload = gr.UploadButton("Open timeline (.json)", file_types=[".json"], type="binary", scale=1,
-                                     elem_id="open-timeline")
-            save = gr.DownloadButton("Save timeline (.json)", value=saved_timeline(rows0), scale=1,
-                                     elem_id="save-timeline")
-        row_widgets = timeline_editor(gr, offered, rows0)
-        with gr.Row():
-            add = gr.Button("+ Add row", elem_id="add-row")
-        gr.Markdown('**While** (optional): an action layered over one body part from its start to its end second, '
-                    "as the rows play; the rest of the body keeps the rows' motion.")
-        track_widgets = while_rows(gr, offered, example_tracks(DEFAULT_EXAMPLE))
-        while_note = gr.Markdown(elem_id="while-note")
-        plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
-        with gr.Accordion("Where it goes: waypoints, key poses, a loop", open=True, elem_id="constraints"):
-            gr.Markdown("Metres on the floor, seen from above: the body starts at x = z = 0 facing +z (up the plot), "
-                        "its left on +x (to the left). Click the floor to add a waypoint at the time in the box, or "
-                        "type rows; both sides meet the same constraints (docs/constraints.md).")
-            with gr.Row():
-                floor = gr.Image(label="the floor from above: click to add a waypoint", interactive=False,
-                                 elem_id="floor", scale=3, buttons=[])
-                with gr.Column(scale=2):
-                    click_time = gr.Number(3.0, label="a click adds a waypoint at (s)", elem_id="click-time")
+        with gr.Accordion("What the two results are", open=False, elem_id="about"):
+            gr.Markdown(ABOUT)
+        with gr.Row(equal_height=False):
+            with gr.Column(scale=5, min_width=440, elem_id="timeline-column"):  # what you edit
+                with gr.Row(equal_height=True):
+                    example = gr.Dropdown(examples_for(model.sources), value=DEFAULT_EXAMPLE, label="example timelines",
+                                          scale=3, min_width=200)
+                    go = gr.Button("Generate", variant="primary", elem_id="generate", scale=1, min_width=120)
+                with gr.Row(equal_height=True):
+                    load_example = gr.Button("Load example", size="sm", min_width=80)
+                    upload = gr.UploadButton("Open .json", file_types=[".json"], type="binary", size="sm",
+                                             min_width=80, elem_id="open-timeline")
+                    save = gr.DownloadButton("Save .json", value=saved_timeline(rows0), size="sm", min_width=80,
+                                             elem_id="save-timeline")
+                message = gr.Markdown(elem_id="message")
+                row_widgets = timeline_editor(gr, offered, rows0)
+                add = gr.Button("+ Add row", elem_id="add-row", size="sm")
+                tracks0 = example_tracks(DEFAULT_EXAMPLE)
+                with gr.Accordion('"While" rows: an action over one body part meanwhile', open=bool(tracks0),
+                                  elem_id="while-rows") as while_box:
+                    gr.Markdown("An action layered over one body part from its start to its end second, as the rows "
+                                "play; the rest of the body keeps the rows' motion.")
+                    track_widgets = while_rows(gr, offered, tracks0)
+                while_note = gr.Markdown(elem_id="while-note")
+                with gr.Accordion("Where it goes: waypoints, key poses, a loop", open=False,
+                                  elem_id="constraints") as constraints_box:
+                    gr.Markdown("Metres on the floor, seen from above: the body starts at x = z = 0 facing +z (up the "
+                                "plot), its left on +x (to the left). Click the floor to add a waypoint at the time in "
+                                "the box, or type rows; both sides meet the same constraints (docs/constraints.md).")
+                    floor = gr.Image(label="the floor from above: click to add a waypoint", interactive=False,
+                                     elem_id="floor", buttons=[])
+                    with gr.Row(equal_height=True):
+                        click_time = gr.Number(3.0, label="a click adds a waypoint at (s)", elem_id="click-time")
+                        loop = gr.Checkbox(False, label="loop: end as it starts (pose and velocity), to repeat "
+                                                        "without a seam", elem_id="loop")
                     table = gr.Dataframe(headers=WAYPOINT_COLUMNS, value=[], column_count=4,
                                          interactive=True, label="waypoints", elem_id="waypoints")
                     clear = gr.Button("Clear waypoints", size="sm")
-                    loop = gr.Checkbox(False, label="loop: end as it starts (pose and velocity), to repeat "
-                                                    "without a seam", elem_id="loop")
-            with gr.Row(equal_height=True):
-                key_frame = gr.Number(0, precision=0, label="key pose: frame of the .bvh", elem_id="key-frame")
-                key_time = gr.Number(2.0, label="hold it at (s)", elem_id="key-time")
-                key_upload = gr.UploadButton("Key pose from a .bvh", file_types=[".bvh"], type="binary",
-                                             elem_id="key-upload")
-                key_clear = gr.Button("Clear key poses", size="sm")
-            key_list = gr.Markdown(describe_keys([]), elem_id="key-list")
+                    with gr.Row(equal_height=True):
+                        key_frame = gr.Number(0, precision=0, label="key pose: frame of the .bvh", elem_id="key-frame")
+                        key_time = gr.Number(2.0, label="hold it at (s)", elem_id="key-time")
+                        key_upload = gr.UploadButton("Key pose from a .bvh", file_types=[".bvh"], type="binary",
+                                                     elem_id="key-upload")
+                        key_clear = gr.Button("Clear key poses", size="sm")
+                    key_list = gr.Markdown(describe_keys([]), elem_id="key-list")
+                with gr.Accordion("Settings: seed, sampling, foot cleanup", open=False, elem_id="settings"):
+                    with gr.Row(equal_height=True):
+                        seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
+                        mode = gr.Radio(list(MODES), value=MODES[0], label="latent", elem_id="mode")
+                        plant = gr.Checkbox(True, label="foot contact cleanup (ems.contact)")
+                plot = gr.Plot(label="timeline", elem_id="timeline")  # drawn as the page loads, not before serving
+            with gr.Column(scale=6, min_width=440, elem_id="results-column"):  # what you get, beside it
+                with gr.Row(equal_height=True):
+                    with gr.Column(min_width=200):
+                        fact3d = gr.Model3D(label="EMS, factorized (animated)", height=400, elem_id="factorized-3d",
+                                            clear_color=(0.96, 0.96, 0.98, 1.0))
+                    with gr.Column(min_width=200):
+                        full3d = gr.Model3D(label="the whole description at once", height=400, elem_id="full-3d",
+                                            clear_color=(0.96, 0.96, 0.98, 1.0))
+                with gr.Row(equal_height=True):
+                    fact_files = gr.File(label="downloads: factorized", file_count="multiple",
+                                         elem_id="factorized-files")
+                    full_files = gr.File(label="downloads: full description", file_count="multiple",
+                                         elem_id="full-files")
+                with gr.Row(equal_height=True):
+                    gr.Markdown("Your own character: upload its BVH (any humanoid skeleton: Mixamo, CMU, Unreal, "
+                                "Blender, ...) and the downloads add each motion on its skeleton.")
+                    rig_upload = gr.UploadButton("Your rig (.bvh)", file_types=[".bvh"], type="binary", scale=0,
+                                                 elem_id="rig-upload")
+                video = gr.Video(label="stick figures, side by side (with the timeline)", autoplay=True, height=300,
+                                 elem_id="video")
         keys = gr.State([])  # the key poses (ems.constraints.KeyPose) held on this page
         floor_maps = gr.State(None)  # the floor view's pixel maps (ems.views.plan.PlanAxes), for clicks
-        with gr.Row(equal_height=True):
-            seed = gr.Number(0, precision=0, label="seed", minimum=0, elem_id="seed")
-            mode = gr.Radio(list(MODES), value=MODES[0], label="latent", elem_id="mode")
-            plant = gr.Checkbox(True, label="foot contact cleanup (ems.contact)")
-            go = gr.Button("Generate", variant="primary", elem_id="generate")
-        message = gr.Markdown(elem_id="message")
-        with gr.Row():
-            with gr.Column():
-                gr.Markdown("### EMS, factorized")
-                fact3d = gr.Model3D(label="factorized (animated)", height=420, elem_id="factorized-3d",
-                                    clear_color=(0.96, 0.96, 0.98, 1.0))
-                fact_files = gr.File(label="downloads: factorized", file_count="multiple", elem_id="factorized-files")
-            with gr.Column():
-                gr.Markdown("### The whole description at once")
-                full3d = gr.Model3D(label="full description (animated)", height=420, elem_id="full-3d",
-                                    clear_color=(0.96, 0.96, 0.98, 1.0))
-                full_files = gr.File(label="downloads: full description", file_count="multiple",
-                                     elem_id="full-files")
-        with gr.Row(equal_height=True):
-            gr.Markdown("Your own character: upload its BVH (any humanoid skeleton: Mixamo, CMU, Unreal, Blender, "
-                        "...) and the downloads add each motion on its skeleton, joint names and rest pose.")
-            rig_upload = gr.UploadButton("Your rig (.bvh)", file_types=[".bvh"], type="binary", scale=0,
-                                         elem_id="rig-upload")
-        video = gr.Video(label="stick figures, side by side (with the timeline)", autoplay=True, height=380,
-                         elem_id="video")
         with gr.Column(visible=False):  # the API for gradio_client: POST /generate_timeline
             api_in = [gr.Textbox(), gr.Number(0, precision=0), gr.Checkbox(False)]
             api_out = [gr.File(), gr.File(), gr.JSON()]
@@ -474,7 +485,7 @@ def build(gr, model: DemoModel):
                     keys=keys, seed=seed, mode=mode, plant=plant, message=message, plot=plot, while_note=while_note,
                     save=save, factorized_3d=fact3d, full_3d=full3d, factorized_files=fact_files,
                     full_files=full_files, last=last, floor=floor, floor_maps=floor_maps, video=video, rig=rig,
-                    key_list=key_list)
+                    key_list=key_list, while_box=while_box, constraints_box=constraints_box)
         connect(gr, app, page, model, example=example, load_example=load_example, upload=upload, add=add, go=go,
                 click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
                 key_clear=key_clear, rig_upload=rig_upload, api=(api_in, api_out, api_go))
@@ -490,7 +501,8 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
     private = dict(api_visibility="private")
     timeline = page.timeline_inputs()
     rows_out = {page.n_rows, page.message, *(c for r in page.row_widgets for c in (*r.fields, r.box))}
-    whole_out = rows_out | {c for t in page.track_widgets for c in t.fields} | page.constraint_inputs()
+    whole_out = rows_out | {c for t in page.track_widgets for c in t.fields} | page.constraint_inputs() | \
+        {page.while_box, page.constraints_box}
     refresh_in = timeline | page.constraint_inputs()
     refreshed = {page.plot, page.while_note, page.save, *(r.said for r in page.row_widgets)}
     refresh = partial(on_refresh, page, model)

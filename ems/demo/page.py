@@ -78,6 +78,8 @@ class Page:
     video: Any                   # the stick-figure video of both
     rig: Any                     # the uploaded rig (a State)
     key_list: Any                # the key poses held, listed
+    while_box: Any               # the folded "while" rows (opened when a timeline has some)
+    constraints_box: Any         # the folded constraints (opened when a timeline has some)
 
     # -- reading ------------------------------------------------------------------------------
     def timeline_inputs(self) -> set:
@@ -114,11 +116,11 @@ class Page:
         """Updates that show ``rows`` (and blank hidden rows after them), and ``note`` if given."""
         import gradio as gr
 
-        out = self._row_fields(rows) | {w.box: gr.Row(visible=i < len(rows)) for i, w in enumerate(self.row_widgets)}
+        out = self._row_fields(rows) | {w.box: gr.update(visible=i < len(rows)) for i, w in enumerate(self.row_widgets)}
         return out | ({self.message: note} if note is not None else {})
 
-    def show_tracks(self, tracks: list[TrackRow]) -> dict:
-        """Updates that show ``tracks`` in the "while" rows (empty ones after)."""
+    def _track_fields(self, tracks: list[TrackRow]) -> dict:
+        """Each "while" row's fields showing ``tracks`` (empty ones after)."""
         out = {}
         for i, widgets in enumerate(self.track_widgets):
             t = tracks[i] if i < len(tracks) else TrackRow()
@@ -126,20 +128,32 @@ class Page:
                                              "" if t.end is None else str(t.end), t.part)))
         return out
 
+    def show_tracks(self, tracks: list[TrackRow]) -> dict:
+        """Updates that show ``tracks`` in the "while" rows, unfolded if any is used."""
+        import gradio as gr
+
+        return self._track_fields(tracks) | ({self.while_box: gr.Accordion(open=True)} if any(t.used for t in tracks)
+                                             else {})
+
     def show_constraints(self, constraints=()) -> dict:
         """Updates that show ``constraints``: the waypoint table, the loop, the key poses held."""
         from ..constraints import KeyPose, Loop, Waypoint
         from .placing import table_rows
 
-        return {self.table: table_rows([c for c in constraints if isinstance(c, Waypoint)]),
-                self.loop: any(isinstance(c, Loop) for c in constraints),
-                self.keys: [c for c in constraints if isinstance(c, KeyPose)]}
+        out = {self.table: table_rows([c for c in constraints if isinstance(c, Waypoint)]),
+               self.loop: any(isinstance(c, Loop) for c in constraints),
+               self.keys: [c for c in constraints if isinstance(c, KeyPose)]}
+        if constraints:
+            import gradio as gr
+
+            out[self.constraints_box] = gr.Accordion(open=True)
+        return out
 
     def values(self, rows: list[Row], tracks: list[TrackRow] = (), table=(), loop: bool = False, keys=(),
                **others) -> dict:
         """The dict of values the page would hand a callback showing these (for scripts and tests);
         ``others``: more components' values by their :class:`Page` field name (``seed=3``)."""
-        out = self._row_fields(rows) | self.show_tracks(list(tracks))
+        out = self._row_fields(rows) | self._track_fields(list(tracks))
         out |= {self.table: list(table), self.loop: loop, self.keys: list(keys)}
         return out | {getattr(self, name): value for name, value in others.items()}
 
