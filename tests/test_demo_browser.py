@@ -220,7 +220,10 @@ def test_the_page_in_a_browser(served, bandai_dir):
         page.fill("#while-0-text textarea, #while-0-text input", "waves with the left hand")
         page.fill("#while-0-start textarea, #while-0-start input", "0.5")
         page.fill("#while-0-end textarea, #while-0-end input", "3")
-        page.wait_for_timeout(1000)  # the editor's refresh settles
+        page.locator("#while-0-end textarea, #while-0-end input").press("Tab")
+        page.wait_for_timeout(1000)  # the editor's refresh settles: the while row is whole (no note about it)
+        page.wait_for_function("() => !(document.querySelector('#while-note')?.innerText || '').includes('give its')",
+                               timeout=30_000)
         page.click("#generate")
         try:
             page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
@@ -238,7 +241,9 @@ def test_the_page_in_a_browser(served, bandai_dir):
         message = page.inner_text("#message")
         assert "then waves with the right hand" in message and "finally, bows" in message  # the edited timeline
         assert "walks forward while waves with the left hand" in message  # the full side reads the while row
-        # downloads: GLB, BVH and npz of each result, then the mp4s once the videos are made
+        # downloads: GLB, BVH and npz of each result; the mp4s when asked for (Generate never waits for them)
+        assert ".mp4" not in page.inner_text("#factorized-files")
+        page.click("#make-videos")
         page.wait_for_function("() => document.querySelector('#factorized-files')?.innerText.replace(/\\s/g, '').includes('.mp4')",
                                timeout=120_000)
         for box, stem in (("#factorized-files", "factorized"), ("#full-files", "full")):

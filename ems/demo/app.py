@@ -254,13 +254,20 @@ def on_preview(page: Page, res) -> dict:
     return {page.video: gr.skip() if video is None else video}
 
 
+@guarded
 def on_video_files(page: Page, res) -> dict:
-    """Each result's mp4 added to its downloads (after the quick look)."""
-    import gradio as gr
+    """Each result's mp4 (shaded bodies where they can be drawn) added to its downloads: made only
+    when asked (a button), so that Generate never waits for them."""
+    import time
 
-    if None in (_video(res, "factorized"), _video(res, "full")):
-        return {page.factorized_files: gr.skip()}
-    return {page.factorized_files: _downloads(res, "factorized"), page.full_files: _downloads(res, "full")}
+    if res is None:
+        raise EmsError("Generate first: the videos are made of the results on the page.")
+    t = time.perf_counter()
+    for which in ("factorized", "full"):
+        render_video(res, which)  # says so if the result's files were cleared meanwhile
+    return {page.factorized_files: _downloads(res, "factorized"), page.full_files: _downloads(res, "full"),
+            page.message: f"Videos added to the downloads (*factorized.mp4*, *full.mp4*) in "
+                          f"{time.perf_counter() - t:.1f} s."}
 
 
 def _downloads(res, which: str) -> list[str]:
@@ -468,6 +475,8 @@ def build(gr, model: DemoModel):
                                          elem_id="factorized-files")
                     full_files = gr.File(label="downloads: full description", file_count="multiple",
                                          elem_id="full-files")
+                make_videos = gr.Button("Make the videos of both for the downloads (mp4, shaded bodies: ~10 s)",
+                                        size="sm", elem_id="make-videos")
                 with gr.Row(equal_height=True):
                     gr.Markdown("Your own character: upload its BVH (any humanoid skeleton: Mixamo, CMU, Unreal, "
                                 "Blender, ...) and the downloads add each motion on its skeleton.")
@@ -488,13 +497,13 @@ def build(gr, model: DemoModel):
                     key_list=key_list, while_box=while_box, constraints_box=constraints_box)
         connect(gr, app, page, model, example=example, load_example=load_example, upload=upload, add=add, go=go,
                 click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
-                key_clear=key_clear, rig_upload=rig_upload, api=(api_in, api_out, api_go))
+                key_clear=key_clear, rig_upload=rig_upload, make_videos=make_videos, api=(api_in, api_out, api_go))
     app.ems_page = page
     return app
 
 
 def connect(gr, app, page: Page, model, *, example, load_example, upload, add, go, click_time, clear, key_frame,
-            key_time, key_upload, key_clear, rig_upload, api) -> None:
+            key_time, key_upload, key_clear, rig_upload, make_videos, api) -> None:
     """The page's events: the editor, the refresh of what the model reads, the floor, generation."""
     # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
     # page, whose HTML carries the API description, stays small enough to serve at once)
@@ -542,13 +551,14 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
 
     def then_videos(event):
         return event.then(partial(on_rig_files, page), [page.last, page.rig], [*downloads, page.message], **private) \
-            .then(partial(on_preview, page), [page.last], [page.video], concurrency_id="render", **private) \
-            .then(partial(on_video_files, page), [page.last], downloads, concurrency_id="render", **private)
+            .then(partial(on_preview, page), [page.last], [page.video], concurrency_id="render", **private)
 
     then_videos(go.click(partial(on_generate, page, model), generate_in, results, concurrency_id="model", **private))
     for i, r in enumerate(page.row_widgets):
         then_videos(r.again.click(partial(on_regenerate, page, model, i), timeline | {page.last, page.seed, page.plant},
                                   results, concurrency_id="model", **private))
+    make_videos.click(partial(on_video_files, page), [page.last], [*downloads, page.message], concurrency_id="render",
+                      show_progress="full", **private)
     rig_upload.upload(partial(on_rig, page), [rig_upload, page.last], [page.rig, *downloads, page.message], **private)
     api_in, api_out, api_go = api
     api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline", concurrency_id="model")
