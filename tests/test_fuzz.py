@@ -21,6 +21,8 @@ from hypothesis import HealthCheck, example, given, settings, strategies as st  
 
 from ems.errors import EmsError  # noqa: E402
 
+from .test_acclaim import ASF as ACCLAIM_ASF  # noqa: E402
+
 CASES = int(os.environ.get("EMS_FUZZ_CASES", "150"))
 #: the same cases every run (CI), unless ``EMS_FUZZ_RANDOM=1`` asks for new ones (a longer hunt)
 FUZZ = settings(max_examples=CASES, deadline=None, derandomize=os.environ.get("EMS_FUZZ_RANDOM") != "1",
@@ -218,34 +220,8 @@ def test_a_bvh_file_is_read_or_refused_with_its_line(tmp_path, text):
         _works_or_says(bvh_to_motion, bvh)
 
 
-ASF = """:version 1.10
-:name test
-:units
-  mass 1.0
-  length 1.0
-  angle deg
-:root
-   order TX TY TZ RX RY RZ
-   axis XYZ
-   position 0 0 0
-   orientation 0 0 0
-:bonedata
-  begin
-     id 1
-     name upper
-     direction 1 0 0
-     length 2
-     axis 0 0 0 XYZ
-    dof rx rz
-    limits (-180 180)
-           (-180 180)
-  end
-:hierarchy
-  begin
-    root upper
-  end
-"""
-AMC = ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nupper 10 20\n2\nroot 1 2 3 0 0 5\nupper 12 20\n"
+ASF = ACCLAIM_ASF.format(length="1.0", angle="deg", dof="rx rz", axis="0 0 0 XYZ")  # tests/test_acclaim.py's arm
+AMC = ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\nupper 10 20\nlower 5\n2\nroot 1 2 3 0 0 5\nupper 12 20\nlower 6\n"
 
 
 @FUZZ
@@ -256,6 +232,15 @@ def test_asf_and_amc_files_are_read_or_refused_with_their_line(tmp_path, asf, am
     (tmp_path / "arm.asf").write_text(asf)
     (tmp_path / "arm_01.amc").write_text(amc)
     _works_or_says(read_acclaim, tmp_path / "arm_01.amc", tmp_path / "arm.asf")
+
+
+def _npz(path, arrays: dict, part: int):
+    """``arrays`` written to ``path`` as an .npz, of which only the first 1 / ``part`` is kept."""
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    data = buf.getvalue()
+    path.write_bytes(data[: len(data) // part])
+    return path
 
 
 @FUZZ
@@ -270,12 +255,7 @@ def test_asf_and_amc_files_are_read_or_refused_with_their_line(tmp_path, asf, am
 def test_an_npz_motion_is_read_or_refused(tmp_path, arrays, garble):
     from ems.export import load_npz
 
-    path = tmp_path / "m.npz"
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    data = buf.getvalue()
-    path.write_bytes(data[: len(data) // 2] if garble else data)
-    _works_or_says(load_npz, path)
+    _works_or_says(load_npz, _npz(tmp_path / "m.npz", arrays, 2 if garble else 1))
 
 
 @FUZZ
@@ -288,12 +268,7 @@ def test_an_npz_motion_is_read_or_refused(tmp_path, arrays, garble):
 def test_an_smpl_model_file_is_read_or_refused(tmp_path, arrays, garble):
     from ems.views.body import smpl_body
 
-    path = tmp_path / "smpl.npz"
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    data = buf.getvalue()
-    path.write_bytes(data[: len(data) // 3] if garble else data)
-    _works_or_says(smpl_body, path)
+    _works_or_says(smpl_body, _npz(tmp_path / "smpl.npz", arrays, 3 if garble else 1))
 
 
 def test_the_fuzz_files_are_valid_to_begin_with(tmp_path):
@@ -305,7 +280,7 @@ def test_the_fuzz_files_are_valid_to_begin_with(tmp_path):
     assert read_bvh(tmp_path / "m.bvh").num_frames == 3
     (tmp_path / "arm.asf").write_text(ASF)
     (tmp_path / "arm_01.amc").write_text(AMC)
-    assert read_acclaim(tmp_path / "arm_01.amc", tmp_path / "arm.asf").names == ["root", "upper"]
+    assert read_acclaim(tmp_path / "arm_01.amc", tmp_path / "arm.asf").names == ["root", "upper", "lower"]
 
 
 def test_a_seed_out_of_range_is_one_message_in_every_entry_point(tmp_path, capsys):

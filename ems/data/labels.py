@@ -253,23 +253,20 @@ def bare_label(label: str) -> str:
     return _PREFIX_RE.sub("", str(label).strip())
 
 
+def _known(label: str, table: dict, kind: str) -> str:
+    """The bare label of ``label`` if ``table`` has it, else one :class:`EmsError` listing them."""
+    name = bare_label(label)
+    if name not in table:
+        raise EmsError(f"unknown {kind} label {label!r}; known {kind} labels: {', '.join(table)} "
+                       "(with or without a 'dataset-N_' prefix).")
+    return name
+
+
 def content_label(label: str) -> str:
     """The bare content label of ``label``; an unknown one raises :class:`EmsError`."""
-    name = bare_label(label)
-    if name not in CONTENTS:
-        raise EmsError(
-            f"unknown content label {label!r}; known content labels: {', '.join(CONTENTS)} "
-            "(with or without a 'dataset-N_' prefix)."
-        )
-    return name
+    return _known(label, CONTENTS, "content")
 
 
 def style_label(label: str) -> str:
     """The bare style label of ``label``; an unknown one raises :class:`EmsError`."""
-    name = bare_label(label)
-    if name not in STYLES:
-        raise EmsError(
-            f"unknown style label {label!r}; known style labels: {', '.join(STYLES)} "
-            "(with or without a 'dataset-N_' prefix)."
-        )
-    return name
+    return _known(label, STYLES, "style")

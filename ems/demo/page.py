@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .timeline import FIELDS, MAX_ROWS, MAX_TRACK_ROWS, TRACK_FIELDS, Row, TrackRow
+from .timeline import FIELDS, TRACK_FIELDS, Row, TrackRow
 
 
 @dataclass
@@ -158,4 +158,4 @@ class Page:
         return out | {getattr(self, name): value for name, value in others.items()}
 
 
-__all__ = ["MAX_ROWS", "MAX_TRACK_ROWS", "Page", "RowWidgets", "TrackWidgets"]
+__all__ = ["Page", "RowWidgets", "TrackWidgets"]
