@@ -167,13 +167,18 @@ def pytest_make_collect_report(collector):
 
 
 @pytest.fixture(scope="session")
-def demo_page():
-    """The demo page's components by name (:class:`ems.demo.page.Page`), built around the shipped
-    checkpoint but not served: its callbacks take it first."""
+def demo_app():
+    """The demo's Gradio app, built around the shipped checkpoint but not served."""
     pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
     from ems.demo import build_app
 
-    return build_app().ems_page
+    return build_app()
+
+
+@pytest.fixture(scope="session")
+def demo_page(demo_app):
+    """The demo page's components by name (:class:`ems.demo.page.Page`): its callbacks take it first."""
+    return demo_app.ems_page
 
 
 #: fixtures that bring real data, a trained model or a served demo

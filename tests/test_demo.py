@@ -114,6 +114,18 @@ def test_editor_callbacks_return_the_whole_page(demo_page):
     assert app.on_refresh(page, None, page.values([Row("walks", -1)]))[page.save] is None  # no file for a bad row
 
 
+def test_every_edit_refreshes_through_one_listener_so_the_last_edit_wins(demo_app, demo_page):
+    # one "always last" listener for all the fields (and one queue for the refreshes after the
+    # buttons): a refresh started by an earlier edit to one field cannot land after a later
+    # edit's to another and leave, say, a stale "give its end" under a whole "while" row
+    refreshes = [f for f in demo_app.fns.values() if getattr(f.fn, "func", None) is app.on_refresh]
+    on_change = [f for f in refreshes if len(f.targets) > 1]
+    assert len(on_change) == 1 and on_change[0].trigger_mode == "always_last"
+    fields = {c._id for c in (demo_page.timeline_inputs() - {demo_page.n_rows}) | demo_page.constraint_inputs()}
+    assert {block for block, event in on_change[0].targets if event == "change"} == fields
+    assert {f.concurrency_id for f in refreshes} == {"refresh"}
+
+
 def test_rows_far_from_the_trained_actions_say_so(shipped_model, demo_page):
     rows = [Row("walks forward", 3), Row("sits down on a chair", 2), Row("lowers the arms", 2)]
     out = app.on_refresh(demo_page, shipped_model, demo_page.values(rows))

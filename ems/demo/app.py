@@ -515,20 +515,22 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
     refresh_in = timeline | page.constraint_inputs()
     refreshed = {page.plot, page.while_note, page.save, *(r.said for r in page.row_widgets)}
     refresh = partial(on_refresh, page, model)
+    refreshing = dict(concurrency_id="refresh", **private)  # one queue: refreshes land in the order asked
     for i, r in enumerate(page.row_widgets):
         for button, fn in ((r.up, partial(on_move, page, i, -1)), (r.down, partial(on_move, page, i, +1)),
                            (r.remove, partial(on_remove, page, i))):
-            button.click(fn, timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **private)
-    add.click(partial(on_add, page), timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **private)
+            button.click(fn, timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **refreshing)
+    add.click(partial(on_add, page), timeline, rows_out, **private).then(refresh, refresh_in, refreshed, **refreshing)
     load_example.click(partial(on_example, page), [example], whole_out, **private) \
-        .then(refresh, refresh_in, refreshed, **private)
+        .then(refresh, refresh_in, refreshed, **refreshing)
     upload.upload(partial(on_upload, page), [upload], whole_out, **private).then(refresh, refresh_in, refreshed,
-                                                                                 **private)
-    for comp in timeline - {page.n_rows}:
-        comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **private)
+                                                                                 **refreshing)
+    # one listener for every field, so that "always last" holds across fields: a slow refresh started
+    # by one field can never land after (and undo) the refresh of a later edit to another
+    gr.on([comp.change for comp in (timeline - {page.n_rows}) | page.constraint_inputs()], refresh, refresh_in,
+          refreshed, trigger_mode="always_last", show_progress="hidden", **refreshing)
     floor_in, floor_out = page.constraint_inputs() | {page.last}, {page.floor, page.floor_maps, page.message}
     for comp in page.constraint_inputs():
-        comp.change(refresh, refresh_in, refreshed, trigger_mode="always_last", show_progress="hidden", **private)
         comp.change(partial(on_floor, page), floor_in, floor_out, trigger_mode="always_last", show_progress="hidden",
                     **private)
     def floor_click(maps, time, table, evt=None):
@@ -562,7 +564,7 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
     rig_upload.upload(partial(on_rig, page), [rig_upload, page.last], [page.rig, *downloads, page.message], **private)
     api_in, api_out, api_go = api
     api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline", concurrency_id="model")
-    app.load(refresh, refresh_in, refreshed, **private)
+    app.load(refresh, refresh_in, refreshed, **refreshing)
     app.load(partial(on_open, page, model), [], results, concurrency_limit=None, **private)
 
 
