@@ -9,6 +9,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("gradio", reason="the demo needs Gradio: pip install -e '.[demo]'")
@@ -319,4 +320,49 @@ def test_the_results_are_on_the_first_screen_beside_the_timeline(served, width, 
             assert box is not None and box["x"] >= 0 and box["y"] >= 0, (view, box)
             assert box["x"] + box["width"] <= width + 1 and box["y"] + box["height"] <= height + 1, (view, box)
         assert not page.locator("#while-0-text").is_visible() and not page.locator("#floor").is_visible()
+        browser.close()
+
+
+def _body_in_view(png: bytes) -> tuple[float, float] | None:
+    """Of a 3D view's screenshot: the body's height as a share of the view's, and its middle's
+    place across (0 left, 1 right), from its coloured pixels (blue left limbs, orange right limbs,
+    the wooden trunk; the floor and the labels are grey, the walked path green); None if none."""
+    import io
+
+    from PIL import Image
+
+    a = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)[30:]  # below the view's title
+    r, g, b = a[..., 0], a[..., 1], a[..., 2]
+    body = (a.max(-1) - a.min(-1) > 50) & ~((g > r + 20) & (g > b + 20))
+    ys, xs = np.nonzero(body)
+    if len(ys) < 200:
+        return None
+    return (ys.max() - ys.min()) / body.shape[0], (xs.min() + xs.max()) / 2 / body.shape[1]
+
+
+@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
+                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+def test_the_views_frame_the_body_and_follow_it(served):
+    """In both 3D views the body fills about half the view's height and stays in the middle while
+    the default example walks about 6 m (the view's scene moves under it), at three moments."""
+    playwright = pytest.importorskip("playwright.sync_api",
+                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1440, "height": 900})
+        page.goto(served)
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
+                               timeout=120_000)
+        for view in ("#factorized-3d", "#full-3d"):
+            deadline = time.time() + 60
+            while _body_in_view(page.locator(view).screenshot()) is None and time.time() < deadline:
+                page.wait_for_timeout(500)
+            seen = []
+            for k in range(3):
+                png = page.locator(view).screenshot(path=str(ARTIFACTS / f"view-{view[1:]}-{k}.png"))
+                seen.append(_body_in_view(png))
+                page.wait_for_timeout(2500)
+            for fill, middle in seen:
+                assert 0.35 < fill < 0.75 and 0.25 < middle < 0.75, (view, seen)
         browser.close()

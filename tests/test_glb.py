@@ -9,7 +9,9 @@ from ems.errors import EmsError
 from ems.motion import Motion
 from ems.rotations import quat_to_matrix, rot_y
 from ems.skeleton import NUM_JOINTS, joint
-from ems.views.glb import motion_to_glb, read_glb, save_glb
+from ems.views.glb import (BODY_FILL, VIEW_FOV, VIEW_PITCH, follow_path, motion_to_glb, read_glb, save_glb,
+                           standing_height)
+from ems.views.body import default_body
 
 
 def _array(gltf, blob, k):
@@ -21,9 +23,10 @@ def _array(gltf, blob, k):
     return out.reshape(a["count"], width) if width > 1 else out
 
 
-def _posed_nodes(gltf, blob, frame):
-    """World matrices of the joint nodes at one animation key, computed from the file alone."""
-    trs = {i: {"t": np.array(n.get("translation", [0, 0, 0]), float), "r": np.array([0, 0, 0, 1.0])}
+def _posed_nodes(gltf, blob, frame, roots=(0,)):
+    """World matrices of the nodes under ``roots`` (default: the joints; ``gltf["scenes"][0]["nodes"]``:
+    the whole scene) at one animation key, computed from the file alone."""
+    trs = {i: {"t": np.array(n.get("translation", [0, 0, 0]), float), "r": np.array(n.get("rotation", [0, 0, 0, 1.0]), float)}
            for i, n in enumerate(gltf["nodes"])}
     anim = gltf["animations"][0]
     for ch in anim["channels"]:
@@ -42,7 +45,8 @@ def _posed_nodes(gltf, blob, frame):
         for c in gltf["nodes"][i].get("children", []):
             visit(c, world[i])
 
-    visit(0, np.eye(4))
+    for i in roots:
+        visit(i, np.eye(4))
     return world
 
 
@@ -131,6 +135,58 @@ def test_one_label_per_action_shown_during_its_segment(turning_motion):
     assert blob[png["byteOffset"]:png["byteOffset"] + 8] == b"\x89PNG\r\n\x1a\n"
     assert "images" not in read_glb(motion_to_glb(turning_motion, labels=False))[0]
     json.dumps(gltf)  # plain JSON throughout
+
+
+def _node(gltf, name):
+    return next(i for i, n in enumerate(gltf["nodes"]) if n.get("name") == name)
+
+
+def test_the_camera_follows_the_body_and_frames_it_at_half_the_view(turning_motion):
+    """The file's camera keeps the pelvis's averaged path straight ahead, from the front and
+    VIEW_PITCH above, at the distance where a standing body spans BODY_FILL of its field of view."""
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    cam = _node(gltf, "camera")
+    assert gltf["cameras"][gltf["nodes"][cam]["camera"]]["perspective"]["yfov"] == VIEW_FOV
+    look = follow_path(turning_motion.root[:, [0, 2]], turning_motion.fps)
+    height = standing_height(default_body(turning_motion.skeleton))
+    for frame in (0, 15, 29):
+        m = _posed_nodes(gltf, blob, frame, gltf["scenes"][0]["nodes"])[cam]
+        eye, forward = m[:3, 3], -m[:3, 2]  # a glTF camera looks down its -z
+        assert np.isclose(np.degrees(np.arcsin(-forward[1])), np.degrees(VIEW_PITCH), atol=0.01)
+        np.testing.assert_allclose(eye[[0, 2]] - [0, np.hypot(*(eye[[0, 2]] - look[frame]))], look[frame], atol=1e-4)
+        # a body standing where the camera looks, feet on the floor: its top and feet's angles
+        flat = np.hypot(*(eye[[0, 2]] - look[frame]))
+        span = np.arctan2(eye[1], flat) + np.arctan2(height - eye[1], flat)
+        assert abs(span / VIEW_FOV - BODY_FILL) < 0.05
+
+
+def test_a_centred_file_moves_the_world_under_the_body_and_animates_the_same_joints(turning_motion):
+    """``centred``: a node ``world`` holds the joints, the floor and the labels and moves back by
+    the camera's path, so the pelvis stays near the origin in the scene while it walks 2 m; the
+    joints' own channels are those of the plain file, and the camera stands still."""
+    plain, plain_blob = read_glb(motion_to_glb(turning_motion))
+    gltf, blob = read_glb(motion_to_glb(turning_motion, centred=True))
+    world = gltf["nodes"][_node(gltf, "world")]
+    assert {0, _node(gltf, "floor"), _node(gltf, "labels"), _node(gltf, "where the body went")} <= set(world["children"])
+    scene = gltf["scenes"][0]["nodes"]
+    for frame in (0, 15, 29):
+        pelvis = _posed_nodes(gltf, blob, frame, scene)[0][:3, 3]
+        assert np.hypot(pelvis[0], pelvis[2]) < 0.35, (frame, pelvis)
+        np.testing.assert_allclose([_posed_nodes(gltf, blob, frame)[j][:3, 3] for j in range(NUM_JOINTS)],
+                                   turning_motion.joints[frame], atol=1e-5)
+    moved = {c["target"]["node"] for c in gltf["animations"][0]["channels"]}
+    assert _node(gltf, "camera") not in moved and _node(plain, "camera") in {
+        c["target"]["node"] for c in plain["animations"][0]["channels"]}
+
+
+def test_the_floor_shows_where_the_body_went(turning_motion):
+    gltf, blob = read_glb(motion_to_glb(turning_motion))
+    trail = gltf["nodes"][_node(gltf, "where the body went")]
+    xyz = _array(gltf, blob, gltf["meshes"][trail["mesh"]]["primitives"][0]["attributes"]["POSITION"])
+    assert np.all(xyz[:, 1] > 0) and np.all(xyz[:, 1] < 0.01)  # on the floor, just above it
+    path = turning_motion.root[:, [0, 2]]
+    near = np.linalg.norm(xyz[:, None, [0, 2]] - path[None], axis=-1).min(1)
+    assert near.max() < 0.05 and np.ptp(xyz[:, 2]) > 1.9  # along the whole 2 m walk
 
 
 def _fake_smpl(path, family="smpl"):

@@ -179,13 +179,11 @@ def on_refresh(page: Page, model, values: dict) -> dict:
 
 
 def viewer(res: Result, which: str):
-    """The 3D viewer's new value: the GLB, with the camera far enough to see the whole path."""
+    """The 3D viewer's new value: the GLB whose world moves under the body (the viewer looks at
+    the middle of the scene, where the body stays), from as far as the download's camera."""
     import gradio as gr
 
-    motion = res.factorized if which == "factorized" else res.full
-    xz = motion.root[:, [0, 2]]
-    extent = float((xz.max(0) - xz.min(0)).max())
-    return gr.Model3D(value=str(res.folder / f"{which}.glb"), camera_position=(None, None, 3.0 + 0.9 * extent))
+    return gr.Model3D(value=str(res.folder / "view" / f"{which}.glb"), camera_position=(None, None, res.view_distance))
 
 
 def show_result(page: Page, res: Result, message: str, *, full: bool = True) -> dict:

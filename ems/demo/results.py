@@ -29,6 +29,7 @@ class Result:
     edits: int = 0  # rows regenerated since the last Generate (each edit draws a new seed)
     tracks: tuple = ()  # the "while" rows layered over the factorized motion (ems.motion.Track)
     constraints: tuple = ()  # waypoints, key poses, a loop (ems.constraints), met by both sides
+    view_distance: float = 4.0  # how far the 3D viewers stand from the body (ems.views.glb.view_distance)
 
     def files(self, which: str) -> list[str]:
         """The downloads of one motion: GLB, BVH, npz, and the BVH on the user's rig once there is one."""
@@ -103,14 +104,21 @@ def prune(root: Path, keep: int = KEEP_RESULTS, max_age: float = KEEP_SECONDS) -
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=()) -> None:
+def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=()) -> float:
+    """The downloads (GLB with a camera that follows the body, BVH, npz) and, in ``view/``, the
+    GLB the 3D viewer shows (the world moving under the body: ``centred``); returns how far the
+    viewer stands from the body to frame it as the download's camera does."""
     from ..export import save_bvh, save_npz
     from ..views.body import default_body
-    from ..views.glb import save_glb
+    from ..views.glb import save_glb, standing_height, view_distance
 
-    save_glb(folder / f"{stem}.glb", motion, body=default_body(motion.skeleton, smpl), constraints=constraints)
+    body = default_body(motion.skeleton, smpl)
+    save_glb(folder / f"{stem}.glb", motion, body=body, constraints=constraints)
+    (folder / "view").mkdir(exist_ok=True)
+    save_glb(folder / "view" / f"{stem}.glb", motion, body=body, constraints=constraints, centred=True)
     save_bvh(folder / f"{stem}.bvh", motion)
     save_npz(folder / f"{stem}.npz", motion)
+    return view_distance(standing_height(body))
 
 
 def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
@@ -139,12 +147,12 @@ def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, p
                                constraints=constraints)
     t2 = time.perf_counter()
     folder = Path(folder) if folder is not None else work_folder(root)
-    _write_files(fact, folder, "factorized", smpl, constraints)
+    distance = _write_files(fact, folder, "factorized", smpl, constraints)
     _write_files(full, folder, "full", smpl, constraints)
     t3 = time.perf_counter()
     return Result(fact, full, actions, description, folder,
                   {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2}, tracks=tuple(layered),
-                  constraints=constraints)
+                  constraints=constraints, view_distance=distance)
 
 
 def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, plant_feet: bool = True,
@@ -181,12 +189,13 @@ def regenerate_row(model, previous: Result, rows: list[Row], k: int, seed=0, pla
     fact = model.regenerate(previous.factorized, k, text=text, seconds=seconds, seed=seed, plant_feet=plant_feet)
     t1 = time.perf_counter()
     folder = work_folder(root)
-    _write_files(fact, folder, "factorized", smpl)
-    for ext in ("glb", "bvh", "npz", "mp4"):  # the full-description side did not change
-        if (previous.folder / f"full.{ext}").is_file():
-            shutil.copy2(previous.folder / f"full.{ext}", folder / f"full.{ext}")
+    distance = _write_files(fact, folder, "factorized", smpl)
+    for name in ("full.glb", "view/full.glb", "full.bvh", "full.npz", "full.mp4"):  # that side did not change
+        if (previous.folder / name).is_file():
+            shutil.copy2(previous.folder / name, folder / name)
     result = Result(fact, previous.full, actions, previous.description, folder,
-                    {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1}, tracks=previous.tracks)
+                    {"factorized": t1 - t0, "full": 0.0, "files": time.perf_counter() - t1}, tracks=previous.tracks,
+                    view_distance=distance)
     return result, _what_changed(previous.factorized, fact, k, model.transform)
 
 

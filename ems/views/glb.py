@@ -9,8 +9,20 @@ motion costs one small file instead of a rendered video. What is in it (glTF 2.0
   each rigidly skinned to the joint it hangs from (nothing licensed is shipped); an SMPL /
   SMPL-H / SMPL-X mesh when the user has the model file. Its left limbs are blue and its right
   limbs orange, so "the left hand" can be checked at a glance;
-* a checkered floor under the path, and, above the body, a label of the atomic action that
-  is playing (one textured quad per action, shown only during its segment: STEP scale keys).
+* a checkered floor under the path, the path the pelvis took drawn on it in green (and the
+  asked path of the constraints in red), and, above the body, a label of the atomic action that
+  is playing (one textured quad per action, shown only during its segment: STEP scale keys);
+* a camera that follows the body (:func:`view_distance`): the pelvis's path averaged over
+  :data:`FOLLOW_SECONDS`, seen from the front and :data:`VIEW_PITCH` above, far enough that the
+  body fills :data:`BODY_FILL` of the view's height. Viewers that offer a file's cameras
+  (Blender, Babylon's sandbox, three.js viewers) start there.
+
+A viewer that ignores the file's cameras and frames the whole scene (Gradio's ``Model3D``, the
+demo's) would show a small body in the middle of the floor: ``centred=True`` writes the same
+scene under a node ``world`` whose animation moves it back by the camera's path, so the body
+stays at the origin and the floor slides under it; the demo shows that file and sets the
+viewer's distance to :func:`view_distance`. Its joints are animated exactly as in the other file
+(the ``world`` node's animation is the only difference).
 
 Rest frames are aligned with the world (as in SMPL), so a joint's inverse bind matrix is a
 translation and its animated rotation is exactly ``Motion.quaternions``.
@@ -28,6 +40,13 @@ from ..errors import EmsError
 from .body import LEFT_BLUE, RIGHT_ORANGE, WOOD, Body, capsule, default_body, pelvis_height
 
 MAX_LABELS = 64  # one atlas row each; longer timelines get no labels
+#: how the body is seen: the vertical field of view (radians) and the pitch of Babylon.js's viewer
+#: (the one Gradio's Model3D uses), which the file's camera copies
+VIEW_FOV, VIEW_PITCH = 0.8, float(np.radians(15.0))
+BODY_FILL = 0.5  # of the view's height, for a standing body
+FOLLOW_SECONDS = 1.0  # the camera follows the pelvis's path averaged over this long
+LABEL_SIZE = (2.4, 0.3)  # metres, wide and high
+TRAIL = (0.16, 0.55, 0.25)  # the pelvis's path on the floor: green
 _F32, _U16, _U32 = 5126, 5123, 5125
 
 
@@ -45,9 +64,9 @@ def _floor(xz_min: np.ndarray, xz_max: np.ndarray, tile: float = 0.5):
     return np.array(pos), np.array(col), np.array(tri)
 
 
-def _add_floor(b, meshes: list, nodes: list, scene: list, xz_min: np.ndarray, xz_max: np.ndarray) -> None:
+def _add_floor(b, meshes: list, nodes: list, parent: list, xz_min: np.ndarray, xz_max: np.ndarray) -> None:
     """A checkered floor under the path (x, z from ``xz_min`` to ``xz_max``, 1 m beyond) as a mesh,
-    its node and its place in the scene."""
+    its node and the node's place in ``parent`` (a scene's or a node's children)."""
     fp, fc, ft = _floor(xz_min, xz_max)
     meshes.append({"name": "floor", "primitives": [{
         "attributes": {"POSITION": b.accessor(fp.astype(np.float32), "VEC3", 34962, bounds=True),
@@ -55,15 +74,15 @@ def _add_floor(b, meshes: list, nodes: list, scene: list, xz_min: np.ndarray, xz
                        "COLOR_0": b.accessor(fc.astype(np.float32), "VEC3", 34962)},
         "indices": b.accessor(ft.reshape(-1).astype(np.uint32), "SCALAR", 34963), "material": 0}]})
     nodes.append({"name": "floor", "mesh": len(meshes) - 1})
-    scene.append(len(nodes) - 1)
+    parent.append(len(nodes) - 1)
 
 
-def _add_marks(b, meshes: list, nodes: list, scene: list, line: np.ndarray, points: np.ndarray,
-               width: float = 0.05, radius: float = 0.14) -> None:
-    """The asked path on the floor (:func:`ems.views.plan.target_path`): a red ribbon along
-    ``line`` (N, 2) x, z and a red disc at each of ``points`` (M, 2), just above the floor."""
+def _add_flat(b, meshes: list, nodes: list, parent: list, name: str, line: np.ndarray, points: np.ndarray,
+              colour, y: float, width: float = 0.05, radius: float = 0.14) -> None:
+    """A ribbon along ``line`` (N, 2) x, z and a disc at each of ``points`` (M, 2), flat on the
+    floor at height ``y``, in one colour, seen from either side: a mesh, its node, and the node's
+    place in ``parent`` (a scene's or a node's children)."""
     pos, tri = [], []
-    y = 0.004
     for a, c in zip(line[:-1], line[1:]):
         d = c - a
         n = np.linalg.norm(d)
@@ -84,25 +103,71 @@ def _add_marks(b, meshes: list, nodes: list, scene: list, line: np.ndarray, poin
     xyz = np.array([[x, y, z] for x, z in pos], dtype=np.float32)
     faces = np.array(tri, dtype=np.uint32)
     faces = np.concatenate([faces, faces[:, ::-1]])  # seen from either side
-    meshes.append({"name": "asked path", "primitives": [{
+    meshes.append({"name": name, "primitives": [{
         "attributes": {"POSITION": b.accessor(xyz, "VEC3", 34962, bounds=True),
                        "NORMAL": b.accessor(np.tile(np.float32([0, 1, 0]), (len(xyz), 1)), "VEC3", 34962),
-                       "COLOR_0": b.accessor(np.tile(np.float32([0.84, 0.15, 0.16]), (len(xyz), 1)), "VEC3", 34962)},
+                       "COLOR_0": b.accessor(np.tile(np.float32(colour), (len(xyz), 1)), "VEC3", 34962)},
         "indices": b.accessor(faces.reshape(-1), "SCALAR", 34963), "material": 0}]})
-    nodes.append({"name": "asked path", "mesh": len(meshes) - 1})
-    scene.append(len(nodes) - 1)
+    nodes.append({"name": name, "mesh": len(meshes) - 1})
+    parent.append(len(nodes) - 1)
 
 
-def _label_atlas(texts: list[str], w: int = 640, h: int = 64) -> bytes:
+def _trail(xz: np.ndarray, step: float = 0.05) -> np.ndarray:
+    """The ground path ``xz`` (N, 2) thinned to points at least ``step`` apart (and its end)."""
+    keep = [0]
+    for k in range(1, len(xz)):
+        if np.linalg.norm(xz[k] - xz[keep[-1]]) >= step:
+            keep.append(k)
+    if keep[-1] != len(xz) - 1:
+        keep.append(len(xz) - 1)
+    return xz[keep]
+
+
+def follow_path(xz: np.ndarray, fps: float) -> np.ndarray:
+    """Where the camera looks, (F, 2) x, z: the pelvis's ground path ``xz`` averaged over
+    :data:`FOLLOW_SECONDS` (the camera keeps the body in view without the pelvis's sway)."""
+    from scipy.ndimage import uniform_filter1d
+
+    size = max(1, int(round(FOLLOW_SECONDS * fps)))
+    return uniform_filter1d(np.asarray(xz, np.float64), size, axis=0, mode="nearest")
+
+
+def standing_height(body: Body) -> float:
+    """How tall ``body`` stands, feet on the floor (metres)."""
+    return body.pelvis_height + float(body.positions[:, 1].max())
+
+
+def view_distance(height: float) -> float:
+    """How far from the body a camera of :data:`VIEW_FOV` stands for a body ``height`` m tall to
+    fill :data:`BODY_FILL` of the view's height."""
+    return float(height / (BODY_FILL * 2 * np.tan(VIEW_FOV / 2)))
+
+
+def view_target_height(height: float, labels: bool = True) -> float:
+    """The height the camera looks at: halfway up the scene (the floor to the body's top, or to
+    its label's top), where a viewer that frames the scene's bounds looks too."""
+    return 0.5 * (_label_height(height) + LABEL_SIZE[1] if labels else height)
+
+
+def _label_height(height: float) -> float:
+    return height + 0.15  # the label's bottom edge: above the head
+
+
+def _label_atlas(texts: list[str], w: int = 640, h: int = 80) -> bytes:
+    """One row per text, ``w`` x ``h`` pixels each (the quad's :data:`LABEL_SIZE` ratio): dark
+    text on a light rounded box, as large as fits (long texts get a smaller font, then an ellipsis)."""
     from PIL import Image, ImageDraw, ImageFont
 
     img = Image.new("RGBA", (w, h * len(texts)), (255, 255, 255, 0))
     draw = ImageDraw.Draw(img)
-    font = ImageFont.load_default(size=34)
     for k, t in enumerate(texts):
-        t = t if len(t) <= 40 else t[:39] + "…"
-        draw.rounded_rectangle([2, k * h + 4, w - 2, k * h + h - 4], 12, fill=(255, 255, 255, 215))
-        draw.text((w / 2, k * h + h / 2), t, fill=(20, 20, 20, 255), font=font, anchor="mm")
+        t = t if len(t) <= 48 else t[:47] + "…"
+        for size in (48, 42, 36, 30, 26):
+            font = ImageFont.load_default(size=size)
+            if draw.textlength(t, font=font) <= w - 24:
+                break
+        draw.rounded_rectangle([2, k * h + 4, w - 2, k * h + h - 4], 14, fill=(255, 255, 255, 225))
+        draw.text((w / 2, k * h + h / 2), t, fill=(15, 15, 15, 255), font=font, anchor="mm")
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     return buf.getvalue()
@@ -135,11 +200,13 @@ class _Builder:
 
 
 def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floor: bool = True,
-                  constraints=()) -> bytes:
+                  constraints=(), centred: bool = False) -> bytes:
     """The motion as an animated, skinned GLB (bytes); see the module docstring. ``body``: the
     mesh (default: the SMPL body if ``EMS_SMPL_MODEL`` names a model file, else the capsule
     mannequin on the motion's skeleton; see :mod:`ems.views.body`). ``constraints``: the
-    timeline's (:mod:`ems.constraints`), whose asked path is drawn on the floor in red."""
+    timeline's (:mod:`ems.constraints`), whose asked path is drawn on the floor in red.
+    ``centred``: the scene moves under a body kept at the origin (for viewers that frame the
+    whole scene, like the demo's), instead of a camera that follows the body."""
     skel = motion.skeleton
     body = body or default_body(skel)
     parents, names, n_j = skel.parents, skel.names, len(skel.names)
@@ -148,6 +215,7 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     quats = motion.quaternions.astype(np.float32)[:, :, [1, 2, 3, 0]]  # glTF wants (x, y, z, w)
     # another body's legs are longer or shorter: its pelvis goes up or down by the difference
     root = (motion.root + [0.0, body.pelvis_height - pelvis_height(skel.rest_joints()), 0.0]).astype(np.float32)
+    height = standing_height(body)
     times = (np.arange(motion.num_frames) / motion.fps).astype(np.float32)
     b = _Builder()
     # joints: node j is joint j; rest translation = offset in the parent's (world-aligned) frame
@@ -172,7 +240,8 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     skins = [{"joints": list(range(n_j)), "skeleton": 0,
               "inverseBindMatrices": b.accessor(ibm.reshape(n_j, 16), "MAT4")}]
     nodes.append({"name": "body", "mesh": 0, "skin": 0})
-    scene = [0, n_j]
+    scene = [n_j]  # the skinned body (its own transform is ignored: its joints place it)
+    world = [0]  # what stands in the world: the joints, the floor, the paths, the labels
     t_in = b.accessor(times, "SCALAR", bounds=True)
     samplers = [{"input": t_in, "output": b.accessor(root, "VEC3"), "interpolation": "LINEAR"}]
     channels = [{"sampler": 0, "target": {"node": 0, "path": "translation"}}]
@@ -187,13 +256,18 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
         line, points = target_path(constraints)
     if floor:
         xz = root[:, [0, 2]] if line is None else np.concatenate([root[:, [0, 2]], line, points])
-        _add_floor(b, meshes, nodes, scene, xz.min(0), xz.max(0))
+        _add_floor(b, meshes, nodes, world, xz.min(0), xz.max(0))
+        _add_flat(b, meshes, nodes, world, "where the body went", _trail(root[:, [0, 2]]), np.zeros((0, 2)), TRAIL,
+                  y=0.003, width=0.04)
     if line is not None:
-        _add_marks(b, meshes, nodes, scene, line, points)
+        _add_flat(b, meshes, nodes, world, "asked path", line, points, (0.84, 0.15, 0.16), y=0.004)
     gltf = {"asset": {"version": "2.0", "generator": "ems"}, "scene": 0}
     segs = list(motion.segments)
-    if labels and 0 < len(segs) <= MAX_LABELS:
-        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, t_in)
+    labelled = labels and 0 < len(segs) <= MAX_LABELS
+    if labelled:
+        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, world, segs, root, t_in, height)
+    look = follow_path(root[:, [0, 2]], motion.fps)
+    _add_camera(b, gltf, nodes, samplers, channels, scene, world, look, t_in, height, labelled, centred)
     gltf |= {"scenes": [{"nodes": scene}], "nodes": nodes, "meshes": meshes, "materials": materials,
              "skins": skins, "animations": [{"name": motion.name or "motion", "samplers": samplers,
                                              "channels": channels}],
@@ -201,7 +275,33 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     return _pack(gltf, bytes(b.blob))
 
 
-def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, segs, root, t_in):
+def _add_camera(b, gltf, nodes, samplers, channels, scene, world, look, t_in, height, labels, centred):
+    """The camera that follows the body (module docstring), and where the world's nodes go: in
+    the scene as they are, or (``centred``) under a node ``world`` moved back by the camera's path,
+    the camera then standing still."""
+    distance = view_distance(height)
+    gltf["cameras"] = [{"name": "follows the body", "type": "perspective",
+                        "perspective": {"yfov": VIEW_FOV, "znear": 0.05, "zfar": 1000.0}}]
+    y = view_target_height(height, labels) + distance * np.sin(VIEW_PITCH)
+    ahead = distance * np.cos(VIEW_PITCH)  # in front of the body: +z, where a fresh motion faces
+    pitch = {"rotation": [float(-np.sin(VIEW_PITCH / 2)), 0.0, 0.0, float(np.cos(VIEW_PITCH / 2))]}
+    if centred:
+        nodes.append({"name": "world", "children": world})
+        back = np.c_[-look[:, 0], np.zeros(len(look)), -look[:, 1]].astype(np.float32)
+        samplers.append({"input": t_in, "output": b.accessor(back, "VEC3"), "interpolation": "LINEAR"})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": "translation"}})
+        scene.append(len(nodes) - 1)
+        nodes.append({"name": "camera", "camera": 0, "translation": [0.0, float(y), float(ahead)], **pitch})
+    else:
+        scene.extend(world)
+        at = np.c_[look[:, 0], np.full(len(look), y), look[:, 1] + ahead].astype(np.float32)
+        nodes.append({"name": "camera", "camera": 0, "translation": at[0].tolist(), **pitch})
+        samplers.append({"input": t_in, "output": b.accessor(at, "VEC3"), "interpolation": "LINEAR"})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": "translation"}})
+    scene.append(len(nodes) - 1)
+
+
+def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, segs, root, t_in, height):
     """A label above the body per atomic action, visible during its segment only."""
     n = len(segs)
     image = b.view(_label_atlas([s.text for s in segs]))
@@ -212,12 +312,12 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, scene, se
     materials.append({"name": "label", "alphaMode": "BLEND", "doubleSided": False,
                       "extensions": {"KHR_materials_unlit": {}},
                       "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}})
-    w, h = 2.0, 0.2
+    w, h = LABEL_SIZE
     front = np.float32([[-w / 2, 0, 0], [w / 2, 0, 0], [w / 2, h, 0], [-w / 2, h, 0]])
     follow = len(nodes)  # follows the pelvis over the ground at a fixed height
     nodes.append({"name": "labels", "children": []})
-    scene.append(follow)
-    track = np.c_[root[:, 0], np.full(len(root), 1.95, np.float32), root[:, 2]].astype(np.float32)
+    parent.append(follow)
+    track = np.c_[root[:, 0], np.full(len(root), _label_height(height), np.float32), root[:, 2]].astype(np.float32)
     samplers.append({"input": t_in, "output": b.accessor(track, "VEC3"),
                      "interpolation": "LINEAR"})
     channels.append({"sampler": len(samplers) - 1, "target": {"node": follow, "path": "translation"}})
