@@ -201,11 +201,11 @@ def read_rig_for(path, rig, rig_map=None) -> Bvh:
 
 
 def save(motion: Motion, path, fps: float = 30.0, caption: str = "", rig=None, rig_map=None,
-         rig_units: str | None = None, view: str = "stick") -> Path:
+         rig_units: str | None = None, view: str = "stick", workers: int = 1) -> Path:
     """Write ``motion`` to ``path`` by its suffix: ``.npz``, ``.bvh`` / ``.bvh.gz`` (at ``fps``),
     ``.glb`` (an animated 3D body, :mod:`ems.views.glb`) or an ``.mp4`` / ``.gif`` video at
     ``fps`` (:mod:`ems.views`, with ``caption``; ``view``: ``"stick"`` figure or shaded ``"mesh"``
-    body, :mod:`ems.views.mesh`). With ``rig`` (the BVH of the user's
+    body, :mod:`ems.views.mesh`; ``workers``: processes drawing a stick-figure mp4). With ``rig`` (the BVH of the user's
     character: a path, bytes or a Bvh; ``rig_map`` its joint map if needed) a ``.bvh`` or ``.glb``
     is written on that rig (:mod:`ems.rig`; ``rig_units`` sets the GLB's scale when the rig's
     height would mislead: the ``.bvh`` is in the rig's own units whatever they are)."""
@@ -228,4 +228,4 @@ def save(motion: Motion, path, fps: float = 30.0, caption: str = "", rig=None, r
         return save_glb(path, motion)
     from .views import render_motions
 
-    return render_motions([motion.resample(fps)], path, captions=[caption], view=view)
+    return render_motions([motion.resample(fps)], path, captions=[caption], view=view, workers=workers)

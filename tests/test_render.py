@@ -63,6 +63,30 @@ def test_mp4_written_readable_with_frame_count(tmp_path, walk, wave):
     assert [p.name for p in tmp_path.iterdir()] == ["pair.mp4"]  # no temporary file left
 
 
+def test_frames_drawn_by_two_processes_make_the_same_video(tmp_path, walk, wave):
+    """``workers=2``: two forked processes each draw and encode a run of frames and ffmpeg joins
+    them: every frame there, in order (each decoded frame is the one-process video's frame), no
+    part left beside the file."""
+    panels = [_cut(walk, 120), _cut(wave, 90)]
+    one = render_video(panels, tmp_path / "one.mp4", FPS, size=SIZE)
+    two = render_video(panels, tmp_path / "two.mp4", FPS, size=SIZE, workers=2)
+    a = iio.imread(one, plugin="FFMPEG", index=None).astype(int)
+    b = iio.imread(two, plugin="FFMPEG", index=None).astype(int)
+    assert a.shape == b.shape and a.shape[0] == 120
+
+    def moved(x, y):  # pixels that differ by more than H.264's rounding: a figure drawn elsewhere
+        return (np.abs(x - y).max(-1) > 48).sum(axis=(1, 2))
+
+    same, early, late = moved(a[1:-1], b[1:-1]), moved(a[:-2], b[1:-1]), moved(a[2:], b[1:-1])
+    assert same.max() < 20 and (early > same).all() and (late > same).all(), (same.max(), early.min(), late.min())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["one.mp4", "two.mp4"]
+    from ems.views.video import _runs, frame_workers
+
+    runs = [list(r) for r in _runs(5, 2)]
+    assert runs[0] + runs[1] == [0, 1, 2, 3, 4] and {len(r) for r in runs} == {2, 3} and len(_runs(1, 4)) == 1
+    assert frame_workers(10) == 1 and 1 <= frame_workers(10_000) <= 4
+
+
 def test_gif_written_readable_with_frame_count(tmp_path, wave):
     out = render_video(_cut(wave, 20), tmp_path / "wave.GIF", FPS, size=SIZE)
     frames = iio.imread(out, index=None)

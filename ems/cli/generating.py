@@ -89,7 +89,10 @@ def cmd_generate(args) -> int:
         from ..constraints import describe_report
 
         print(f"constraints: {describe_report(report)}")
-    save(motion, out, args.fps, caption, rig=rig, rig_map=args.rig_map, rig_units=args.rig_units, view=args.view)
+    from ..views.video import frame_workers  # a one-off command: the cores draw the video's frames
+
+    save(motion, out, args.fps, caption, rig=rig, rig_map=args.rig_map, rig_units=args.rig_units, view=args.view,
+         workers=frame_workers(round(motion.duration * args.fps)))
     on = f", on {args.rig}" if rig is not None else ""
     layered = f", {len(motion.tracks)} layered" if motion.tracks else ""
     print(f"wrote {out} ({motion.duration:.1f} s, {len(motion.segments)} actions{layered}{on}, "

@@ -43,14 +43,15 @@ def motion_panel(motion, caption: str = "", view: str = "stick", body=None) -> P
 
 
 def render_motions(motions: Sequence, path, *, captions: Sequence[str] = (), fps: float | None = None,
-                   size: int = 360, title: str = "", view: str = "stick", body=None):
+                   size: int = 360, title: str = "", view: str = "stick", body=None, workers: int = 1):
     """Video (.mp4 / .gif) of motions side by side, at ``fps`` (default: the first's rate);
-    ``view``: ``"stick"`` figures or shaded ``"mesh"`` bodies."""
+    ``view``: ``"stick"`` figures or shaded ``"mesh"`` bodies; ``workers``: processes drawing
+    the stick figures (:func:`ems.views.render.render_video`)."""
     fps = fps or motions[0].fps
     motions = [m.resample(fps) for m in motions]
     captions = list(captions) + [""] * (len(motions) - len(captions))
     panels = [motion_panel(m, c, view, body) for m, c in zip(motions, captions)]
-    return render_video(panels, path, fps, size=size, title=title)
+    return render_video(panels, path, fps, size=size, title=title, workers=workers)
 
 
 def still_of_motions(motions: Sequence, frame: int, path, *, captions: Sequence[str] = (), size: int = 360,

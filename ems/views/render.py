@@ -17,12 +17,16 @@ from .video import atomic, write_gif, write_mp4
 
 
 def render_video(panels: Sequence[Panel] | Panel, path, fps: float, *, size: int = 360,
-                 title: str = "") -> Path:
+                 title: str = "", workers: int = 1) -> Path:
     """Write the panels side by side to ``path`` (``.mp4`` H.264 or ``.gif``) at ``fps``.
-    ``size`` is each panel's view in pixels. Returns the path."""
+    ``size`` is each panel's view in pixels. ``workers``: processes that draw an mp4's stick
+    figures (:func:`ems.views.video.write_mp4`; shaded bodies, whose GL context a fork would share,
+    and GIFs take one). Returns the path."""
     scene = StickScene(panels, fps, size, title)
-    write = write_mp4 if Path(path).suffix.lower() == ".mp4" else write_gif
-    return atomic(path, (".mp4", ".gif"), lambda tmp: write(scene, tmp, fps))
+    if Path(path).suffix.lower() != ".mp4":
+        return atomic(path, (".mp4", ".gif"), lambda tmp: write_gif(scene, tmp, fps))
+    workers = workers if all(p.view is None for p in scene.panels) else 1
+    return atomic(path, (".mp4", ".gif"), lambda tmp: write_mp4(scene, tmp, fps, workers))
 
 
 def render_frames(panels: Sequence[Panel] | Panel, frame_indices, *, size: int = 360,

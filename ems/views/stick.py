@@ -224,7 +224,8 @@ class StickScene:
         if int(size) < 64:
             raise EmsError(f"size must be at least 64 pixels; got {size}.")
         s, fs = int(size), int(size) / 360
-        self.views = [_PanelView(p, fps) for p in check_panels(panels)]
+        self.panels = check_panels(panels)
+        self.views = [_PanelView(p, fps) for p in self.panels]
         self.n_frames = max(len(v.pts) for v in self.views)
         cap, tl, cur = round(30 * fs), round(40 * fs), round(30 * fs)  # caption, timeline, text rows
         top = round(30 * fs) if title else 0

@@ -3,6 +3,7 @@ or a ``.gif`` quantized to one palette (Pillow), each written to a temporary fil
 and renamed onto it. A scene is anything with ``size`` (W, H), ``n_frames`` and ``frame(i)`` (RGBA)."""
 from __future__ import annotations
 
+import sys
 from fractions import Fraction
 from pathlib import Path
 
@@ -19,8 +20,55 @@ def atomic(path, suffixes, write) -> Path:
     return Path(path)
 
 
-def write_mp4(scene, tmp: Path, fps: float) -> None:
-    """Every frame of ``scene`` to ``tmp`` as H.264."""
+def write_mp4(scene, tmp: Path, fps: float, workers: int = 1) -> None:
+    """Every frame of ``scene`` to ``tmp`` as H.264. ``workers`` > 1 (Linux): that many processes,
+    forked with the scene already built, each draw and encode one run of frames, and ffmpeg joins
+    the runs without re-encoding (:func:`frame_workers` says how many a command may use)."""
+    runs = _runs(scene.n_frames, workers if sys.platform.startswith("linux") else 1)
+    if len(runs) == 1:
+        return _write_run(scene, tmp, fps, runs[0])
+    import multiprocessing
+
+    parts = [tmp.with_name(f"{tmp.stem}.part{k}.mp4") for k in range(len(runs))]
+    fork = multiprocessing.get_context("fork")
+    children = [fork.Process(target=_write_run, args=(scene, part, fps, run), daemon=True)
+                for part, run in zip(parts[1:], runs[1:])]
+    try:
+        for child in children:
+            child.start()
+        _write_run(scene, parts[0], fps, runs[0])
+        for child in children:
+            child.join()
+        if any(child.exitcode != 0 for child in children):
+            raise EmsError(f"a process drawing frames for {tmp} failed; try again, or with one process")
+        _join_runs(parts, tmp)
+    finally:
+        for child in children:
+            if child.is_alive():
+                child.kill()
+        for part in parts:
+            part.unlink(missing_ok=True)
+        tmp.with_suffix(".parts.txt").unlink(missing_ok=True)
+
+
+def frame_workers(n_frames: int) -> int:
+    """How many processes a one-off command draws ``n_frames`` frames with: the cores it may use
+    (at most 4), one per :data:`FRAMES_PER_WORKER` frames at least."""
+    import os
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(4, cores, n_frames // FRAMES_PER_WORKER))
+
+
+FRAMES_PER_WORKER = 90  # below this a fork and a join cost more than the frames they save
+
+
+def _runs(n_frames: int, workers: int) -> list[range]:
+    cuts = np.linspace(0, n_frames, max(1, min(workers, n_frames)) + 1).round().astype(int)
+    return [range(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
+
+
+def _write_run(scene, tmp: Path, fps: float, frames: range) -> None:
     import imageio_ffmpeg
 
     writer = imageio_ffmpeg.write_frames(  # fps as a short rational: Bandai's 30.00003 -> 30
@@ -29,7 +77,7 @@ def write_mp4(scene, tmp: Path, fps: float) -> None:
         output_params=["-preset", "veryfast", "-crf", "20", "-movflags", "+faststart"])
     try:
         writer.send(None)
-        for i in range(scene.n_frames):
+        for i in frames:
             writer.send(scene.frame(i))
     except OSError as e:
         raise EmsError(f"ffmpeg could not write {tmp}: {str(e).splitlines()[0]}") from None
@@ -37,6 +85,21 @@ def write_mp4(scene, tmp: Path, fps: float) -> None:
         writer.close()
     if tmp.stat().st_size == 0:
         raise EmsError(f"ffmpeg wrote nothing to {tmp}; is the disk full?")
+
+
+def _join_runs(parts: list[Path], tmp: Path) -> None:
+    """The runs one after the other in ``tmp``, their H.264 copied as it is (ffmpeg's concat)."""
+    import subprocess
+
+    import imageio_ffmpeg
+
+    listing = tmp.with_suffix(".parts.txt")
+    listing.write_text("".join(f"file '{p.name}'\n" for p in parts))
+    done = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0",
+                           "-i", listing.name, "-c", "copy", "-movflags", "+faststart", "-f", "mp4", tmp.name],
+                          cwd=tmp.parent, capture_output=True, text=True)
+    if done.returncode != 0 or not tmp.is_file() or tmp.stat().st_size == 0:
+        raise EmsError(f"ffmpeg could not join the parts of {tmp}: {(done.stderr or '').strip()[:300]}")
 
 
 GIF_MAX_FPS = 50.0  # browsers play GIF delays under 20 ms as 100 ms
