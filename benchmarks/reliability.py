@@ -104,11 +104,12 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_demo(tmp: Path, checkpoint) -> tuple[subprocess.Popen, str]:
+def start_demo(tmp: Path, checkpoint, extra: tuple[str, ...] = ()) -> tuple[subprocess.Popen, str]:
+    """A fresh ``ems demo`` (with ``extra`` arguments) using ``tmp``; its process and URL once it serves."""
     ems = shutil.which("ems") or str(Path(sys.executable).with_name("ems"))
     port = free_port()
     env = os.environ | {"TMPDIR": str(tmp), "GRADIO_TEMP_DIR": str(tmp / "gradio")}
-    cmd = [ems, "demo", "--port", str(port)] + (["--checkpoint", str(checkpoint)] if checkpoint else [])
+    cmd = [ems, "demo", "--port", str(port), *extra] + (["--checkpoint", str(checkpoint)] if checkpoint else [])
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     url = f"http://127.0.0.1:{port}/"
     opener = urllib.request.build_opener(urllib.request.ProxyHandler({}))
@@ -136,7 +137,9 @@ def request(client, timeline: str, seed: int, texts: list[str]) -> None:
         raise AssertionError(f"asked for {texts}, got {info['texts']}")
 
 
-def concurrent_users(url: str, users: int, requests: int, tmp: Path) -> dict:
+def concurrent_users(url: str, users: int, requests: int, tmp: Path, timeline_of=timelines) -> dict:
+    """``users`` threads, each its own client making ``requests`` requests of ``timeline_of(rng)``
+    (JSON, the texts the model reads) at once; every answer checked; latency quantiles."""
     from gradio_client import Client
 
     latencies, errors, lock = [], [], threading.Lock()
@@ -150,7 +153,7 @@ def concurrent_users(url: str, users: int, requests: int, tmp: Path) -> dict:
                 errors.extend([f"user {u}: client: {type(e).__name__}: {e}"] * requests)
             return
         for k in range(requests):
-            timeline, texts = timelines(rng)
+            timeline, texts = timeline_of(rng)
             t = time.perf_counter()
             try:
                 request(client, timeline, 1000 * u + k, texts)

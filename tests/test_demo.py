@@ -126,6 +126,20 @@ def test_every_edit_refreshes_through_one_listener_so_the_last_edit_wins(demo_ap
     assert {f.concurrency_id for f in refreshes} == {"refresh"}
 
 
+def test_the_model_queue_makes_as_many_generations_at_a_time_as_asked(demo_app):
+    """Generate, ↻ and the API share one queue, GENERATIONS at a time (benchmarks/demo_concurrency.py
+    chose it), or as many as ``generations`` asks."""
+    def limits(built):
+        events = [f for f in built.fns.values() if f.concurrency_id == "model"]
+        assert len(events) == 2 + MAX_ROWS  # Generate, each row's ↻, the API
+        return {f.concurrency_limit for f in events}
+
+    assert limits(demo_app) == {app.GENERATIONS}
+    assert limits(app.build_app(generations=3)) == {3}
+    with pytest.raises(EmsError, match="1 to 8"):
+        app.build_app(generations=0)
+
+
 def test_rows_far_from_the_trained_actions_say_so(shipped_model, demo_page):
     rows = [Row("walks forward", 3), Row("sits down on a chair", 2), Row("lowers the arms", 2)]
     out = app.on_refresh(demo_page, shipped_model, demo_page.values(rows))

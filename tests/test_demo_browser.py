@@ -366,3 +366,31 @@ def test_the_views_frame_the_body_and_follow_it(served):
             for fill, middle in seen:
                 assert 0.35 < fill < 0.75 and 0.25 < middle < 0.75, (view, seen)
         browser.close()
+
+
+@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
+                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+def test_a_click_behind_other_users_sees_its_place_in_the_queue(served, tmp_path):
+    """While 12 API users keep the model busy, a Generate on the page waits in the queue and says
+    where it stands there ("queue: 5/9") until its turn; then its result comes."""
+    playwright = pytest.importorskip("playwright.sync_api",
+                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
+    from gradio_client import Client
+
+    timeline = json.dumps({"texts": ["walks forward", "bows"], "durations": [2.5, 2.5]})
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1440, "height": 900})
+        page.goto(served)
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
+                               timeout=120_000)
+        clients = [Client(served, verbose=False, download_files=str(tmp_path / f"user{u}")) for u in range(12)]
+        jobs = [c.submit(timeline, 10 * u + k, False, api_name="/generate_timeline")
+                for u, c in enumerate(clients) for k in range(2)]
+        page.click("#generate")
+        page.wait_for_function("() => /queue: \\d+\\/\\d+/.test(document.body.innerText)", timeout=30_000)
+        page.screenshot(path=str(ARTIFACTS / "demo-queued.png"), full_page=False)
+        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
+                               timeout=180_000)
+        assert all(job.result(timeout=180)[2]["texts"] == ["walks forward", "bows"] for job in jobs)
+        browser.close()

@@ -80,10 +80,10 @@ def test_frames_drawn_by_two_processes_make_the_same_video(tmp_path, walk, wave)
     same, early, late = moved(a[1:-1], b[1:-1]), moved(a[:-2], b[1:-1]), moved(a[2:], b[1:-1])
     assert same.max() < 20 and (early > same).all() and (late > same).all(), (same.max(), early.min(), late.min())
     assert sorted(p.name for p in tmp_path.iterdir()) == ["one.mp4", "two.mp4"]
-    from ems.views.video import _runs, frame_workers
+    from ems.views.video import frame_runs, frame_workers
 
-    runs = [list(r) for r in _runs(5, 2)]
-    assert runs[0] + runs[1] == [0, 1, 2, 3, 4] and {len(r) for r in runs} == {2, 3} and len(_runs(1, 4)) == 1
+    runs = [list(r) for r in frame_runs(5, 2)]
+    assert runs[0] + runs[1] == [0, 1, 2, 3, 4] and {len(r) for r in runs} == {2, 3} and len(frame_runs(1, 4)) == 1
     assert frame_workers(10) == 1 and 1 <= frame_workers(10_000) <= 4
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import os
 import traceback
 from functools import partial
 from pathlib import Path
@@ -61,6 +62,9 @@ def suggestions(actions) -> list[str]:
 
 #: saved timelines kept (one per distinct timeline the page showed; the oldest go first)
 KEEP_TIMELINES = 64
+#: generations the server makes at a time (``ems demo --generations``); measured on 2 cores by
+#: benchmarks/demo_concurrency.py (docs/demo.md)
+GENERATIONS = 1
 
 
 def saved_timeline(rows: list[Row], tracks: list[TrackRow] = (), constraints=()) -> str | None:
@@ -399,7 +403,7 @@ def while_rows(gr, offered: list[str], tracks0: list[TrackRow]) -> list[TrackWid
     return widgets
 
 
-def build(gr, model: DemoModel):
+def build(gr, model: DemoModel, generations: int = 1):
     """The page's components (named in a :class:`Page`) and the events that connect them."""
     rows0 = example_rows(DEFAULT_EXAMPLE)
     offered = suggestions(model.actions)
@@ -493,14 +497,14 @@ def build(gr, model: DemoModel):
                     save=save, factorized_3d=fact3d, full_3d=full3d, factorized_files=fact_files,
                     full_files=full_files, last=last, floor=floor, floor_maps=floor_maps, video=video, rig=rig,
                     key_list=key_list, while_box=while_box, constraints_box=constraints_box)
-        connect(gr, app, page, model, example=example, load_example=load_example, upload=upload, add=add, go=go,
+        connect(gr, app, page, model, generations=generations, example=example, load_example=load_example, upload=upload, add=add, go=go,
                 click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
                 key_clear=key_clear, rig_upload=rig_upload, make_videos=make_videos, api=(api_in, api_out, api_go))
     app.ems_page = page
     return app
 
 
-def connect(gr, app, page: Page, model, *, example, load_example, upload, add, go, click_time, clear, key_frame,
+def connect(gr, app, page: Page, model, *, generations, example, load_example, upload, add, go, click_time, clear, key_frame,
             key_time, key_upload, key_clear, rig_upload, make_videos, api) -> None:
     """The page's events: the editor, the refresh of what the model reads, the floor, generation."""
     # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
@@ -553,23 +557,29 @@ def connect(gr, app, page: Page, model, *, example, load_example, upload, add, g
         return event.then(partial(on_rig_files, page), [page.last, page.rig], [*downloads, page.message], **private) \
             .then(partial(on_preview, page), [page.last], [page.video], concurrency_id="render", **private)
 
-    then_videos(go.click(partial(on_generate, page, model), generate_in, results, concurrency_id="model", **private))
+    # the model's queue: ``generations`` at a time, for the page and the API alike; a click waiting
+    # there sees its place in it over the 3D views ("queue: 2/5")
+    model_queue = dict(concurrency_id="model", concurrency_limit=generations)
+    then_videos(go.click(partial(on_generate, page, model), generate_in, results, **model_queue, **private))
     for i, r in enumerate(page.row_widgets):
         then_videos(r.again.click(partial(on_regenerate, page, model, i), timeline | {page.last, page.seed, page.plant},
-                                  results, concurrency_id="model", **private))
+                                  results, **model_queue, **private))
     make_videos.click(partial(on_video_files, page), [page.last], [*downloads, page.message], concurrency_id="render",
                       show_progress="full", **private)
     rig_upload.upload(partial(on_rig, page), [rig_upload, page.last], [page.rig, *downloads, page.message], **private)
     api_in, api_out, api_go = api
-    api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline", concurrency_id="model")
+    api_go.click(partial(api_generate, model), api_in, api_out, api_name="generate_timeline", **model_queue)
     app.load(refresh, refresh_in, refreshed, **refreshing)
     app.load(partial(on_open, page, model), [], results, concurrency_limit=None, **private)
 
 
-def build_app(model=None, checkpoint=None, smpl=None):
+def build_app(model=None, checkpoint=None, smpl=None, generations: int = GENERATIONS):
     """The Gradio Blocks app around ``model`` (an :class:`ems.MotionModel` or a :class:`DemoModel`), or
     the checkpoint folder (default: ``$EMS_CHECKPOINT`` or the best shipped model), which is
-    checked now and loaded by :func:`launch` once the page is served."""
+    checked now and loaded by :func:`launch` once the page is served. ``generations``: how many
+    the server makes at a time (:data:`GENERATIONS`); the others wait in the queue."""
+    if not (isinstance(generations, int) and 1 <= generations <= 8):
+        raise EmsError(f"generations at a time must be a whole number from 1 to 8; got {generations!r}.")
     try:
         import gradio as gr
     except ImportError:
@@ -580,16 +590,21 @@ def build_app(model=None, checkpoint=None, smpl=None):
 
         smpl_body(smpl)
         slot.smpl = Path(smpl).resolve()
-    app = build(gr, slot)
-    app.ems_model = slot
+    app = build(gr, slot, generations)
+    app.ems_model, app.ems_generations = slot, generations
     return app
 
 
 def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, warm: bool = True, **kw):
-    """Serve the app through Gradio's queue (one generation at a time, at most 32 waiting); then
+    """Serve the app through Gradio's queue (``build_app``'s generations at a time, at most 32 waiting); then
     load the model behind the page and warm it up (``warm``; clicks meanwhile wait for it). When
     blocking, a model that fails to load closes the app and raises its :class:`EmsError`."""
     block = not kw.pop("prevent_thread_lock", False)
+    generations = getattr(app, "ems_generations", 1)
+    if generations > 1:  # the cores shared out: torch's threads per generation
+        import torch
+
+        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) // generations))
     app.queue(default_concurrency_limit=1, max_size=32).launch(
         server_name=host, server_port=port, share=share, show_error=False, prevent_thread_lock=True, **kw)
     slot = getattr(app, "ems_model", None)
@@ -615,6 +630,8 @@ def add_arguments(ap) -> None:
     ap.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
     ap.add_argument("--port", type=int, default=7860, help="port (default 7860)")
     ap.add_argument("--share", action="store_true", help="also make a public gradio.live link (needs network)")
+    ap.add_argument("--generations", type=int, default=GENERATIONS, metavar="N",
+                    help=f"generations made at a time, 1 to 8 (default {GENERATIONS}); more users wait in the queue")
     ap.add_argument("--smpl", metavar="MODEL.npz", help="show an SMPL / SMPL-H / SMPL-X body instead of the "
                     "mannequin (a model .npz you have)")
 
@@ -622,7 +639,7 @@ def add_arguments(ap) -> None:
 def serve(args) -> None:
     """Serve the demo as the parsed arguments of :func:`add_arguments` say (``ems demo`` and
     ``python demo/app.py`` both come here)."""
-    app = build_app(checkpoint=args.checkpoint, smpl=args.smpl)
+    app = build_app(checkpoint=args.checkpoint, smpl=args.smpl, generations=args.generations)
     print(f"ems demo: serving on http://{args.host}:{args.port} (Ctrl+C stops it)", flush=True)
     launch(app, args.host, args.port, args.share)
 

@@ -56,6 +56,7 @@ class TextFeatures:
         self._cache: dict[str, torch.Tensor] = {}
         self._model = self._tokenizer = None
         self._loading = threading.Lock()  # a demo loads the model in the background while serving
+        self._encoding = threading.Lock()  # and may generate for two users at once: one tokenizer call at a time
         self._stores = None
         self.encoded = 0  # texts this object ran through the language model (the rest came from a store)
 
@@ -116,6 +117,13 @@ class TextFeatures:
             if not todo:
                 break
         if todo:
+            with self._encoding:
+                self._encode_new(todo)
+        return [self._cache[t] for t in texts]
+
+    def _encode_new(self, todo: list[str]) -> None:
+        todo = [t for t in todo if t not in self._cache]  # another thread may have encoded some meanwhile
+        if todo:
             self.load()
             new = {}
             for start in range(0, len(todo), 128):
@@ -130,4 +138,3 @@ class TextFeatures:
             self.encoded += len(new)
             if self.persistent:
                 self.stores()[-1].put(new)
-        return [self._cache[t] for t in texts]

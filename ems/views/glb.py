@@ -29,6 +29,7 @@ translation and its animated rotation is exactly ``Motion.quaternions``.
 """
 from __future__ import annotations
 
+import functools
 import io
 import json
 import struct
@@ -153,7 +154,8 @@ def _label_height(height: float) -> float:
     return height + 0.15  # the label's bottom edge: above the head
 
 
-def _label_atlas(texts: list[str], w: int = 640, h: int = 80) -> bytes:
+@functools.lru_cache(maxsize=8)  # a motion's plain and centred files share it
+def _label_atlas(texts: tuple[str, ...], w: int = 640, h: int = 80) -> bytes:
     """One row per text, ``w`` x ``h`` pixels each (the quad's :data:`LABEL_SIZE` ratio): dark
     text on a light rounded box, as large as fits (long texts get a smaller font, then an ellipsis)."""
     from PIL import Image, ImageDraw, ImageFont
@@ -304,7 +306,7 @@ def _add_camera(b, gltf, nodes, samplers, channels, scene, world, look, t_in, he
 def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, segs, root, t_in, height):
     """A label above the body per atomic action, visible during its segment only."""
     n = len(segs)
-    image = b.view(_label_atlas([s.text for s in segs]))
+    image = b.view(_label_atlas(tuple(s.text for s in segs)))
     gltf["images"] = [{"bufferView": image, "mimeType": "image/png"}]
     gltf["samplers"] = [{"magFilter": 9729, "minFilter": 9729}]
     gltf["textures"] = [{"source": 0, "sampler": 0}]

@@ -24,7 +24,7 @@ def write_mp4(scene, tmp: Path, fps: float, workers: int = 1) -> None:
     """Every frame of ``scene`` to ``tmp`` as H.264. ``workers`` > 1 (Linux): that many processes,
     forked with the scene already built, each draw and encode one run of frames, and ffmpeg joins
     the runs without re-encoding (:func:`frame_workers` says how many a command may use)."""
-    runs = _runs(scene.n_frames, workers if sys.platform.startswith("linux") else 1)
+    runs = frame_runs(scene.n_frames, workers if sys.platform.startswith("linux") else 1)
     if len(runs) == 1:
         return _write_run(scene, tmp, fps, runs[0])
     import multiprocessing
@@ -63,7 +63,8 @@ def frame_workers(n_frames: int) -> int:
 FRAMES_PER_WORKER = 90  # below this a fork and a join cost more than the frames they save
 
 
-def _runs(n_frames: int, workers: int) -> list[range]:
+def frame_runs(n_frames: int, workers: int) -> list[range]:
+    """Frames 0 .. ``n_frames`` - 1 cut into ``workers`` runs of nearly equal length, in order."""
     cuts = np.linspace(0, n_frames, max(1, min(workers, n_frames)) + 1).round().astype(int)
     return [range(a, b) for a, b in zip(cuts[:-1], cuts[1:])]
 
