@@ -125,14 +125,34 @@ def test_one_label_per_action_shown_during_its_segment(turning_motion):
     labels = [i for i, n in enumerate(names) if n.startswith("action ")]
     assert [names[i] for i in labels] == ["action 0: walks", "action 1: raises the left arm"]
     anim = gltf["animations"][0]
+    at = np.array([0.0, 0.2, 1.0, 1.49, 1.51, 2.0, 2.9])  # the actions change at 1.5 s; the motion ends at 2.9
     for k, node in enumerate(labels):
         ch = next(c for c in anim["channels"] if c["target"] == {"node": node, "path": "scale"})
         s = anim["samplers"][ch["sampler"]]
-        assert s["interpolation"] == "STEP"
-        np.testing.assert_allclose(_array(gltf, blob, s["input"]), [0.0, 1.5])
-        np.testing.assert_allclose(_array(gltf, blob, s["output"])[:, 0], np.eye(2)[k])
+        # LINEAR keys (a viewer's STEP keys of scale can go wrong when it loops), evaluated as a viewer does
+        keys, scale = _array(gltf, blob, s["input"]), _array(gltf, blob, s["output"])[:, 0]
+        assert s["interpolation"] == "LINEAR" and (np.diff(keys) > 0).all() and keys[-1] == pytest.approx(2.9)
+        shown = np.interp(at, keys, scale) > 0.5
+        assert (shown == ((at < 1.5) if k == 0 else (at >= 1.5))).all(), (k, np.interp(at, keys, scale))
+        assert np.interp(at, keys, scale)[~shown].max() < 1e-3
     png = gltf["bufferViews"][gltf["images"][0]["bufferView"]]
     assert blob[png["byteOffset"]:png["byteOffset"] + 8] == b"\x89PNG\r\n\x1a\n"
+    # each quad shows its own action's text: the atlas's pixels under its texture coordinates
+    # (glTF's v runs down the image) are those of that text drawn alone
+    import io
+
+    from PIL import Image
+
+    from ems.views.glb import _label_atlas
+
+    atlas = np.asarray(Image.open(io.BytesIO(blob[png["byteOffset"]:png["byteOffset"] + png["byteLength"]])))
+    for k, node in enumerate(labels):
+        prim = gltf["meshes"][gltf["nodes"][node]["mesh"]]["primitives"][0]
+        uv = _array(gltf, blob, prim["attributes"]["TEXCOORD_0"])[:4]
+        assert uv[2, 1] < uv[0, 1]  # the quad's top corners take the row's top
+        rows = slice(round(uv[:, 1].min() * atlas.shape[0]), round(uv[:, 1].max() * atlas.shape[0]))
+        alone = np.asarray(Image.open(io.BytesIO(_label_atlas((turning_motion.segments[k].text,))[0])))
+        np.testing.assert_array_equal(atlas[rows], alone)
     assert "images" not in read_glb(motion_to_glb(turning_motion, labels=False))[0]
     json.dumps(gltf)  # plain JSON throughout
 

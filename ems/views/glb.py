@@ -11,7 +11,9 @@ motion costs one small file instead of a rendered video. What is in it (glTF 2.0
   limbs orange, so "the left hand" can be checked at a glance;
 * a checkered floor under the path, the path the pelvis took drawn on it in green (and the
   asked path of the constraints in red), and, above the body, a label of the atomic action that
-  is playing (one textured quad per action, shown only during its segment: STEP scale keys);
+  is playing (one textured quad per action, shown only during its segment: its scale is 1 then,
+  1e-4 otherwise, held by pairs of LINEAR keys 1 ms apart at each change, since several viewers,
+  Babylon.js's among them, loop STEP keys of scale wrongly);
 * a camera that follows the body (:func:`view_distance`): the pelvis's path averaged over
   :data:`FOLLOW_SECONDS`, seen from the front and :data:`VIEW_PITCH` above, far enough that the
   body fills :data:`BODY_FILL` of the view's height. Viewers that offer a file's cameras
@@ -48,6 +50,7 @@ BODY_FILL = 0.5  # of the view's height, for a standing body
 FOLLOW_SECONDS = 1.0  # the camera follows the pelvis's path averaged over this long
 LABEL_SIZE = (2.4, 0.3)  # metres, wide and high
 TRAIL = (0.16, 0.55, 0.25)  # the pelvis's path on the floor: green
+LABEL_SWITCH, LABEL_HIDDEN = 1e-3, 1e-4  # seconds a label takes to switch; its scale while hidden
 _F32, _U16, _U32 = 5126, 5123, 5125
 
 
@@ -154,25 +157,55 @@ def _label_height(height: float) -> float:
     return height + 0.15  # the label's bottom edge: above the head
 
 
-@functools.lru_cache(maxsize=8)  # a motion's plain and centred files share it
-def _label_atlas(texts: tuple[str, ...], w: int = 640, h: int = 80) -> bytes:
-    """One row per text, ``w`` x ``h`` pixels each (the quad's :data:`LABEL_SIZE` ratio): dark
-    text on a light rounded box, as large as fits (long texts get a smaller font, then an ellipsis)."""
-    from PIL import Image, ImageDraw, ImageFont
+LABEL_PX = (640, 80)  # an atlas row, in pixels: LABEL_SIZE's ratio
+LABEL_LINE_PX = 420  # the widest a label grows: 1.6 m, which a narrow view (1024 px page) still shows
 
+
+def _label_layout(draw, text: str):
+    """How one label is drawn: its lines, font and width in pixels. One line as large as fits in
+    :data:`LABEL_LINE_PX` (48 to 34 px), else two lines of 30 px, the second shortened with "…"."""
+    from PIL import ImageFont
+
+    for size in (48, 42, 38, 34):
+        font = ImageFont.load_default(size=size)
+        if draw.textlength(text, font=font) <= LABEL_LINE_PX:
+            return [text], font, draw.textlength(text, font=font)
+    font = ImageFont.load_default(size=30)
+    words, lines = text.split(), [""]
+    for word in words:
+        joined = f"{lines[-1]} {word}".strip()
+        if draw.textlength(joined, font=font) <= LABEL_LINE_PX or not lines[-1]:
+            lines[-1] = joined
+        elif len(lines) == 1:
+            lines.append(word)
+        else:
+            lines[-1] = joined  # shortened below
+    while draw.textlength(lines[-1], font=font) > LABEL_LINE_PX and len(lines[-1]) > 1:
+        lines[-1] = lines[-1][:-2].rstrip() + "…"
+    return lines, font, max(draw.textlength(line, font=font) for line in lines)
+
+
+@functools.lru_cache(maxsize=8)  # a motion's plain and centred files share it
+def _label_atlas(texts: tuple[str, ...]) -> tuple[bytes, tuple[float, ...]]:
+    """One :data:`LABEL_PX` row per text: dark text on a light rounded box as wide as the text,
+    in the middle of the row; returns the PNG and each box's width as a share of the row's."""
+    from PIL import Image, ImageDraw
+
+    w, h = LABEL_PX
     img = Image.new("RGBA", (w, h * len(texts)), (255, 255, 255, 0))
     draw = ImageDraw.Draw(img)
+    shares = []
     for k, t in enumerate(texts):
-        t = t if len(t) <= 48 else t[:47] + "…"
-        for size in (48, 42, 36, 30, 26):
-            font = ImageFont.load_default(size=size)
-            if draw.textlength(t, font=font) <= w - 24:
-                break
-        draw.rounded_rectangle([2, k * h + 4, w - 2, k * h + h - 4], 14, fill=(255, 255, 255, 225))
-        draw.text((w / 2, k * h + h / 2), t, fill=(15, 15, 15, 255), font=font, anchor="mm")
+        lines, font, width = _label_layout(draw, t)
+        box = min(w - 4, width + 36)
+        draw.rounded_rectangle([(w - box) / 2, k * h + 4, (w + box) / 2, k * h + h - 4], 14,
+                               fill=(255, 255, 255, 225))
+        draw.multiline_text((w / 2, k * h + h / 2), "\n".join(lines), fill=(15, 15, 15, 255), font=font,
+                            anchor="mm", align="center", spacing=2)
+        shares.append(box / w)
     buf = io.BytesIO()
     img.save(buf, format="PNG")
-    return buf.getvalue()
+    return buf.getvalue(), tuple(shares)
 
 
 class _Builder:
@@ -267,9 +300,13 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     segs = list(motion.segments)
     labelled = labels and 0 < len(segs) <= MAX_LABELS
     if labelled:
-        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, world, segs, root, t_in, height)
+        _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, world, segs, root, t_in, height,
+                    float(times[-1]))
     look = follow_path(root[:, [0, 2]], motion.fps)
     _add_camera(b, gltf, nodes, samplers, channels, scene, world, look, t_in, height, labelled, centred)
+    if centred:
+        spread = xz if floor else root[:, [0, 2]]
+        _add_bounds(b, meshes, nodes, scene, spread, look, 2 * view_target_height(height, labelled))
     gltf |= {"scenes": [{"nodes": scene}], "nodes": nodes, "meshes": meshes, "materials": materials,
              "skins": skins, "animations": [{"name": motion.name or "motion", "samplers": samplers,
                                              "channels": channels}],
@@ -303,10 +340,26 @@ def _add_camera(b, gltf, nodes, samplers, channels, scene, world, look, t_in, he
     scene.append(len(nodes) - 1)
 
 
-def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, segs, root, t_in, height):
-    """A label above the body per atomic action, visible during its segment only."""
+def _add_bounds(b, meshes, nodes, scene, spread: np.ndarray, look: np.ndarray, top: float) -> None:
+    """Two points, a box centred on the body from the floor to ``top`` and wider than anything
+    the moving world brings into view (``spread``: its x, z; ``look``: the camera's path): a viewer
+    that looks at the middle of the scene's bounds (Babylon's, Gradio's) looks at the body, on any
+    path. Each point is a triangle of no area: nothing is drawn."""
+    reach = float(np.abs(spread[None] - look[:, None]).max()) + 1.5  # the floor reaches 1 m (+ a tile) beyond
+    corners = np.float32([[-reach, 0.0, -reach]] * 3 + [[reach, top, reach]] * 3)
+    meshes.append({"name": "bounds", "primitives": [{
+        "attributes": {"POSITION": b.accessor(corners, "VEC3", 34962, bounds=True)},
+        "indices": b.accessor(np.arange(6, dtype=np.uint32), "SCALAR", 34963), "material": 0}]})
+    nodes.append({"name": "bounds", "mesh": len(meshes) - 1})
+    scene.append(len(nodes) - 1)
+
+
+def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, segs, root, t_in, height, end):
+    """A label above the body per atomic action, visible during its segment only (``end``: the
+    animation's last time)."""
     n = len(segs)
-    image = b.view(_label_atlas(tuple(s.text for s in segs)))
+    png, shares = _label_atlas(tuple(s.text for s in segs))
+    image = b.view(png)
     gltf["images"] = [{"bufferView": image, "mimeType": "image/png"}]
     gltf["samplers"] = [{"magFilter": 9729, "minFilter": 9729}]
     gltf["textures"] = [{"source": 0, "sampler": 0}]
@@ -314,8 +367,7 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, s
     materials.append({"name": "label", "alphaMode": "BLEND", "doubleSided": False,
                       "extensions": {"KHR_materials_unlit": {}},
                       "pbrMetallicRoughness": {"baseColorTexture": {"index": 0}, "metallicFactor": 0.0}})
-    w, h = LABEL_SIZE
-    front = np.float32([[-w / 2, 0, 0], [w / 2, 0, 0], [w / 2, h, 0], [-w / 2, h, 0]])
+    h = LABEL_SIZE[1]
     follow = len(nodes)  # follows the pelvis over the ground at a fixed height
     nodes.append({"name": "labels", "children": []})
     parent.append(follow)
@@ -323,23 +375,27 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, s
     samplers.append({"input": t_in, "output": b.accessor(track, "VEC3"),
                      "interpolation": "LINEAR"})
     channels.append({"sampler": len(samplers) - 1, "target": {"node": follow, "path": "translation"}})
-    starts = np.float32([max(0.0, s.start) for s in segs])
+    starts = np.array([max(0.0, s.start) for s in segs])
     starts[0] = 0.0
-    key_t = b.accessor(starts, "SCALAR", bounds=True)
+    ends = np.maximum(np.r_[starts[1:] - LABEL_SWITCH, end], starts + LABEL_SWITCH / 2)
+    key_t = b.accessor(np.c_[starts, ends].reshape(-1).astype(np.float32), "SCALAR", bounds=True)
     for k, s in enumerate(segs):
-        v0, v1 = 1 - (k + 1) / n, 1 - k / n  # this label's row of the atlas
-        uv = np.float32([[0, v1], [1, v1], [1, v0], [0, v0]])
+        top, bottom = k / n, (k + 1) / n  # this label's row of the atlas (glTF's v runs down the image)
+        u0, u1 = 0.5 - shares[k] / 2, 0.5 + shares[k] / 2  # and its box, in the middle of the row
+        uv = np.float32([[u0, bottom], [u1, bottom], [u1, top], [u0, top]])
+        w = LABEL_SIZE[0] * shares[k]
+        front = np.float32([[-w / 2, 0, 0], [w / 2, 0, 0], [w / 2, h, 0], [-w / 2, h, 0]])
         back = front[[1, 0, 3, 2]]  # the same label seen from behind, readable
         prim = {"attributes": {"POSITION": b.accessor(np.r_[front, back], "VEC3", 34962, bounds=True),
                                "TEXCOORD_0": b.accessor(np.r_[uv, uv], "VEC2", 34962)},
                 "indices": b.accessor(np.uint32([0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7]), "SCALAR", 34963),
                 "material": len(materials) - 1}
         meshes.append({"name": f"label {k}", "primitives": [prim]})
-        nodes.append({"name": f"action {k}: {s.text}"[:120], "mesh": len(meshes) - 1, "scale": [0, 0, 0]})
+        nodes.append({"name": f"action {k}: {s.text}"[:120], "mesh": len(meshes) - 1, "scale": [LABEL_HIDDEN] * 3})
         nodes[follow]["children"].append(len(nodes) - 1)
-        scale = np.zeros((n, 3), np.float32)
+        scale = np.full((n, 2, 3), LABEL_HIDDEN, np.float32)  # a pair of keys per action: its start and end
         scale[k] = 1
-        samplers.append({"input": key_t, "output": b.accessor(scale, "VEC3"), "interpolation": "STEP"})
+        samplers.append({"input": key_t, "output": b.accessor(scale.reshape(-1, 3), "VEC3"), "interpolation": "LINEAR"})
         channels.append({"sampler": len(samplers) - 1, "target": {"node": len(nodes) - 1, "path": "scale"}})
 
 
