@@ -194,6 +194,16 @@ def test_a_centred_file_moves_the_world_under_the_body_and_animates_the_same_joi
         assert np.hypot(pelvis[0], pelvis[2]) < 0.35, (frame, pelvis)
         np.testing.assert_allclose([_posed_nodes(gltf, blob, frame)[j][:3, 3] for j in range(NUM_JOINTS)],
                                    turning_motion.joints[frame], atol=1e-5)
+    # the scene's bounds: two points, a box centred on the body that holds the floor wherever it slides
+    bounds = gltf["meshes"][gltf["nodes"][_node(gltf, "bounds")]["mesh"]]["primitives"][0]["attributes"]["POSITION"]
+    lo, hi = np.array(gltf["accessors"][bounds]["min"]), np.array(gltf["accessors"][bounds]["max"])
+    np.testing.assert_allclose(lo[[0, 2]], -hi[[0, 2]])
+    assert lo[1] == 0 and hi[1] > 1.5  # from the floor to above the head
+    floor = gltf["accessors"][gltf["meshes"][gltf["nodes"][_node(gltf, "floor")]["mesh"]]["primitives"][0][
+        "attributes"]["POSITION"]]
+    for frame in (0, 15, 29):
+        shift = _posed_nodes(gltf, blob, frame, scene)[_node(gltf, "floor")][:3, 3]
+        assert (np.array(floor["min"]) + shift >= lo - 1e-6).all() and (np.array(floor["max"]) + shift <= hi + 1e-6).all()
     moved = {c["target"]["node"] for c in gltf["animations"][0]["channels"]}
     assert _node(gltf, "camera") not in moved and _node(plain, "camera") in {
         c["target"]["node"] for c in plain["animations"][0]["channels"]}
