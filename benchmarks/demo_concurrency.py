@@ -4,8 +4,8 @@ For each ``--generations`` setting (default 1 and 2) a fresh ``ems demo --genera
 ``--users`` concurrent ``gradio_client`` users (benchmarks/reliability.py's), each asking
 ``--requests`` times for the same 5 s timeline (walks forward 2.5 s, waves with the right hand
 2.5 s) with its own seeds; every answer is checked (two GLBs that parse, the texts asked for).
-Latency is from a request's submission to its answer, queue included: p50 / p95 / max, and the
-wall time for all. The server is warmed by two requests first. Settings run in turn, the order
+Latency is from a request's submission to its answer, queue included: p50 / p95 / max, the wall
+time for all, and the server's own time per request (the model and the files, from the answer). The server is warmed by two requests first. Settings run in turn, the order
 alternating over ``--rounds``, so that a noisy minute on a shared machine hits both.
 
     python benchmarks/demo_concurrency.py [--users 20] [--requests 3] [--rounds 2]
@@ -64,13 +64,16 @@ def main(argv=None) -> int:
             runs[g].append(out)
             print(f"round {r + 1}, {g} at a time: " + json.dumps({k: v for k, v in out.items() if k != "errors"}),
                   flush=True)
+    from ems.limits import usable_cores
+
     result = {"timeline": ROWS, "users": args.users, "requests_each": args.requests, "rounds": args.rounds,
-              "settings": {}}
+              "cores": usable_cores(), "settings": {}}
     for g, outs in runs.items():
         result["settings"][str(g)] = {
             "p50_seconds": round(statistics.median(o["p50_seconds"] for o in outs), 2),
             "p95_seconds": round(statistics.median(o["p95_seconds"] for o in outs), 2),
             "max_seconds": max(o["max_seconds"] for o in outs),
+            "server_seconds_p50": round(statistics.median(o["server_seconds_p50"] for o in outs), 3),
             "answered": sum(o["answered"] for o in outs), "errors": sum(len(o["errors"]) for o in outs),
             "rounds": outs}
     base = result["settings"][str(args.generations[0])]["p95_seconds"]
@@ -78,7 +81,7 @@ def main(argv=None) -> int:
         result["settings"][str(g)]["p95_over_first"] = round(result["settings"][str(g)]["p95_seconds"] / base, 3)
     for g, s in result["settings"].items():
         print(f"{g} at a time: p50 {s['p50_seconds']} s, p95 {s['p95_seconds']} s, max {s['max_seconds']} s, "
-              f"{s['answered']} answered, {s['errors']} errors")
+              f"the server's own time {s['server_seconds_p50']} s, {s['answered']} answered, {s['errors']} errors")
     bench.write(args, result)
     return 0
 

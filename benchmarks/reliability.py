@@ -124,8 +124,9 @@ def start_demo(tmp: Path, checkpoint, extra: tuple[str, ...] = ()) -> tuple[subp
     raise SystemExit(f"the demo did not start: {proc.communicate()[0][-2000:]}")
 
 
-def request(client, timeline: str, seed: int, texts: list[str]) -> None:
-    """One API request; raises unless both GLBs parse and the texts are the ones asked for."""
+def request(client, timeline: str, seed: int, texts: list[str]) -> dict:
+    """One API request; raises unless both GLBs parse and the texts are the ones asked for; its
+    answer's numbers (``seconds``: the server's own time in the model and the files)."""
     from ems.views.glb import read_glb
 
     fact, full, info = client.predict(timeline, seed, False, api_name="/generate_timeline")
@@ -135,6 +136,7 @@ def request(client, timeline: str, seed: int, texts: list[str]) -> None:
             raise AssertionError(f"{path} is not an animated GLB")
     if info["texts"] != texts:
         raise AssertionError(f"asked for {texts}, got {info['texts']}")
+    return info
 
 
 def concurrent_users(url: str, users: int, requests: int, tmp: Path, timeline_of=timelines) -> dict:
@@ -142,7 +144,7 @@ def concurrent_users(url: str, users: int, requests: int, tmp: Path, timeline_of
     (JSON, the texts the model reads) at once; every answer checked; latency quantiles."""
     from gradio_client import Client
 
-    latencies, errors, lock = [], [], threading.Lock()
+    latencies, served, errors, lock = [], [], [], threading.Lock()
 
     def user(u: int) -> None:
         rng = random.Random(u)
@@ -156,9 +158,10 @@ def concurrent_users(url: str, users: int, requests: int, tmp: Path, timeline_of
             timeline, texts = timeline_of(rng)
             t = time.perf_counter()
             try:
-                request(client, timeline, 1000 * u + k, texts)
+                info = request(client, timeline, 1000 * u + k, texts)
                 with lock:
                     latencies.append(time.perf_counter() - t)
+                    served.append(sum(info["seconds"].values()))
             except Exception as e:
                 with lock:
                     errors.append(f"user {u} request {k}: {type(e).__name__}: {str(e)[:200]}")
@@ -173,6 +176,7 @@ def concurrent_users(url: str, users: int, requests: int, tmp: Path, timeline_of
     q = (lambda p: round(lat[min(len(lat) - 1, int(p * len(lat)))], 2)) if lat else (lambda p: None)
     return {"users": users, "requests_each": requests, "answered": len(lat), "errors": errors,
             "p50_seconds": q(0.5), "p95_seconds": q(0.95), "max_seconds": lat and round(lat[-1], 2),
+            "server_seconds_p50": served and round(sorted(served)[len(served) // 2], 3),
             "wall_seconds": round(time.perf_counter() - t, 1)}
 
 

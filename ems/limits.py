@@ -1,4 +1,4 @@
-"""What a caller may ask for: the input limits and the checks that enforce them.
+"""What a caller may ask for: the input limits and the checks that enforce them, and the cores it may use.
 
 Every entry point (``MotionModel.generate`` and its siblings, the command line, the demo) runs these
 checks before any work, with one clear message for each kind of bad input. Kept free of torch
@@ -19,6 +19,13 @@ MAX_TEXT_CHARS = 300  # an atomic action
 MAX_DESCRIPTION_CHARS = 2000  # a whole description (full-description mode)
 #: seeds are whole numbers 0 .. MAX_SEED (every stream derived from one stays inside the generator's range)
 MAX_SEED = 2**31 - 1
+
+
+def usable_cores() -> int:
+    """The CPU cores this process may run on (its affinity where the system says, else all)."""
+    import os
+
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 def number(value, what: str, unit: str = "") -> float:

@@ -363,6 +363,7 @@ def test_the_views_frame_the_body_and_follow_it(served):
                 png = page.locator(view).screenshot(path=str(ARTIFACTS / f"view-{view[1:]}-{k}.png"))
                 seen.append(_body_in_view(png))
                 page.wait_for_timeout(2500)
+            assert None not in seen, f"{view}: no body in some screenshots: {seen}"
             for fill, middle in seen:
                 assert 0.35 < fill < 0.75 and 0.25 < middle < 0.75, (view, seen)
         browser.close()
@@ -394,3 +395,5 @@ def test_a_click_behind_other_users_sees_its_place_in_the_queue(served, tmp_path
                                timeout=180_000)
         assert all(job.result(timeout=180)[2]["texts"] == ["walks forward", "bows"] for job in jobs)
         browser.close()
+    for client in clients:
+        client.close()

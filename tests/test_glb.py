@@ -26,7 +26,8 @@ def _array(gltf, blob, k):
 def _posed_nodes(gltf, blob, frame, roots=(0,)):
     """World matrices of the nodes under ``roots`` (default: the joints; ``gltf["scenes"][0]["nodes"]``:
     the whole scene) at one animation key, computed from the file alone."""
-    trs = {i: {"t": np.array(n.get("translation", [0, 0, 0]), float), "r": np.array(n.get("rotation", [0, 0, 0, 1.0]), float)}
+    trs = {i: {"t": np.array(n.get("translation", [0, 0, 0]), float),
+               "r": np.array(n.get("rotation", [0, 0, 0, 1.0]), float)}
            for i, n in enumerate(gltf["nodes"])}
     anim = gltf["animations"][0]
     for ch in anim["channels"]:
@@ -143,7 +144,7 @@ def test_one_label_per_action_shown_during_its_segment(turning_motion):
 
     from PIL import Image
 
-    from ems.views.glb import _label_atlas
+    from ems.views.glb import label_atlas
 
     atlas = np.asarray(Image.open(io.BytesIO(blob[png["byteOffset"]:png["byteOffset"] + png["byteLength"]])))
     for k, node in enumerate(labels):
@@ -151,7 +152,7 @@ def test_one_label_per_action_shown_during_its_segment(turning_motion):
         uv = _array(gltf, blob, prim["attributes"]["TEXCOORD_0"])[:4]
         assert uv[2, 1] < uv[0, 1]  # the quad's top corners take the row's top
         rows = slice(round(uv[:, 1].min() * atlas.shape[0]), round(uv[:, 1].max() * atlas.shape[0]))
-        alone = np.asarray(Image.open(io.BytesIO(_label_atlas((turning_motion.segments[k].text,))[0])))
+        alone = np.asarray(Image.open(io.BytesIO(label_atlas((turning_motion.segments[k].text,))[0])))
         np.testing.assert_array_equal(atlas[rows], alone)
     assert "images" not in read_glb(motion_to_glb(turning_motion, labels=False))[0]
     json.dumps(gltf)  # plain JSON throughout
@@ -173,6 +174,7 @@ def test_the_camera_follows_the_body_and_frames_it_at_half_the_view(turning_moti
         m = _posed_nodes(gltf, blob, frame, gltf["scenes"][0]["nodes"])[cam]
         eye, forward = m[:3, 3], -m[:3, 2]  # a glTF camera looks down its -z
         assert np.isclose(np.degrees(np.arcsin(-forward[1])), np.degrees(VIEW_PITCH), atol=0.01)
+        assert forward[2] < 0 and abs(forward[0]) < 1e-6  # towards the body, from in front of it
         np.testing.assert_allclose(eye[[0, 2]] - [0, np.hypot(*(eye[[0, 2]] - look[frame]))], look[frame], atol=1e-4)
         # a body standing where the camera looks, feet on the floor: its top and feet's angles
         flat = np.hypot(*(eye[[0, 2]] - look[frame]))
@@ -187,7 +189,8 @@ def test_a_centred_file_moves_the_world_under_the_body_and_animates_the_same_joi
     plain, plain_blob = read_glb(motion_to_glb(turning_motion))
     gltf, blob = read_glb(motion_to_glb(turning_motion, centred=True))
     world = gltf["nodes"][_node(gltf, "world")]
-    assert {0, _node(gltf, "floor"), _node(gltf, "labels"), _node(gltf, "where the body went")} <= set(world["children"])
+    held = {0, _node(gltf, "floor"), _node(gltf, "labels"), _node(gltf, "where the body went")}
+    assert held <= set(world["children"])
     scene = gltf["scenes"][0]["nodes"]
     for frame in (0, 15, 29):
         pelvis = _posed_nodes(gltf, blob, frame, scene)[0][:3, 3]
@@ -203,7 +206,8 @@ def test_a_centred_file_moves_the_world_under_the_body_and_animates_the_same_joi
         "attributes"]["POSITION"]]
     for frame in (0, 15, 29):
         shift = _posed_nodes(gltf, blob, frame, scene)[_node(gltf, "floor")][:3, 3]
-        assert (np.array(floor["min"]) + shift >= lo - 1e-6).all() and (np.array(floor["max"]) + shift <= hi + 1e-6).all()
+        assert (np.array(floor["min"]) + shift >= lo - 1e-6).all()
+        assert (np.array(floor["max"]) + shift <= hi + 1e-6).all()
     moved = {c["target"]["node"] for c in gltf["animations"][0]["channels"]}
     assert _node(gltf, "camera") not in moved and _node(plain, "camera") in {
         c["target"]["node"] for c in plain["animations"][0]["channels"]}

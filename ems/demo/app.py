@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 import traceback
 from functools import partial
 from pathlib import Path
 
 from ..errors import EmsError
+from ..limits import usable_cores
 from ..data.labels import STYLES
 from .loading import DemoModel
 from .placing import (WAYPOINT_COLUMNS, click_on_floor, describe_keys, floor_view, key_pose_from_upload,
@@ -62,9 +62,9 @@ def suggestions(actions) -> list[str]:
 
 #: saved timelines kept (one per distinct timeline the page showed; the oldest go first)
 KEEP_TIMELINES = 64
-#: generations the server makes at a time (``ems demo --generations``); measured on 2 cores by
-#: benchmarks/demo_concurrency.py (docs/demo.md)
-GENERATIONS = 1
+#: generations the server makes at a time (``ems demo --generations``): two lowered the 20-user p95
+#: on 2 cores against one at a time (benchmarks/demo_concurrency.py, docs/demo.md)
+GENERATIONS = 2
 
 
 def saved_timeline(rows: list[Row], tracks: list[TrackRow] = (), constraints=()) -> str | None:
@@ -344,7 +344,7 @@ def api_generate(model, timeline: str, seed=0, deterministic=False):
     try:
         rows, tracks = timeline_from_json(timeline)
         res = generate_both(_loaded(model), rows, seed, bool(deterministic), smpl=_smpl(model), tracks=tracks,
-                            constraints=constraints_from_json(timeline))
+                            constraints=constraints_from_json(timeline), views=False)
     except EmsError as e:
         raise gr.Error(str(e)) from None
     info = {"texts": [t for t, _ in res.actions], "durations": [s for _, s in res.actions],
@@ -497,14 +497,16 @@ def build(gr, model: DemoModel, generations: int = 1):
                     save=save, factorized_3d=fact3d, full_3d=full3d, factorized_files=fact_files,
                     full_files=full_files, last=last, floor=floor, floor_maps=floor_maps, video=video, rig=rig,
                     key_list=key_list, while_box=while_box, constraints_box=constraints_box)
-        connect(gr, app, page, model, generations=generations, example=example, load_example=load_example, upload=upload, add=add, go=go,
+        connect(gr, app, page, model, generations=generations, example=example, load_example=load_example,
+                upload=upload, add=add, go=go,
                 click_time=click_time, clear=clear, key_frame=key_frame, key_time=key_time, key_upload=key_upload,
                 key_clear=key_clear, rig_upload=rig_upload, make_videos=make_videos, api=(api_in, api_out, api_go))
     app.ems_page = page
     return app
 
 
-def connect(gr, app, page: Page, model, *, generations, example, load_example, upload, add, go, click_time, clear, key_frame,
+def connect(gr, app, page: Page, model, *, generations, example, load_example, upload, add, go, click_time, clear,
+            key_frame,
             key_time, key_upload, key_clear, rig_upload, make_videos, api) -> None:
     """The page's events: the editor, the refresh of what the model reads, the floor, generation."""
     # the page's own callbacks stay out of the API: a script sees /generate_timeline only (and the
@@ -596,7 +598,8 @@ def build_app(model=None, checkpoint=None, smpl=None, generations: int = GENERAT
 
 
 def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, warm: bool = True, **kw):
-    """Serve the app through Gradio's queue (``build_app``'s generations at a time, at most 32 waiting); then
+    """Serve the app through Gradio's queue (``build_app``'s generations at a time, at most 32 waiting; with
+    more than one, torch's threads in this process are shared out between them); then
     load the model behind the page and warm it up (``warm``; clicks meanwhile wait for it). When
     blocking, a model that fails to load closes the app and raises its :class:`EmsError`."""
     block = not kw.pop("prevent_thread_lock", False)
@@ -604,7 +607,7 @@ def launch(app, host: str = "127.0.0.1", port: int = 7860, share: bool = False, 
     if generations > 1:  # the cores shared out: torch's threads per generation
         import torch
 
-        torch.set_num_threads(max(1, len(os.sched_getaffinity(0)) // generations))
+        torch.set_num_threads(max(1, usable_cores() // generations))
     app.queue(default_concurrency_limit=1, max_size=32).launch(
         server_name=host, server_port=port, share=share, show_error=False, prevent_thread_lock=True, **kw)
     slot = getattr(app, "ems_model", None)

@@ -104,18 +104,19 @@ def prune(root: Path, keep: int = KEEP_RESULTS, max_age: float = KEEP_SECONDS) -
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=()) -> float:
-    """The downloads (GLB with a camera that follows the body, BVH, npz) and, in ``view/``, the
-    GLB the 3D viewer shows (the world moving under the body: ``centred``); returns how far the
-    viewer stands from the body to frame it as the download's camera does."""
+def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=(), view: bool = True) -> float:
+    """The downloads (GLB with a camera that follows the body, BVH, npz) and, in ``view/`` (if
+    ``view``), the GLB the 3D viewer shows (the world moving under the body: ``centred``); returns
+    how far the viewer stands from the body to frame it as the download's camera does."""
     from ..export import save_bvh, save_npz
     from ..views.body import default_body
     from ..views.glb import save_glb, standing_height, view_distance
 
     body = default_body(motion.skeleton, smpl)
     save_glb(folder / f"{stem}.glb", motion, body=body, constraints=constraints)
-    (folder / "view").mkdir(exist_ok=True)
-    save_glb(folder / "view" / f"{stem}.glb", motion, body=body, constraints=constraints, centred=True)
+    if view:
+        (folder / "view").mkdir(exist_ok=True)
+        save_glb(folder / "view" / f"{stem}.glb", motion, body=body, constraints=constraints, centred=True)
     save_bvh(folder / f"{stem}.bvh", motion)
     save_npz(folder / f"{stem}.npz", motion)
     return view_distance(standing_height(body))
@@ -123,13 +124,14 @@ def _write_files(motion, folder: Path, stem: str, smpl=None, constraints=()) -> 
 
 def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, plant_feet: bool = True,
                   root: Path | None = None, folder: Path | None = None, smpl=None,
-                  tracks: list[TrackRow] = (), constraints=()) -> Result:
+                  tracks: list[TrackRow] = (), constraints=(), views: bool = True) -> Result:
     """Factorized EMS and the full description, with their GLB / BVH / npz files (in ``folder``,
     else a new :func:`work_folder` under ``root``); the GLBs wear the SMPL body of model file
     ``smpl`` if given (:func:`ems.views.body.default_body`). ``tracks``: "while" rows, layered
     over the factorized motion (:mod:`ems.tracks`) and joined into the full description's
     paragraph ("... walks forward while waves with the left hand, ..."), so both sides are asked
-    for the same thing. ``constraints``: :mod:`ems.constraints`, met by both sides."""
+    for the same thing. ``constraints``: :mod:`ems.constraints`, met by both sides. ``views``: also
+    the 3D viewers' GLBs (``view/``; a script's API call, which gets the downloads, needs none)."""
     from ..constraints import check_constraints
     from ..tracks import paragraph_with_tracks
 
@@ -147,8 +149,8 @@ def generate_both(model, rows: list[Row], seed=0, deterministic: bool = False, p
                                constraints=constraints)
     t2 = time.perf_counter()
     folder = Path(folder) if folder is not None else work_folder(root)
-    distance = _write_files(fact, folder, "factorized", smpl, constraints)
-    _write_files(full, folder, "full", smpl, constraints)
+    distance = _write_files(fact, folder, "factorized", smpl, constraints, views)
+    _write_files(full, folder, "full", smpl, constraints, views)
     t3 = time.perf_counter()
     return Result(fact, full, actions, description, folder,
                   {"factorized": t1 - t0, "full": t2 - t1, "files": t3 - t2}, tracks=tuple(layered),

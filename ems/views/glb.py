@@ -23,8 +23,9 @@ A viewer that ignores the file's cameras and frames the whole scene (Gradio's ``
 demo's) would show a small body in the middle of the floor: ``centred=True`` writes the same
 scene under a node ``world`` whose animation moves it back by the camera's path, so the body
 stays at the origin and the floor slides under it; the demo shows that file and sets the
-viewer's distance to :func:`view_distance`. Its joints are animated exactly as in the other file
-(the ``world`` node's animation is the only difference).
+viewer's distance to :func:`view_distance`. Its joints carry the same animation as in the other
+file; what differs is the ``world`` node and its animation, a camera that stands still, and two
+points of no area that mark the scene's bounds around the body (:func:`_add_bounds`).
 
 Rest frames are aligned with the world (as in SMPL), so a joint's inverse bind matrix is a
 translation and its animated rotation is exactly ``Motion.quaternions``.
@@ -158,7 +159,7 @@ def _label_height(height: float) -> float:
 
 
 LABEL_PX = (640, 80)  # an atlas row, in pixels: LABEL_SIZE's ratio
-LABEL_LINE_PX = 420  # the widest a label grows: 1.6 m, which a narrow view (1024 px page) still shows
+LABEL_LINE_PX = 420  # the widest a label's text grows (its box: 1.7 m), which a 1024 px page's narrow view shows
 
 
 def _label_layout(draw, text: str):
@@ -180,13 +181,15 @@ def _label_layout(draw, text: str):
             lines.append(word)
         else:
             lines[-1] = joined  # shortened below
-    while draw.textlength(lines[-1], font=font) > LABEL_LINE_PX and len(lines[-1]) > 1:
-        lines[-1] = lines[-1][:-2].rstrip() + "…"
+    for k, line in enumerate(lines):  # a word longer than a line, or the rest of the text
+        while draw.textlength(line, font=font) > LABEL_LINE_PX and len(line) > 1:
+            line = line[:-2].rstrip() + "…"
+        lines[k] = line
     return lines, font, max(draw.textlength(line, font=font) for line in lines)
 
 
 @functools.lru_cache(maxsize=8)  # a motion's plain and centred files share it
-def _label_atlas(texts: tuple[str, ...]) -> tuple[bytes, tuple[float, ...]]:
+def label_atlas(texts: tuple[str, ...]) -> tuple[bytes, tuple[float, ...]]:
     """One :data:`LABEL_PX` row per text: dark text on a light rounded box as wide as the text,
     in the middle of the row; returns the PNG and each box's width as a share of the row's."""
     from PIL import Image, ImageDraw
@@ -241,7 +244,8 @@ def motion_to_glb(motion, *, body: Body | None = None, labels: bool = True, floo
     mannequin on the motion's skeleton; see :mod:`ems.views.body`). ``constraints``: the
     timeline's (:mod:`ems.constraints`), whose asked path is drawn on the floor in red.
     ``centred``: the scene moves under a body kept at the origin (for viewers that frame the
-    whole scene, like the demo's), instead of a camera that follows the body."""
+    whole scene, like the demo's), the camera standing still, instead of a camera that follows
+    the body through a still scene."""
     skel = motion.skeleton
     body = body or default_body(skel)
     parents, names, n_j = skel.parents, skel.names, len(skel.names)
@@ -358,7 +362,7 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, s
     """A label above the body per atomic action, visible during its segment only (``end``: the
     animation's last time)."""
     n = len(segs)
-    png, shares = _label_atlas(tuple(s.text for s in segs))
+    png, shares = label_atlas(tuple(s.text for s in segs))
     image = b.view(png)
     gltf["images"] = [{"bufferView": image, "mimeType": "image/png"}]
     gltf["samplers"] = [{"magFilter": 9729, "minFilter": 9729}]
@@ -377,8 +381,10 @@ def _add_labels(b, gltf, nodes, meshes, materials, samplers, channels, parent, s
     channels.append({"sampler": len(samplers) - 1, "target": {"node": follow, "path": "translation"}})
     starts = np.array([max(0.0, s.start) for s in segs])
     starts[0] = 0.0
-    ends = np.maximum(np.r_[starts[1:] - LABEL_SWITCH, end], starts + LABEL_SWITCH / 2)
-    key_t = b.accessor(np.c_[starts, ends].reshape(-1).astype(np.float32), "SCALAR", bounds=True)
+    keys = np.c_[starts, np.r_[starts[1:] - LABEL_SWITCH, end]].reshape(-1)
+    for i in range(1, len(keys)):  # strictly rising, as glTF asks, even for actions under 1 ms apart
+        keys[i] = max(keys[i], keys[i - 1] + 1e-4)
+    key_t = b.accessor(keys.astype(np.float32), "SCALAR", bounds=True)
     for k, s in enumerate(segs):
         top, bottom = k / n, (k + 1) / n  # this label's row of the atlas (glTF's v runs down the image)
         u0, u1 = 0.5 - shares[k] / 2, 0.5 + shares[k] / 2  # and its box, in the middle of the row

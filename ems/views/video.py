@@ -23,13 +23,17 @@ def atomic(path, suffixes, write) -> Path:
 def write_mp4(scene, tmp: Path, fps: float, workers: int = 1) -> None:
     """Every frame of ``scene`` to ``tmp`` as H.264. ``workers`` > 1 (Linux): that many processes,
     forked with the scene already built, each draw and encode one run of frames, and ffmpeg joins
-    the runs without re-encoding (:func:`frame_workers` says how many a command may use)."""
+    the runs without re-encoding (:func:`frame_workers` says how many a command may use). A run
+    whose process failed is drawn again here, so its error, if any, is the one message."""
     runs = frame_runs(scene.n_frames, workers if sys.platform.startswith("linux") else 1)
     if len(runs) == 1:
         return _write_run(scene, tmp, fps, runs[0])
     import multiprocessing
+    import shutil
+    import tempfile
 
-    parts = [tmp.with_name(f"{tmp.stem}.part{k}.mp4") for k in range(len(runs))]
+    folder = Path(tempfile.mkdtemp(prefix=".ems-runs-", dir=tmp.parent))  # plain names for ffmpeg's list
+    parts = [folder / f"run{k}.mp4" for k in range(len(runs))]
     fork = multiprocessing.get_context("fork")
     children = [fork.Process(target=_write_run, args=(scene, part, fps, run), daemon=True)
                 for part, run in zip(parts[1:], runs[1:])]
@@ -37,27 +41,25 @@ def write_mp4(scene, tmp: Path, fps: float, workers: int = 1) -> None:
         for child in children:
             child.start()
         _write_run(scene, parts[0], fps, runs[0])
-        for child in children:
+        for child, part, run in zip(children, parts[1:], runs[1:]):
             child.join()
-        if any(child.exitcode != 0 for child in children):
-            raise EmsError(f"a process drawing frames for {tmp} failed; try again, or with one process")
+            if child.exitcode != 0:
+                _write_run(scene, part, fps, run)
         _join_runs(parts, tmp)
     finally:
         for child in children:
             if child.is_alive():
-                child.kill()
-        for part in parts:
-            part.unlink(missing_ok=True)
-        tmp.with_suffix(".parts.txt").unlink(missing_ok=True)
+                child.terminate()
+            child.join()
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def frame_workers(n_frames: int) -> int:
     """How many processes a one-off command draws ``n_frames`` frames with: the cores it may use
     (at most 4), one per :data:`FRAMES_PER_WORKER` frames at least."""
-    import os
+    from ..limits import usable_cores
 
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    return max(1, min(4, cores, n_frames // FRAMES_PER_WORKER))
+    return max(1, min(4, usable_cores(), n_frames // FRAMES_PER_WORKER))
 
 
 FRAMES_PER_WORKER = 90  # below this a fork and a join cost more than the frames they save
@@ -94,13 +96,13 @@ def _join_runs(parts: list[Path], tmp: Path) -> None:
 
     import imageio_ffmpeg
 
-    listing = tmp.with_suffix(".parts.txt")
+    listing = parts[0].with_name("runs.txt")  # the runs' plain names, beside them
     listing.write_text("".join(f"file '{p.name}'\n" for p in parts))
-    done = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0",
-                           "-i", listing.name, "-c", "copy", "-movflags", "+faststart", "-f", "mp4", tmp.name],
-                          cwd=tmp.parent, capture_output=True, text=True)
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "concat", "-safe", "0",
+               "-i", listing.name, "-c", "copy", "-movflags", "+faststart", "-f", "mp4", str(tmp.resolve())]
+    done = subprocess.run(command, cwd=listing.parent, capture_output=True, text=True)
     if done.returncode != 0 or not tmp.is_file() or tmp.stat().st_size == 0:
-        raise EmsError(f"ffmpeg could not join the parts of {tmp}: {(done.stderr or '').strip()[:300]}")
+        raise EmsError(f"ffmpeg could not join the video's parts: {(done.stderr or '').strip()[:300]}")
 
 
 GIF_MAX_FPS = 50.0  # browsers play GIF delays under 20 ms as 100 ms
