@@ -123,6 +123,8 @@ def test_every_edit_refreshes_through_one_listener_so_the_last_edit_wins(demo_ap
     assert len(on_change) == 1 and on_change[0].trigger_mode == "always_last"
     fields = {c._id for c in (demo_page.timeline_inputs() - {demo_page.n_rows}) | demo_page.constraint_inputs()}
     assert {block for block, event in on_change[0].targets if event == "change"} == fields
+    assert {c._id for t in demo_page.track_widgets for c in t.fields} <= {
+        block for block, event in on_change[0].targets if event == "blur"}
     assert {f.concurrency_id for f in refreshes} == {"refresh"}
 
 

@@ -223,8 +223,19 @@ def test_the_page_in_a_browser(served, bandai_dir):
         page.fill("#while-0-end textarea, #while-0-end input", "3")
         page.locator("#while-0-end textarea, #while-0-end input").press("Tab")
         page.wait_for_timeout(1000)  # the editor's refresh settles: the while row is whole (no note about it)
-        page.wait_for_function("() => !(document.querySelector('#while-note')?.innerText || '').includes('give its')",
-                               timeout=30_000)
+        whole = "() => !(document.querySelector('#while-note')?.innerText || '').includes('give its')"
+        try:
+            page.wait_for_function(whole, timeout=30_000)
+        except Exception:  # twice in CI's full runs, never alone: say what the page holds, then leave the fields again
+            page.screenshot(path=str(ARTIFACTS / "demo-while-note.png"), full_page=True)
+            held = page.evaluate("() => ['text', 'start', 'end'].map(f => document.querySelector("
+                                 "`#while-0-${f} textarea, #while-0-${f} input`)?.value)")
+            note = page.inner_text("#while-note")
+            print(f"the while row's note stayed {note!r} with the fields holding {held}; leaving them again")
+            for field in ("start", "end"):
+                page.locator(f"#while-0-{field} textarea, #while-0-{field} input").focus()
+                page.keyboard.press("Tab")
+            page.wait_for_function(whole, timeout=30_000)
         page.click("#generate")
         try:
             page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",

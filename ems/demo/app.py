@@ -530,9 +530,12 @@ def connect(gr, app, page: Page, model, *, generations, example, load_example, u
     upload.upload(partial(on_upload, page), [upload], whole_out, **private).then(refresh, refresh_in, refreshed,
                                                                                  **refreshing)
     # one listener for every field, so that "always last" holds across fields: a slow refresh started
-    # by one field can never land after (and undo) the refresh of a later edit to another
-    gr.on([comp.change for comp in (timeline - {page.n_rows}) | page.constraint_inputs()], refresh, refresh_in,
-          refreshed, trigger_mode="always_last", show_progress="hidden", **refreshing)
+    # by one field can never land after (and undo) the refresh of a later edit to another; leaving a
+    # "while" field refreshes too, so its note follows what the field shows once it is left
+    fields = (timeline - {page.n_rows}) | page.constraint_inputs()
+    leaving = [c.blur for t in page.track_widgets for c in t.fields if hasattr(c, "blur")]
+    gr.on([comp.change for comp in fields] + leaving, refresh, refresh_in, refreshed, trigger_mode="always_last",
+          show_progress="hidden", **refreshing)
     floor_in, floor_out = page.constraint_inputs() | {page.last}, {page.floor, page.floor_maps, page.message}
     for comp in page.constraint_inputs():
         comp.change(partial(on_floor, page), floor_in, floor_out, trigger_mode="always_last", show_progress="hidden",
