@@ -1,6 +1,7 @@
 """The demo served for real: its API through gradio_client, and the page in headless Chromium
 (Debian's /usr/bin/chromium driven by Playwright; no browser download). The browser test saves
 screenshots to test-artifacts/ at the repository root."""
+import contextlib
 import json
 import os
 import shutil
@@ -23,6 +24,30 @@ CHROMIUM = os.environ.get("EMS_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--ignore-gpu-blocklist",
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run", "--disable-quic"]
+
+
+needs_chromium = pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install "
+                                    "chromium (or set EMS_CHROMIUM); Playwright's own browser download does not work "
+                                    "offline")
+
+
+@contextlib.contextmanager
+def opened_page(served: str, width: int, height: int):
+    """Headless Chromium on the served demo in a ``width`` x ``height`` window, once the page
+    shows its default example (screenshots go to ARTIFACTS)."""
+    playwright = pytest.importorskip("playwright.sync_api",
+                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
+    ARTIFACTS.mkdir(exist_ok=True)
+    with playwright.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+        try:
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.goto(served)
+            page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
+                                   timeout=120_000)
+            yield page
+        finally:
+            browser.close()
 
 
 def _free_port() -> int:
@@ -180,8 +205,7 @@ def _rig_file(folder: Path) -> Path:
                                                                    positions=b.positions[:1]))
 
 
-@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
-                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+@needs_chromium
 def test_the_page_in_a_browser(served, bandai_dir):
     playwright = pytest.importorskip("playwright.sync_api",
                                      reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
@@ -218,6 +242,7 @@ def test_the_page_in_a_browser(served, bandai_dir):
         assert not page.locator("#while-0-text").is_visible()
         page.locator("#while-rows").locator("button").first.click()
         page.wait_for_selector("#while-0-text", state="visible")
+        page.wait_for_timeout(500)  # the opened rows settle (a value typed at once was once lost)
         page.fill("#while-0-text textarea, #while-0-text input", "waves with the left hand")
         page.fill("#while-0-start textarea, #while-0-start input", "0.5")
         page.fill("#while-0-end textarea, #while-0-end input", "3")
@@ -226,14 +251,15 @@ def test_the_page_in_a_browser(served, bandai_dir):
         whole = "() => !(document.querySelector('#while-note')?.innerText || '').includes('give its')"
         try:
             page.wait_for_function(whole, timeout=30_000)
-        except Exception:  # twice in CI's full runs, never alone: say what the page holds, then leave the fields again
+        except Exception:  # in full runs only: the page had lost the typed start (the field showed empty,
+            # so the note was right); say what it holds, then type the times again
             page.screenshot(path=str(ARTIFACTS / "demo-while-note.png"), full_page=True)
             held = page.evaluate("() => ['text', 'start', 'end'].map(f => document.querySelector("
                                  "`#while-0-${f} textarea, #while-0-${f} input`)?.value)")
             note = page.inner_text("#while-note")
-            print(f"the while row's note stayed {note!r} with the fields holding {held}; leaving them again")
-            for field in ("start", "end"):
-                page.locator(f"#while-0-{field} textarea, #while-0-{field} input").focus()
+            print(f"the while row's note stayed {note!r} with the fields holding {held}; typing the times again")
+            for field, value in (("start", "0.5"), ("end", "3")):
+                page.fill(f"#while-0-{field} textarea, #while-0-{field} input", value)
                 page.keyboard.press("Tab")
             page.wait_for_function(whole, timeout=30_000)
         page.click("#generate")
@@ -304,21 +330,12 @@ def test_the_page_in_a_browser(served, bandai_dir):
         browser.close()
 
 
-@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
-                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+@needs_chromium
 @pytest.mark.parametrize("width, height", [(1440, 900), (1024, 768)])
 def test_the_results_are_on_the_first_screen_beside_the_timeline(served, width, height):
     """On a laptop window the two 3D results sit beside the rows you edit: after Generate both are
     inside the first screen, without scrolling; the unused "while" rows and the constraints are folded."""
-    playwright = pytest.importorskip("playwright.sync_api",
-                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
-    ARTIFACTS.mkdir(exist_ok=True)
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": width, "height": height})
-        page.goto(served)
-        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
-                               timeout=120_000)
+    with opened_page(served, width, height) as page:
         page.click("#generate")
         page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
                                timeout=120_000)
@@ -331,7 +348,6 @@ def test_the_results_are_on_the_first_screen_beside_the_timeline(served, width, 
             assert box is not None and box["x"] >= 0 and box["y"] >= 0, (view, box)
             assert box["x"] + box["width"] <= width + 1 and box["y"] + box["height"] <= height + 1, (view, box)
         assert not page.locator("#while-0-text").is_visible() and not page.locator("#floor").is_visible()
-        browser.close()
 
 
 def _body_in_view(png: bytes) -> tuple[float, float] | None:
@@ -351,20 +367,11 @@ def _body_in_view(png: bytes) -> tuple[float, float] | None:
     return (ys.max() - ys.min()) / body.shape[0], (xs.min() + xs.max()) / 2 / body.shape[1]
 
 
-@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
-                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+@needs_chromium
 def test_the_views_frame_the_body_and_follow_it(served):
     """In both 3D views the body fills about half the view's height and stays in the middle while
     the default example walks about 6 m (the view's scene moves under it), at three moments."""
-    playwright = pytest.importorskip("playwright.sync_api",
-                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
-    ARTIFACTS.mkdir(exist_ok=True)
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": 1440, "height": 900})
-        page.goto(served)
-        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
-                               timeout=120_000)
+    with opened_page(served, 1440, 900) as page:
         for view in ("#factorized-3d", "#full-3d"):
             deadline = time.time() + 60
             while _body_in_view(page.locator(view).screenshot()) is None and time.time() < deadline:
@@ -377,25 +384,16 @@ def test_the_views_frame_the_body_and_follow_it(served):
             assert None not in seen, f"{view}: no body in some screenshots: {seen}"
             for fill, middle in seen:
                 assert 0.35 < fill < 0.75 and 0.25 < middle < 0.75, (view, seen)
-        browser.close()
 
 
-@pytest.mark.skipif(not shutil.which(CHROMIUM), reason=f"no Chromium at {CHROMIUM}: apt-get install chromium "
-                    "(or set EMS_CHROMIUM); Playwright's own browser download does not work offline")
+@needs_chromium
 def test_a_click_behind_other_users_sees_its_place_in_the_queue(served, tmp_path):
     """While 12 API users keep the model busy, a Generate on the page waits in the queue and says
     where it stands there ("queue: 5/9") until its turn; then its result comes."""
-    playwright = pytest.importorskip("playwright.sync_api",
-                                     reason="the browser test drives Chromium with Playwright: pip install -e '.[dev]'")
     from gradio_client import Client
 
     timeline = json.dumps({"texts": ["walks forward", "bows"], "durations": [2.5, 2.5]})
-    with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": 1440, "height": 900})
-        page.goto(served)
-        page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('default example')",
-                               timeout=120_000)
+    with opened_page(served, 1440, 900) as page:
         clients = [Client(served, verbose=False, download_files=str(tmp_path / f"user{u}")) for u in range(12)]
         jobs = [c.submit(timeline, 10 * u + k, False, api_name="/generate_timeline")
                 for u, c in enumerate(clients) for k in range(2)]
@@ -405,6 +403,5 @@ def test_a_click_behind_other_users_sees_its_place_in_the_queue(served, tmp_path
         page.wait_for_function("() => document.querySelector('#message')?.innerText.includes('Generated in')",
                                timeout=180_000)
         assert all(job.result(timeout=180)[2]["texts"] == ["walks forward", "bows"] for job in jobs)
-        browser.close()
     for client in clients:
         client.close()
